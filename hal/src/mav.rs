@@ -1,0 +1,64 @@
+//! The micro air vehicle: setpoints out; pose, velocity, external force and mode in (world ENU).
+
+use crate::clock::Nanos;
+use crate::error::Error;
+use crate::reading::Reading;
+
+/// The flight mode reported by the autopilot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MavMode {
+    /// Not reported yet.
+    #[default]
+    Unknown,
+    /// Pilot in control.
+    Manual,
+    /// Holding position (the MAV's safe state).
+    Hold,
+    /// Following our setpoints.
+    Offboard,
+    /// Landing.
+    Land,
+}
+
+/// A setpoint for the autopilot, world ENU.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MavSetpoint {
+    /// Position, m.
+    pub position_m: [f64; 3],
+    /// Velocity feed-forward, m/s.
+    pub velocity_mps: [f64; 3],
+    /// Yaw, rad (ENU: 0 is east, counter-clockwise positive).
+    pub yaw_rad: f64,
+}
+
+/// The MAV's state as estimated by its autopilot, world ENU.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MavState {
+    /// Position, m.
+    pub position_m: [f64; 3],
+    /// Velocity, m/s.
+    pub velocity_mps: [f64; 3],
+    /// Attitude quaternion (w, x, y, z), body FLU to world ENU.
+    pub attitude: [f64; 4],
+    /// Estimated external force on the vehicle, N.
+    pub external_force_n: [f64; 3],
+    /// Flight mode.
+    pub mode: MavMode,
+    /// Motors armed.
+    pub armed: bool,
+}
+
+/// A MAV reached through its autopilot.
+pub trait Mav {
+    /// The backend's error type.
+    type Error: Error;
+
+    /// The latest state, with its status.
+    fn read_state(&mut self, now: Nanos) -> Reading<MavState>;
+
+    /// Sends a setpoint (the autopilot must be in offboard mode to follow it).
+    fn send_setpoint(&mut self, sp: &MavSetpoint, now: Nanos) -> Result<(), Self::Error>;
+
+    /// Asks the autopilot to hold position (the MAV's safe state).
+    fn hold(&mut self, now: Nanos) -> Result<(), Self::Error>;
+}

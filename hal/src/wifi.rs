@@ -1,0 +1,90 @@
+//! WiFi adapters: per-adapter received signal strength, link state and access-point identity.
+
+use crate::clock::Nanos;
+use crate::reading::Reading;
+
+/// The most adapters one robot carries (the UGV of annex C has five).
+pub const MAX_ADAPTERS: usize = 8;
+
+/// A 48-bit access-point identity (BSSID).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, PartialOrd, Ord)]
+pub struct Bssid(pub [u8; 6]);
+
+/// Whether the adapter is associated with an access point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LinkState {
+    /// Associated; RSS refers to the associated AP.
+    Connected,
+    /// Not associated (RSS, if any, is of the strongest AP heard).
+    #[default]
+    Disconnected,
+}
+
+/// Where an adapter sits on the robot (annex C fig. 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AdapterPlacement {
+    /// Front-right corner, directional antenna.
+    FrontRight,
+    /// Front-left corner, directional antenna.
+    FrontLeft,
+    /// Back-right corner, directional antenna.
+    BackRight,
+    /// Back-left corner, directional antenna.
+    BackLeft,
+    /// Centre, omnidirectional: the link adapter.
+    #[default]
+    Centre,
+}
+
+/// One adapter's measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RssSample {
+    /// Received signal strength, dBm.
+    pub rss_dbm: f32,
+    /// Association state.
+    pub link: LinkState,
+    /// The AP the RSS refers to.
+    pub bssid: Bssid,
+}
+
+/// All adapters' readings of one cycle, in the robot config's adapter order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WifiReadings {
+    /// How many entries of `adapters` are in use.
+    pub count: u8,
+    /// Per-adapter readings; entries past `count` are unused.
+    pub adapters: [Reading<RssSample>; MAX_ADAPTERS],
+}
+
+impl Default for WifiReadings {
+    fn default() -> Self {
+        Self {
+            count: 0,
+            adapters: [Reading::failed(
+                RssSample { rss_dbm: f32::NAN, link: LinkState::Disconnected, bssid: Bssid([0; 6]) },
+                crate::ErrorKind::Disconnected,
+                0,
+            ); MAX_ADAPTERS],
+        }
+    }
+}
+
+impl WifiReadings {
+    /// The readings in use.
+    pub fn as_slice(&self) -> &[Reading<RssSample>] {
+        let n = (self.count as usize).min(MAX_ADAPTERS);
+        &self.adapters[..n]
+    }
+}
+
+/// A set of up to [`MAX_ADAPTERS`] WiFi adapters read together.
+pub trait WifiAdapters {
+    /// How many adapters the set has.
+    fn adapter_count(&self) -> usize;
+
+    /// Where adapter `index` sits on the robot.
+    fn placement(&self, index: usize) -> AdapterPlacement;
+
+    /// Fills `out` with every adapter's latest reading; never blocks.
+    fn read_all(&mut self, now: Nanos, out: &mut WifiReadings);
+}

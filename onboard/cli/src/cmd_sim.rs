@@ -1,0 +1,174 @@
+//! `onboard sim`: a lock-step mission. The world advances only when the controller sleeps, and
+//! not past a question to the planner until it has answered (or a wall-time wait ran out).
+
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use controller::events::log_event;
+use controller::ports::ControllerPorts;
+use controller::record::{RecordHeader, RecordSink};
+use controller::ugv::{TASK_NAMES, UgvTaskConfig};
+use controller::ugv_loop::UgvLoop;
+use hal::clock::{nanos_to_secs, secs_to_nanos};
+use ipc::{MapUpdate, services};
+use sim_hal::{LockstepWorld, UgvWorld};
+
+use crate::child::ChildProcess;
+use crate::error::CliError;
+use crate::report::{MissionReport, RecordInfo, SafeStateLog};
+use crate::{paths, signals};
+
+/// Wall time the planner gets to come up.
+const PLANNER_START_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// Mission time between progress lines.
+const PROGRESS_EVERY_NS: u64 = 10_000_000_000;
+
+/// Runs the mission at `mission_path`; exit 0 on success, 1 on failure.
+pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<ExitCode, CliError> {
+    let report = run_mission(mission_path, record)?;
+    report.print(json);
+    Ok(if report.success { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Runs the mission and returns its report.
+pub fn run_mission(mission_path: &Path, record: Option<&Path>) -> Result<MissionReport, CliError> {
+    signals::install();
+    let (mission, robot) = settings::load_mission(mission_path)?;
+    let ns = paths::run_namespace();
+    let iox_cfg = paths::iceoryx2_config(mission_path);
+    let node = ipc::open_node(&format!("controller-{}", std::process::id()), iox_cfg.as_deref())?;
+    let mut ports = ControllerPorts::open(&node, iox_cfg.as_deref(), &ns, &robot.name)?;
+    let map_pub = ipc::node::publisher::<MapUpdate>(&node, &ns, &robot.name, services::MAP_UPDATE, 8)?;
+    let mut planner = ChildProcess::spawn("planner", mission_path, &ns)?;
+    if !ports.handshake(PLANNER_START_TIMEOUT) {
+        return Err(CliError::Runtime(format!("the planner did not answer within {PLANNER_START_TIMEOUT:?}")));
+    }
+
+    let config = UgvTaskConfig::new(&robot, &mission.goals);
+    let mut sink = match record {
+        Some(p) => Some(RecordSink::create(p, &RecordHeader { mission: mission.name.clone(), seed: mission.seed, tasks: config.clone() })?),
+        None => None,
+    };
+    let world = LockstepWorld::new(UgvWorld::new(&mission, &robot));
+    let mut lp = UgvLoop::new(world.clock(), world.base(), &config, sink.is_some());
+    let reply_wait = Duration::from_millis(mission.sim.planner_reply_wait_ms);
+    let duration_ns = secs_to_nanos(mission.duration_s);
+    let kill_at = mission.faults.planner_kill_at_s.map(secs_to_nanos);
+    let restart_at = mission.faults.planner_restart_at_s.map(secs_to_nanos);
+    let (mut killed, mut restarted) = (false, false);
+    let period_s = nanos_to_secs(config.period_ns);
+    let mut safe = SafeStateLog::default();
+    let mut planner_responsive = true;
+    let mut map_epoch = 0u64;
+    let mut plans_received = 0u64;
+    let mut time_to_goal = None;
+    let mut next_progress = PROGRESS_EVERY_NS;
+    let wall = Instant::now();
+
+    loop {
+        let now = world.with(0, |w| w.now());
+        if kill_at.is_some_and(|t| now >= t) && !killed {
+            killed = true;
+            planner.kill();
+        }
+        if restart_at.is_some_and(|t| now >= t) && !restarted {
+            restarted = true;
+            planner.restart()?;
+            planner_responsive = ports.handshake(PLANNER_START_TIMEOUT);
+        }
+        // The mapping side: world changes reach the planner before the next cycle.
+        let mut expect_epoch = None;
+        for event in world.with(Vec::new(), |w| w.take_fired_events()) {
+            map_epoch += 1;
+            if map_pub.send_copy(sim_hal::hil::map_update(map_epoch, &event.circles)).is_err() {
+                log::warn!("map update {map_epoch} not delivered");
+            }
+            expect_epoch = Some(map_epoch);
+        }
+        if let Some(ep) = expect_epoch
+            && planner_responsive
+        {
+            let e = controller::ports::Expectation { map_epoch: Some(ep), ..Default::default() };
+            planner_responsive = ports.wait_for(&e, reply_wait);
+        }
+
+        lp.cycle(&mut ports);
+
+        if lp.inputs().plan.is_some() {
+            plans_received += 1;
+        }
+        if lp.inputs().pong.is_some() {
+            planner_responsive = true;
+        }
+        if let (Some(s), Some(f)) = (sink.as_mut(), lp.frame()) {
+            s.wait_for_room();
+            s.push(f);
+        }
+        for e in lp.events().as_slice() {
+            log_event(e, &TASK_NAMES);
+        }
+        lp.clear_events();
+        let out = *lp.outputs();
+        safe.observe(out.state.safe_state, period_s);
+        if out.state.mission_complete != 0 {
+            time_to_goal = Some(nanos_to_secs(now));
+            break;
+        }
+        if now >= duration_ns || signals::stop_requested() {
+            break;
+        }
+        if now >= next_progress {
+            next_progress += PROGRESS_EVERY_NS;
+            let t = world.with(sim_hal::Truth::default(), |w| w.truth());
+            log::info!("t={:.0}s at ({:.1}, {:.1}), goal {}", nanos_to_secs(now), t.x_m, t.y_m, out.state.goal_index);
+        }
+        let expect = lp.expectation();
+        if planner_responsive && !expect.is_empty() && !ports.wait_for(&expect, reply_wait) {
+            log::warn!("planner did not answer within {reply_wait:?}: the world goes on without it");
+            planner_responsive = false;
+        }
+        lp.sleep();
+    }
+    lp.stop_base();
+    planner.stop();
+    let record_info = match (sink, record) {
+        (Some(s), Some(p)) => {
+            let dropped = s.dropped();
+            let frames = s.finish()?;
+            Some(RecordInfo { path: p.display().to_string(), frames, dropped })
+        }
+        _ => None,
+    };
+
+    let truth = world.with(sim_hal::Truth::default(), |w| w.truth());
+    let stats = lp.stats().summary(&TASK_NAMES, &config.budgets_ns);
+    let goals_reached = lp.outputs().state.goal_index.min(mission.goals.len() as u32);
+    let reached_goal = lp.tasks().mission_complete();
+    let last_goal = mission.goals.last().map(|g| (g.x, g.y)).unwrap_or((truth.x_m, truth.y_m));
+    Ok(MissionReport {
+        success: reached_goal && truth.collisions == 0,
+        mission: mission.name.clone(),
+        mode: "sim",
+        seed: mission.seed,
+        cycles: stats.cycles,
+        sim_time_s: nanos_to_secs(truth.now_ns),
+        wall_time_s: wall.elapsed().as_secs_f64(),
+        deadline_misses: stats.deadline_misses,
+        alloc_per_cycle_max: stats.alloc_per_cycle_max,
+        reached_goal,
+        goals_reached,
+        goals_total: mission.goals.len() as u32,
+        collisions: truth.collisions,
+        min_clearance_m: truth.min_clearance_m,
+        path_length_m: truth.path_length_m,
+        time_to_goal_s: time_to_goal,
+        final_goal_distance_m: (truth.x_m - last_goal.0).hypot(truth.y_m - last_goal.1),
+        safe_state: safe,
+        plans_received,
+        planner_restarts: planner.restarts(),
+        stats,
+        record: record_info,
+    })
+}

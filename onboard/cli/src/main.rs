@@ -1,0 +1,139 @@
+//! `onboard`: the robot-computer command. Lock-step missions against `sim_hal`, the same in real
+//! time with the world in its own process, loop timing, record replay, and the real hardware.
+//!
+//! Exit status: 0 success, 1 mission failed (or replay not identical), 2 bad input (a config
+//! file, a record, a missing driver).
+
+mod child;
+mod cmd_hil;
+mod cmd_replay;
+mod cmd_run;
+mod cmd_sim;
+mod cmd_timing;
+mod error;
+mod paths;
+mod report;
+mod signals;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use controller::alloc_count::CountingAllocator;
+
+/// Every allocation is counted per thread, so cycles can prove they allocate nothing.
+#[global_allocator]
+static ALLOCATOR: CountingAllocator<std::alloc::System> = CountingAllocator(std::alloc::System);
+
+#[derive(Parser)]
+#[command(name = "onboard", version, about = "Onboard software of the collaborative rescue robots")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a mission in lock-step against the simulated world (deterministic, faster than real time).
+    Sim {
+        /// The mission file (TOML).
+        mission: PathBuf,
+        /// Print one JSON object with the mission's figures as the last line of stdout.
+        #[arg(long)]
+        json: bool,
+        /// Write a binary record of every cycle's inputs and outputs to this file.
+        #[arg(long, value_name = "FILE")]
+        record: Option<PathBuf>,
+    },
+    /// Run a mission in real time with the world in its own process (hardware in the loop).
+    Hil {
+        /// The mission file (TOML).
+        mission: PathBuf,
+        /// Print one JSON object with the mission's figures as the last line of stdout.
+        #[arg(long)]
+        json: bool,
+        /// Write a binary record of every cycle's inputs and outputs to this file.
+        #[arg(long, value_name = "FILE")]
+        record: Option<PathBuf>,
+    },
+    /// Run the real-time loop with the UGV task set against sim_hal and report its timing.
+    Timing {
+        /// Loop rate, Hz.
+        #[arg(long, default_value_t = 1000.0)]
+        rate: f64,
+        /// How long, s.
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// The mission whose world and robot to use.
+        #[arg(long, default_value = "config/missions/demo.toml")]
+        mission: PathBuf,
+        /// Print one JSON object as the last line of stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Replay a record through the same tasks and check every output is bit-identical.
+    Replay {
+        /// The record file.
+        record: PathBuf,
+        /// Print one JSON object as the last line of stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run on the real hardware backends named by a robot file.
+    Run {
+        /// The robot file (TOML).
+        robot: PathBuf,
+    },
+    /// The planner process (started by `sim`, `hil` and `timing`).
+    #[command(hide = true)]
+    Planner {
+        /// The mission file.
+        mission: PathBuf,
+        /// iceoryx2 namespace of the run.
+        #[arg(long)]
+        ns: String,
+    },
+    /// The world process of a hardware-in-the-loop run (started by `hil`).
+    #[command(hide = true)]
+    World {
+        /// The mission file.
+        mission: PathBuf,
+        /// iceoryx2 namespace of the run.
+        #[arg(long)]
+        ns: String,
+    },
+}
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn,onboard=info,controller=info"))
+        .format_timestamp_millis()
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Sim { mission, json, record } => cmd_sim::run(&mission, json, record.as_deref()),
+        Command::Hil { mission, json, record } => cmd_hil::run(&mission, json, record.as_deref()),
+        Command::Timing { rate, seconds, mission, json } => cmd_timing::run(rate, seconds, &mission, json),
+        Command::Replay { record, json } => cmd_replay::run(&record, json),
+        Command::Run { robot } => cmd_run::run(&robot),
+        Command::Planner { mission, ns } => child::planner_main(&mission, &ns),
+        Command::World { mission, ns } => child::world_main(&mission, &ns),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn command_line_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+}

@@ -1,0 +1,123 @@
+//! The mission report: what `--json` prints, and the human summary.
+
+use controller::runtime::StatsSummary;
+use serde::Serialize;
+
+/// Safe-state bookkeeping over a run.
+#[derive(Debug, Default, Clone, Copy, Serialize)]
+pub struct SafeStateLog {
+    /// Times the safe state was entered.
+    pub entries: u64,
+    /// Mission time spent in it, s.
+    pub time_s: f64,
+    /// Reasons seen (`ipc::safe_reason` bits, or-ed).
+    pub reasons_seen: u32,
+    #[serde(skip)]
+    last: u32,
+}
+
+impl SafeStateLog {
+    /// Takes one cycle's safe-state bits.
+    pub fn observe(&mut self, reasons: u32, period_s: f64) {
+        if reasons != 0 {
+            if self.last == 0 {
+                self.entries += 1;
+            }
+            self.time_s += period_s;
+            self.reasons_seen |= reasons;
+        }
+        self.last = reasons;
+    }
+}
+
+/// The figures of one mission run.
+#[derive(Debug, Clone, Serialize)]
+pub struct MissionReport {
+    /// Every goal reached without collision within the time limit.
+    pub success: bool,
+    /// Mission name.
+    pub mission: String,
+    /// `sim` or `hil`.
+    pub mode: &'static str,
+    /// Seed.
+    pub seed: u64,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Mission time, s.
+    pub sim_time_s: f64,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+    /// Cycles that ended after their deadline.
+    pub deadline_misses: u64,
+    /// Most allocations in one cycle.
+    pub alloc_per_cycle_max: u64,
+    /// Every goal reached.
+    pub reached_goal: bool,
+    /// Goals reached.
+    pub goals_reached: u32,
+    /// Goals in the mission.
+    pub goals_total: u32,
+    /// Times the body touched an obstacle (ground truth).
+    pub collisions: u64,
+    /// Smallest distance from the body to an obstacle (ground truth), m.
+    pub min_clearance_m: f64,
+    /// Distance driven (ground truth), m.
+    pub path_length_m: f64,
+    /// Mission time when the last goal was reached, s.
+    pub time_to_goal_s: Option<f64>,
+    /// Distance from the true position to the last goal at the end, m.
+    pub final_goal_distance_m: f64,
+    /// Safe-state entries and time.
+    pub safe_state: SafeStateLog,
+    /// Plans the controller received.
+    pub plans_received: u64,
+    /// Times the planner process was restarted (fault injection).
+    pub planner_restarts: u32,
+    /// Loop statistics.
+    pub stats: StatsSummary,
+    /// The record, when one was written.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub record: Option<RecordInfo>,
+}
+
+/// What was recorded.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordInfo {
+    /// File.
+    pub path: String,
+    /// Frames written.
+    pub frames: u64,
+    /// Frames dropped (a writer that fell behind; 0 in lock-step).
+    pub dropped: u64,
+}
+
+impl MissionReport {
+    /// Prints the report: a short summary on stderr, and the JSON line on stdout when asked.
+    pub fn print(&self, json: bool) {
+        eprintln!(
+            "{} {}: {} — goals {}/{}, collisions {}, min clearance {:.2} m, path {:.1} m, {:.1} s mission in {:.2} s wall, \
+             {} cycles, {} deadline misses, {} allocations/cycle max, safe state {}x ({:.1} s)",
+            self.mode,
+            self.mission,
+            if self.success { "SUCCESS" } else { "FAILED" },
+            self.goals_reached,
+            self.goals_total,
+            self.collisions,
+            self.min_clearance_m,
+            self.path_length_m,
+            self.sim_time_s,
+            self.wall_time_s,
+            self.cycles,
+            self.deadline_misses,
+            self.alloc_per_cycle_max,
+            self.safe_state.entries,
+            self.safe_state.time_s,
+        );
+        if json {
+            match serde_json::to_string(self) {
+                Ok(s) => println!("{s}"),
+                Err(e) => eprintln!("error: report not serialisable: {e}"),
+            }
+        }
+    }
+}

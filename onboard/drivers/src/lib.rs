@@ -1,0 +1,12 @@
+//! Real `hal` backends for the robot computer.
+//!
+//! The clock is the Linux monotonic clock with absolute-deadline sleeping; the CAN bus is
+//! SocketCAN behind the `embedded-can` traits, so the arm and force-sensor protocols written
+//! against `hal::can` run on it unchanged. Each device of a robot file names its driver; the
+//! [`registry`] says which exist, so `onboard run` can refuse clearly when one is missing.
+
+pub mod can;
+pub mod clock;
+pub mod registry;
+
+pub use clock::MonotonicClock;

@@ -1,0 +1,27 @@
+//! Which real drivers exist, so a robot file that names a missing one is refused clearly.
+
+/// A device role of the robot file and the drivers that implement it here.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Role {
+    /// The key in the robot file's `[devices]` table.
+    pub key: &'static str,
+    /// What the device is, for messages.
+    pub what: &'static str,
+    /// Driver names available for it.
+    pub drivers: &'static [&'static str],
+}
+
+/// Every device role and its real drivers. Empty lists are devices whose drivers arrive with
+/// later issues.
+pub const ROLES: &[Role] = &[
+    Role { key: "drive_base", what: "drive base", drivers: &[] },
+    Role { key: "wifi", what: "WiFi adapters", drivers: &[] },
+    Role { key: "can", what: "CAN bus", drivers: &["socketcan"] },
+    Role { key: "arm", what: "arm", drivers: &[] },
+    Role { key: "force_sensor", what: "force sensor", drivers: &[] },
+];
+
+/// The role of `key`, if it is one.
+pub fn role(key: &str) -> Option<&'static Role> {
+    ROLES.iter().find(|r| r.key == key)
+}

@@ -1,0 +1,14 @@
+//! The iceoryx2 side of the onboard stack: every message the processes exchange, every service
+//! name, and the node set-up that loads `config/iceoryx2.toml`.
+//!
+//! Messages are plain `#[repr(C)]` data of fixed size, so they travel zero-copy through shared
+//! memory and can be copied into the controller's cycle inputs without allocation. A message's
+//! layout is versioned by its service name (`.../v1`): a change of layout is a new name.
+
+pub mod messages;
+pub mod node;
+pub mod outbox;
+pub mod services;
+
+pub use messages::*;
+pub use node::{IpcError, IpcNode, Transport, open_node};

@@ -1,0 +1,70 @@
+//! Robot and mission configuration: the TOML schema, loading, and validation.
+//!
+//! Unknown keys, wrong types and out-of-range values are errors that name the file, the key and
+//! the reason in one line ([`ConfigError`]); nothing here panics on bad input.
+
+mod error;
+mod load;
+pub mod mission;
+pub mod robot;
+pub mod world;
+
+pub use error::ConfigError;
+pub use load::{load_mission, load_robot, parse_toml};
+pub use mission::MissionConfig;
+pub use robot::RobotConfig;
+pub use world::WorldSpec;
+
+/// A check of one value: `Err(reason)` when it is out of range.
+pub(crate) type Check = Result<(), String>;
+
+/// Collects the first range error with the key it belongs to.
+pub(crate) struct Validator {
+    first: Option<(String, String)>,
+}
+
+impl Validator {
+    pub(crate) fn new() -> Self {
+        Self { first: None }
+    }
+
+    /// Records `check` against `key` unless an earlier check already failed.
+    pub(crate) fn check(&mut self, key: impl Into<String>, check: Check) {
+        if self.first.is_none()
+            && let Err(reason) = check
+        {
+            self.first = Some((key.into(), reason));
+        }
+    }
+
+    pub(crate) fn finish(self) -> Result<(), (String, String)> {
+        match self.first {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+/// `v` must be finite and > 0.
+pub(crate) fn positive(v: f64) -> Check {
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("must be a finite number > 0, got {v}")) }
+}
+
+/// `v` must be finite and >= 0.
+pub(crate) fn non_negative(v: f64) -> Check {
+    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("must be a finite number >= 0, got {v}")) }
+}
+
+/// `v` must be finite.
+pub(crate) fn finite(v: f64) -> Check {
+    if v.is_finite() { Ok(()) } else { Err(format!("must be a finite number, got {v}")) }
+}
+
+/// `v` must lie in `[lo, hi]`.
+pub(crate) fn within(v: f64, lo: f64, hi: f64) -> Check {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(format!("must be between {lo} and {hi}, got {v}"))
+    }
+}

@@ -1,0 +1,222 @@
+//! The mission file: world, start, goals, duration, seed, simulation and fault settings.
+
+use serde::{Deserialize, Serialize};
+
+use crate::robot::RobotConfig;
+use crate::world::WorldSpec;
+use crate::{Validator, finite, non_negative, positive, within};
+
+/// A mission file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MissionConfig {
+    /// Mission name.
+    pub name: String,
+    /// The robot file, relative to this file.
+    pub robot: String,
+    /// Seed of every random process of the simulated world.
+    pub seed: u64,
+    /// Time limit, s of mission time.
+    pub duration_s: f64,
+    /// Which controller tasks run.
+    pub tasks: Vec<TaskName>,
+    /// The world.
+    pub world: WorldSpec,
+    /// Where the robot starts.
+    pub start: Pose2,
+    /// Goals, visited in order.
+    pub goals: Vec<Goal>,
+    /// Simulation settings.
+    #[serde(default)]
+    pub sim: SimSettings,
+    /// Planner settings.
+    #[serde(default)]
+    pub planner: PlannerSettings,
+    /// Fault injection.
+    #[serde(default)]
+    pub faults: Faults,
+}
+
+/// Names of the controller's task sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskName {
+    /// UGV navigation: state estimation, plan client, path following, safety.
+    UgvNavigation,
+}
+
+/// A planar pose.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pose2 {
+    /// x, m.
+    pub x: f64,
+    /// y, m.
+    pub y: f64,
+    /// Heading, rad.
+    #[serde(default)]
+    pub yaw: f64,
+}
+
+/// A goal position.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Goal {
+    /// x, m.
+    pub x: f64,
+    /// y, m.
+    pub y: f64,
+    /// Reached within this distance, m.
+    #[serde(default = "default_goal_tolerance")]
+    pub tolerance_m: f64,
+}
+
+fn default_goal_tolerance() -> f64 {
+    0.3
+}
+
+/// Simulation settings of the world.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSettings {
+    /// Odometry speed noise, standard deviation as a fraction of the speed.
+    #[serde(default = "default_noise")]
+    pub odometry_linear_noise: f64,
+    /// Odometry yaw-rate noise, standard deviation as a fraction of the yaw rate.
+    #[serde(default = "default_noise")]
+    pub odometry_angular_noise: f64,
+    /// How long the lock-step runner waits (wall time) for a planner answer before it lets the
+    /// world go on, ms.
+    #[serde(default = "default_reply_wait")]
+    pub planner_reply_wait_ms: u64,
+}
+
+fn default_noise() -> f64 {
+    // 1 % is what a well-calibrated tracked base shows on flat ground; enough to make the
+    // estimator's drift visible, small enough for a 40 m mission to close on its goal.
+    0.01
+}
+
+fn default_reply_wait() -> u64 {
+    2_000
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        Self {
+            odometry_linear_noise: default_noise(),
+            odometry_angular_noise: default_noise(),
+            planner_reply_wait_ms: default_reply_wait(),
+        }
+    }
+}
+
+/// Settings of the A* planner.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerSettings {
+    /// Occupancy grid cell size, m.
+    #[serde(default = "default_resolution")]
+    pub resolution_m: f64,
+    /// Extra margin beyond the robot radius, m.
+    #[serde(default = "default_margin")]
+    pub inflation_margin_m: f64,
+}
+
+fn default_resolution() -> f64 {
+    0.1
+}
+
+fn default_margin() -> f64 {
+    // Covers odometry drift over the demo's length and the follower's corner cutting.
+    0.25
+}
+
+impl Default for PlannerSettings {
+    fn default() -> Self {
+        Self { resolution_m: default_resolution(), inflation_margin_m: default_margin() }
+    }
+}
+
+/// Faults injected into a simulated run.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Faults {
+    /// Kill the planner process at this mission time, s.
+    #[serde(default)]
+    pub planner_kill_at_s: Option<f64>,
+    /// Start it again at this mission time, s.
+    #[serde(default)]
+    pub planner_restart_at_s: Option<f64>,
+    /// Odometry fails from this mission time, s.
+    #[serde(default)]
+    pub odometry_fail_from_s: Option<f64>,
+    /// Odometry works again from this mission time, s.
+    #[serde(default)]
+    pub odometry_fail_until_s: Option<f64>,
+}
+
+impl MissionConfig {
+    /// Checks every value's range; `Err((key, reason))` for the first that is out.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let mut v = Validator::new();
+        v.check("duration_s", positive(self.duration_s));
+        if self.tasks.is_empty() {
+            v.check("tasks", Err("must name at least one task set".into()));
+        }
+        self.world.validate(&mut v);
+        v.check("start.x", finite(self.start.x));
+        v.check("start.y", finite(self.start.y));
+        v.check("start.yaw", finite(self.start.yaw));
+        if !self.world.bounds.contains(self.start.x, self.start.y) {
+            v.check("start", Err("lies outside world.bounds".into()));
+        }
+        if self.goals.is_empty() {
+            v.check("goals", Err("must list at least one goal".into()));
+        }
+        for (i, g) in self.goals.iter().enumerate() {
+            v.check(format!("goals[{i}].x"), finite(g.x));
+            v.check(format!("goals[{i}].y"), finite(g.y));
+            v.check(format!("goals[{i}].tolerance_m"), positive(g.tolerance_m));
+            if !self.world.bounds.contains(g.x, g.y) {
+                v.check(format!("goals[{i}]"), Err("lies outside world.bounds".into()));
+            }
+        }
+        v.check("sim.odometry_linear_noise", within(self.sim.odometry_linear_noise, 0.0, 1.0));
+        v.check("sim.odometry_angular_noise", within(self.sim.odometry_angular_noise, 0.0, 1.0));
+        v.check("planner.resolution_m", within(self.planner.resolution_m, 0.01, 5.0));
+        v.check("planner.inflation_margin_m", non_negative(self.planner.inflation_margin_m));
+        let f = &self.faults;
+        for (k, t) in [
+            ("faults.planner_kill_at_s", f.planner_kill_at_s),
+            ("faults.planner_restart_at_s", f.planner_restart_at_s),
+            ("faults.odometry_fail_from_s", f.odometry_fail_from_s),
+            ("faults.odometry_fail_until_s", f.odometry_fail_until_s),
+        ] {
+            if let Some(t) = t {
+                v.check(k, non_negative(t));
+            }
+        }
+        if let (Some(k), Some(r)) = (f.planner_kill_at_s, f.planner_restart_at_s)
+            && r <= k
+        {
+            v.check("faults.planner_restart_at_s", Err("must be after faults.planner_kill_at_s".into()));
+        }
+        if f.planner_restart_at_s.is_some() && f.planner_kill_at_s.is_none() {
+            v.check("faults.planner_restart_at_s", Err("needs faults.planner_kill_at_s".into()));
+        }
+        v.finish()
+    }
+
+    /// Checks what depends on the robot (the start must leave room for its body).
+    pub fn validate_against(&self, robot: &RobotConfig) -> Result<(), (String, String)> {
+        let mut v = Validator::new();
+        let r = robot.geometry.radius_m;
+        for (i, c) in self.world.circles.iter().enumerate() {
+            if (c.x - self.start.x).hypot(c.y - self.start.y) < c.r + r {
+                v.check("start", Err(format!("the robot's body overlaps world.circles[{i}]")));
+            }
+        }
+        v.finish()
+    }
+}
