@@ -52,7 +52,7 @@ pub fn run_mission(mission_path: &Path, record: Option<&Path>) -> Result<Mission
         None => None,
     };
     let world = LockstepWorld::new(UgvWorld::new(&mission, &robot));
-    let mut lp = UgvLoop::new(world.clock(), world.base(), &config, sink.is_some());
+    let mut lp = UgvLoop::new(world.clock(), world.base(), &config, sink.is_some(), false);
     let reply_wait = Duration::from_millis(mission.sim.planner_reply_wait_ms);
     let duration_ns = secs_to_nanos(mission.duration_s);
     let kill_at = mission.faults.planner_kill_at_s.map(secs_to_nanos);

@@ -53,7 +53,7 @@ pub fn run(rate: f64, seconds: f64, mission_path: &Path, json: bool) -> Result<E
     config.period_ns = (1e9 / rate).round() as u64;
     let rt = controller::rt::apply(&robot.realtime);
     let world = LockstepWorld::new(UgvWorld::new(&mission, &robot));
-    let mut lp = UgvLoop::new(PacedClock::new(world.clone()), world.base(), &config, false);
+    let mut lp = UgvLoop::new(PacedClock::new(world.clone()), world.base(), &config, false, true);
     let cycles = (seconds * rate).round() as u64;
     for _ in 0..cycles {
         if signals::stop_requested() {

@@ -15,6 +15,10 @@ pub struct RealtimeReport {
 /// Applies `opts` to the calling thread (start-up).
 pub fn apply(opts: &Realtime) -> RealtimeReport {
     let mut r = RealtimeReport::default();
+    // Always: the default 50 us timer slack would show up as wake-up jitter.
+    // SAFETY: plain prctl on the calling thread.
+    let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong) };
+    note(&mut r, rc == 0, "timer slack 1 ns".into());
     if opts.mlockall {
         // SAFETY: plain syscall with constant flags.
         let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };

@@ -29,6 +29,7 @@ pub struct UgvLoop<C: Clock, B: DriveBase> {
     frame: Frame,
     record: bool,
     frame_ok: bool,
+    realtime: bool,
     period_ns: Nanos,
     deadline: Nanos,
     started: bool,
@@ -37,8 +38,10 @@ pub struct UgvLoop<C: Clock, B: DriveBase> {
 }
 
 impl<C: Clock, B: DriveBase> UgvLoop<C, B> {
-    /// Builds the loop (start-up: allocates).
-    pub fn new(clock: C, base: B, config: &UgvTaskConfig, record: bool) -> Self {
+    /// Builds the loop (start-up: allocates). `realtime` says whether the clock is real: only
+    /// then do deadline misses count toward the overrun safe state (in lock-step a slow cycle
+    /// costs the simulated robot nothing, and wall time must not leak into the outputs).
+    pub fn new(clock: C, base: B, config: &UgvTaskConfig, record: bool, realtime: bool) -> Self {
         Self {
             clock,
             base,
@@ -51,6 +54,7 @@ impl<C: Clock, B: DriveBase> UgvLoop<C, B> {
             frame: Frame::new(),
             record,
             frame_ok: false,
+            realtime,
             period_ns: config.period_ns.max(1),
             deadline: 0,
             started: false,
@@ -74,7 +78,7 @@ impl<C: Clock, B: DriveBase> UgvLoop<C, B> {
         self.inputs.now_ns = wake;
         self.inputs.odometry = self.base.read_odometry(wake);
         ports.receive(&mut self.inputs);
-        self.inputs.overrun_streak = self.stats.overrun_streak;
+        self.inputs.overrun_streak = if self.realtime { self.stats.overrun_streak } else { 0 };
         self.inputs.base_fault = self.base_fault.take();
 
         // Tasks.

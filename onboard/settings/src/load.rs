@@ -62,3 +62,77 @@ pub fn robot_path(mission_path: &Path, mission: &MissionConfig) -> PathBuf {
         mission_path.parent().unwrap_or(Path::new(".")).join(p)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ROBOT: &str = include_str!("../../../config/robots/ugv.toml");
+
+    fn robot_err(text: &str) -> String {
+        match parse_toml::<RobotConfig>(Path::new("r.toml"), text).map(|r| r.validate()) {
+            Err(e) => e.to_string(),
+            Ok(Err((key, reason))) => ConfigError::Invalid { path: "r.toml".into(), key, reason }.to_string(),
+            Ok(Ok(())) => String::new(),
+        }
+    }
+
+    #[test]
+    fn the_shipped_robot_file_is_valid() {
+        assert_eq!(robot_err(ROBOT), "");
+    }
+
+    #[test]
+    fn unknown_key_names_file_key_and_line() {
+        let text = ROBOT.replace("lookahead_m = 0.8", "lookahead_m = 0.8\nlook_ahead = 3");
+        let e = robot_err(&text);
+        assert!(e.starts_with("r.toml: line "), "{e}");
+        assert!(e.contains("look_ahead"), "{e}");
+        assert!(!e.contains('\n'), "one line: {e}");
+    }
+
+    #[test]
+    fn wrong_type_names_the_key() {
+        let text = ROBOT.replace("rate_hz = 100", "rate_hz = \"fast\"");
+        let e = robot_err(&text);
+        assert!(e.contains("control.rate_hz"), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_names_the_key_and_reason() {
+        let e = robot_err(&ROBOT.replace("radius_m = 0.45", "radius_m = -1.0"));
+        assert_eq!(e, "r.toml: key `geometry.radius_m`: must be a finite number > 0, got -1");
+        let e = robot_err(&ROBOT.replace("planner_ping_period_s = 0.1", "planner_ping_period_s = 0.9"));
+        assert!(e.contains("control.planner_ping_period_s"), "{e}");
+    }
+
+    #[test]
+    fn missing_file_is_an_io_error_naming_it() {
+        let e = load_robot(Path::new("/nonexistent/robot.toml")).expect_err("missing");
+        assert!(e.to_string().starts_with("/nonexistent/robot.toml: cannot read file"), "{e}");
+    }
+
+    #[test]
+    fn the_shipped_missions_load() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/missions");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).expect("missions folder") {
+            let p = entry.expect("entry").path();
+            if p.extension().is_some_and(|e| e == "toml") {
+                load_mission(&p).unwrap_or_else(|e| panic!("{e}"));
+                n += 1;
+            }
+        }
+        assert!(n >= 1);
+    }
+
+    #[test]
+    fn mission_range_errors_name_nested_keys() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/missions/demo.toml");
+        let text = std::fs::read_to_string(&dir).expect("demo");
+        let text = text.replace("{ x = 6.0, y = 3.5, r = 1.0 }", "{ x = 6.0, y = 3.5, r = 0.0 }");
+        let m: MissionConfig = parse_toml(Path::new("m.toml"), &text).expect("parses");
+        assert_eq!(m.validate(), Err(("world.circles[0].r".to_string(), "must be a finite number > 0, got 0".to_string())));
+    }
+}

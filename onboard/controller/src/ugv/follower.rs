@@ -20,7 +20,9 @@ const SEARCH_WINDOW: usize = 40;
 
 /// Pure-pursuit follower.
 pub struct PathFollower {
-    plan_seq: u64,
+    /// (request, plan) numbers of the plan followed: a restarted planner counts plans from 1
+    /// again, so the plan number alone does not identify a plan.
+    plan_id: (u64, u64),
     segment: usize,
     last_cmd: VelocityCommand,
     last_ns: Option<Nanos>,
@@ -35,7 +37,7 @@ impl PathFollower {
     /// A follower within `config`'s limits.
     pub fn new(config: &UgvTaskConfig) -> Self {
         Self {
-            plan_seq: 0,
+            plan_id: (0, 0),
             segment: 0,
             last_cmd: VelocityCommand::STOP,
             last_ns: None,
@@ -53,8 +55,8 @@ impl PathFollower {
         self.last_ns = Some(now);
         let desired = match client.plan() {
             Some(plan) if est.valid => {
-                if plan.plan_seq != self.plan_seq {
-                    self.plan_seq = plan.plan_seq;
+                if (plan.request_seq, plan.plan_seq) != self.plan_id {
+                    self.plan_id = (plan.request_seq, plan.plan_seq);
                     self.segment = 0;
                 }
                 self.pursue(est, plan.path())

@@ -83,7 +83,7 @@ impl UgvTaskConfig {
             planner_timeout_ns: ns(c.planner_timeout_s),
             ping_period_ns: ns(c.planner_ping_period_s),
             overrun_limit: c.overrun_limit,
-            budgets_ns: [b.state_estimator, b.plan_client, b.path_follower, b.safety].map(|us| ns(us * 1e-6)),
+            budgets_ns: [b.state_estimator, b.plan_client, b.path_follower, b.safety].map(|us| (us * 1e3).round() as Nanos),
             goals: goals.iter().take(MAX_GOALS).map(|g| GoalSpec { x: g.x, y: g.y, tolerance_m: g.tolerance_m }).collect(),
         }
     }

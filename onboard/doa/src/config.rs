@@ -1,0 +1,228 @@
+//! Configuration of the DoA task: adapters, filters, estimator choice and its tuning.
+
+use core::fmt;
+
+use hal::wifi::{AdapterPlacement, MAX_ADAPTERS};
+
+use crate::geometry::{AdapterGeometry, ugv_default_adapters};
+use crate::output::EstimatorKind;
+
+/// Tuning of the world-frame fit ([`EstimatorKind::WorldFit`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct WorldFitConfig {
+    /// Travel the fit looks back over, m. Our choice: 1.5 m, half the shadowing decorrelation
+    /// distance, so that the local field is close to linear over the window.
+    pub window_m: f64,
+    /// Samples older than this are dropped even when the robot has not moved, s.
+    pub max_age_s: f64,
+    /// Travel the window must span before the fit is trusted, m. Our choice: 0.3 m, a few
+    /// fading decorrelation lengths, so the fit no longer rests on one static fading pattern.
+    pub min_travel_m: f64,
+    /// Samples of one adapter closer than this (and turned less than `merge_rotation_rad`) are
+    /// averaged into one, m. Our choice: lambda / 4, where fading is still strongly correlated.
+    pub merge_spacing_m: f64,
+    /// Rotation below which samples are merged, rad (our choice: 5 degrees).
+    pub merge_rotation_rad: f64,
+    /// Prior spread of the gradient across the arrival bearing, dB/m: shadowing bends the
+    /// gradient off the bearing to the AP. Our choice: 1 dB/m, about sigma sqrt(2) / d_c for
+    /// 2 dB shadowing decorrelating over 3 m.
+    pub cross_gradient_std_db_per_m: f64,
+    /// Whether the fit holds the gradient's magnitude along the bearing near the path-loss value
+    /// `10 eta / (d ln 10)`, with `d` read from the RSS level (annex B eqs. 1 and 5).
+    pub magnitude_prior: bool,
+    /// Path-loss exponent of that prior (3, annex B §IV).
+    pub prior_path_loss_exponent: f64,
+    /// RSS at 1 m of that prior for a 0 dBi receiver, dBm. Our choice: -40 dBm, a 20 dBm AP.
+    pub prior_rss_1m_dbm: f64,
+    /// Relative spread of the prior magnitude. Our choice: 0.5, which covers a 6 dB error in the
+    /// RSS at 1 m or a wall (a factor 10^(6 / 30) = 1.6 in distance).
+    pub magnitude_rel_std: f64,
+    /// Per-sample RSS spread assumed before the first fit has measured it, dB (our choice:
+    /// 5.6 dB, Rayleigh fading in dB).
+    pub initial_noise_std_db: f64,
+    /// Huber threshold in residual standard deviations for the robust re-weighting; 0 turns it off.
+    pub huber_k: f64,
+    /// Angular standard deviation at which the confidence is 1/2, rad (our choice: 0.35 rad).
+    pub confidence_angle_rad: f64,
+    /// Smallest spread of the sample positions across their weakest axis, m.
+    pub min_spread_m: f64,
+}
+
+impl Default for WorldFitConfig {
+    fn default() -> Self {
+        Self {
+            window_m: 1.5,
+            max_age_s: 60.0,
+            min_travel_m: 0.3,
+            merge_spacing_m: 0.03,
+            merge_rotation_rad: 5.0_f64.to_radians(),
+            cross_gradient_std_db_per_m: 1.0,
+            magnitude_prior: true,
+            prior_path_loss_exponent: 3.0,
+            prior_rss_1m_dbm: -40.0,
+            magnitude_rel_std: 0.5,
+            initial_noise_std_db: 5.6,
+            huber_k: 0.0,
+            confidence_angle_rad: 0.35,
+            min_spread_m: 0.05,
+        }
+    }
+}
+
+/// Configuration of one DoA task.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct DoaConfig {
+    /// Which estimator runs.
+    pub estimator: EstimatorKind,
+    /// Camera yaw relative to the robot's x axis, rad (the camera-frame DoA subtracts it).
+    pub camera_yaw_rad: f64,
+    /// Carrier wavelength, m: 0.125 m at 2.4 GHz (annex C footnote 3).
+    pub wavelength_m: f64,
+    /// Nominal RSS sampling rate, Hz, for the moving-average window rule (5 Hz, footnote 3).
+    pub sample_rate_hz: f64,
+    /// EWMA smoothing parameter alpha of annex C eq. 1. The reference calls it empirical; our
+    /// choice of 0.5 halves the temporal noise with one sample of lag.
+    pub ewma_alpha: f64,
+    /// Moving-average window in wavelengths of travel (10 lambda, annex C §3.2).
+    pub maf_wavelengths: f64,
+    /// A reading older than this is stale, s (our choice: 1 s, five missed samples at 5 Hz).
+    pub max_input_age_s: f64,
+    /// Samples per adapter before its filter output is used (our choice: 5, one second).
+    pub min_samples: u16,
+    /// Gradient magnitude below which no direction is given, dB/m (our choice: 0.05 dB/m).
+    pub min_gradient_db_per_m: f64,
+    /// Tuning of the world-frame fit.
+    pub fit: WorldFitConfig,
+    /// The adapters, in the order of `WifiReadings`.
+    pub adapters: heapless::Vec<AdapterGeometry, MAX_ADAPTERS>,
+}
+
+impl Default for DoaConfig {
+    fn default() -> Self {
+        Self {
+            estimator: EstimatorKind::WorldFit,
+            camera_yaw_rad: 0.0,
+            wavelength_m: 0.125,
+            sample_rate_hz: 5.0,
+            ewma_alpha: 0.5,
+            maf_wavelengths: 10.0,
+            max_input_age_s: 1.0,
+            min_samples: 5,
+            min_gradient_db_per_m: 0.05,
+            fit: WorldFitConfig::default(),
+            adapters: ugv_default_adapters(),
+        }
+    }
+}
+
+/// A configuration value out of its range: which key, and why.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ConfigError {
+    /// The offending key, as written in the TOML file.
+    pub key: &'static str,
+    /// What is wrong with it.
+    pub reason: &'static str,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "doa config: `{}` {}", self.key, self.reason)
+    }
+}
+
+impl core::error::Error for ConfigError {}
+
+fn positive(key: &'static str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(ConfigError { key, reason: "must be finite and > 0" }) }
+}
+
+fn non_negative(key: &'static str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(ConfigError { key, reason: "must be finite and >= 0" }) }
+}
+
+impl DoaConfig {
+    /// Checks every value's range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if !self.camera_yaw_rad.is_finite() {
+            return Err(ConfigError { key: "camera_yaw_rad", reason: "must be finite" });
+        }
+        positive("wavelength_m", self.wavelength_m)?;
+        positive("sample_rate_hz", self.sample_rate_hz)?;
+        if !(self.ewma_alpha > 0.0 && self.ewma_alpha <= 1.0) {
+            return Err(ConfigError { key: "ewma_alpha", reason: "must be in (0, 1]" });
+        }
+        positive("maf_wavelengths", self.maf_wavelengths)?;
+        positive("max_input_age_s", self.max_input_age_s)?;
+        non_negative("min_gradient_db_per_m", self.min_gradient_db_per_m)?;
+        let f = &self.fit;
+        positive("fit.window_m", f.window_m)?;
+        positive("fit.max_age_s", f.max_age_s)?;
+        non_negative("fit.min_travel_m", f.min_travel_m)?;
+        if f.min_travel_m > f.window_m {
+            return Err(ConfigError { key: "fit.min_travel_m", reason: "must not exceed fit.window_m" });
+        }
+        non_negative("fit.merge_spacing_m", f.merge_spacing_m)?;
+        non_negative("fit.merge_rotation_rad", f.merge_rotation_rad)?;
+        positive("fit.cross_gradient_std_db_per_m", f.cross_gradient_std_db_per_m)?;
+        positive("fit.initial_noise_std_db", f.initial_noise_std_db)?;
+        positive("fit.prior_path_loss_exponent", f.prior_path_loss_exponent)?;
+        if !f.prior_rss_1m_dbm.is_finite() {
+            return Err(ConfigError { key: "fit.prior_rss_1m_dbm", reason: "must be finite" });
+        }
+        non_negative("fit.magnitude_rel_std", f.magnitude_rel_std)?;
+        non_negative("fit.huber_k", f.huber_k)?;
+        positive("fit.confidence_angle_rad", f.confidence_angle_rad)?;
+        non_negative("fit.min_spread_m", f.min_spread_m)?;
+        if self.adapters.is_empty() {
+            return Err(ConfigError { key: "adapters", reason: "must list at least one adapter" });
+        }
+        for a in &self.adapters {
+            if !(a.x_m.is_finite() && a.y_m.is_finite() && a.boresight_rad.is_finite()) {
+                return Err(ConfigError { key: "adapters.x_m", reason: "offsets and boresight must be finite" });
+            }
+            if !a.antenna.is_valid() {
+                return Err(ConfigError {
+                    key: "adapters.antenna",
+                    reason: "needs finite gains, front_to_back_db > 3 and a beamwidth in (0, 2 pi)",
+                });
+            }
+        }
+        let count = |p: AdapterPlacement| self.adapters.iter().filter(|a| a.placement == p).count();
+        for p in [
+            AdapterPlacement::FrontRight,
+            AdapterPlacement::FrontLeft,
+            AdapterPlacement::BackRight,
+            AdapterPlacement::BackLeft,
+            AdapterPlacement::Centre,
+        ] {
+            if count(p) > 1 {
+                return Err(ConfigError { key: "adapters.placement", reason: "each placement may appear once" });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_ranges_are_checked() {
+        assert_eq!(DoaConfig::default().validate(), Ok(()));
+        let mut c = DoaConfig::default();
+        c.ewma_alpha = 0.0;
+        assert_eq!(c.validate().map_err(|e| e.key), Err("ewma_alpha"));
+        let mut c = DoaConfig::default();
+        c.fit.window_m = f64::NAN;
+        assert_eq!(c.validate().map_err(|e| e.key), Err("fit.window_m"));
+        let mut c = DoaConfig::default();
+        let first = c.adapters[0];
+        c.adapters[1] = first;
+        assert_eq!(c.validate().map_err(|e| e.key), Err("adapters.placement"));
+    }
+}

@@ -1,0 +1,1 @@
+//! The Table I experiment of annex A.

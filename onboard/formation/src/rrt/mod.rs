@@ -1,0 +1,136 @@
+//! Algorithm 1 of annex A (GENERATE_RRT) with SELECT_INPUT by linear interpolation (LI-RRT) or
+//! by linear interpolation then CBP (CBP-RRT), and the variants of remark 3.1.
+
+mod bidir;
+mod report;
+mod sampler;
+mod single;
+mod steer;
+mod tree;
+
+pub use report::{PlanResult, PlanTree};
+
+use crate::cbp::CbpConfig;
+use crate::scene::Scene;
+use crate::world::World;
+use serde::{Deserialize, Serialize};
+
+/// How SELECT_INPUT moves the formation between nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// CBP-RRT: linear interpolation when it is collision free, otherwise CBP.
+    Cbp,
+    /// LI-RRT: linear interpolation with collision checking only.
+    Li,
+}
+
+impl Method {
+    /// The short name used in tables ("cbp", "li").
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Cbp => "cbp",
+            Method::Li => "li",
+        }
+    }
+}
+
+/// Which member of the RRT family grows the tree (annex A remark 3.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Variant {
+    /// Algorithm 1 with goal sampling every N-th sample.
+    Rrt,
+    /// Bidirectional RRT: trees from start and goal, each new node pulls the other tree.
+    BiRrt,
+    /// RRT* with choose-parent and rewiring by exact linear connections.
+    RrtStar,
+}
+
+/// Planner parameters; the defaults are annex A §IV.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlanConfig {
+    /// SELECT_INPUT method.
+    pub method: Method,
+    /// RRT variant.
+    pub variant: Variant,
+    /// Every `goal_every`-th sample is the goal (annex A §IV: N = 20; 0 = never).
+    pub goal_every: usize,
+    /// Success when a new node is within this (x, y, θ) distance of the goal (annex A §IV: 0.01).
+    pub goal_tolerance: f64,
+    /// Most samples (iterations) drawn, so also most nodes (annex A §IV: 200 000).
+    pub max_nodes: usize,
+    /// Seed of the sampler (ChaCha8).
+    pub seed: u64,
+    /// CBP and motion parameters (step, horizon, speed limits).
+    pub cbp: CbpConfig,
+    /// RRT*: neighbours within this (x, y, θ) radius are tried as parents and rewired.
+    pub star_radius: f64,
+    /// RRT*: at most this many nearest neighbours are tried.
+    pub star_neighbours: usize,
+    /// Whether the result carries the trees (for drawing); off saves memory in experiments.
+    pub keep_tree: bool,
+}
+
+impl Default for PlanConfig {
+    fn default() -> Self {
+        Self {
+            method: Method::Cbp,
+            variant: Variant::Rrt,
+            goal_every: 20,
+            goal_tolerance: 0.01,
+            max_nodes: 200_000,
+            seed: 0,
+            cbp: CbpConfig::default(),
+            // Chosen: 2 in the metric is within what one 5 s horizon covers at 0.5 m/s and
+            // 0.5 rad/s (2.5), so a linear connection never needs two horizons; 10 neighbours
+            // keep each rewiring round cheap.
+            star_radius: 2.0,
+            star_neighbours: 10,
+            keep_tree: true,
+        }
+    }
+}
+
+impl PlanConfig {
+    /// Checks the parameters; the error names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        self.cbp.validate()?;
+        if !(self.goal_tolerance.is_finite() && self.goal_tolerance > 0.0) {
+            return Err(format!("goal_tolerance must be finite and > 0, got {}", self.goal_tolerance));
+        }
+        if self.max_nodes == 0 {
+            return Err("max_nodes must be > 0".into());
+        }
+        if !(self.star_radius.is_finite() && self.star_radius >= 0.0) {
+            return Err(format!("star_radius must be finite and >= 0, got {}", self.star_radius));
+        }
+        Ok(())
+    }
+}
+
+/// Why planning could not start (not finding a path is a result, not an error).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// The world is unusable.
+    #[error("invalid world: {0}")]
+    World(String),
+    /// The configuration is unusable.
+    #[error("invalid planner configuration: {0}")]
+    Config(String),
+}
+
+/// Plans a formation motion from the world's start to its goal.
+pub fn plan(world: &World, config: &PlanConfig) -> Result<PlanResult, PlanError> {
+    let scene = Scene::new(world.clone()).map_err(PlanError::World)?;
+    plan_scene(&scene, config)
+}
+
+/// [`plan`] on a scene that is already built.
+pub fn plan_scene(scene: &Scene, config: &PlanConfig) -> Result<PlanResult, PlanError> {
+    config.validate().map_err(PlanError::Config)?;
+    Ok(match config.variant {
+        Variant::Rrt | Variant::RrtStar => single::grow(scene, config),
+        Variant::BiRrt => bidir::grow(scene, config),
+    })
+}

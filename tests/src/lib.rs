@@ -1,0 +1,52 @@
+//! Helpers for the mission tests: build and run the `onboard` command, parse its JSON line.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+/// The workspace root.
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The `onboard` binary, built (once per test process) with the same profile as the tests.
+pub fn onboard() -> &'static Path {
+    static BIN: OnceLock<PathBuf> = OnceLock::new();
+    BIN.get_or_init(|| {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let status = Command::new(cargo)
+            .args(["build", "--quiet", "-p", "onboard", "--bin", "onboard"])
+            .current_dir(root())
+            .status()
+            .expect("cargo runs");
+        assert!(status.success(), "building onboard failed");
+        let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("target"));
+        target.join("debug").join("onboard")
+    })
+}
+
+/// Runs `onboard ARGS` in the workspace root.
+pub fn run(args: &[&str]) -> Output {
+    Command::new(onboard()).args(args).current_dir(root()).env("RUST_LOG", "warn").output().expect("onboard runs")
+}
+
+/// The last stdout line parsed as JSON.
+pub fn last_json(out: &Output) -> serde_json::Value {
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let Some(line) = stdout.lines().last() else {
+        panic!("no stdout; stderr:\n{}", String::from_utf8_lossy(&out.stderr))
+    };
+    serde_json::from_str(line).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {line}"))
+}
+
+/// Standard error as text.
+pub fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// A fresh scratch path under the target folder.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = root().join("target").join("mission-tests");
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir.join(format!("{}-{name}", std::process::id()))
+}
