@@ -15,7 +15,10 @@ pub struct VelocityCommand {
 
 impl VelocityCommand {
     /// The command that stops the base.
-    pub const STOP: Self = Self { linear_mps: 0.0, angular_radps: 0.0 };
+    pub const STOP: Self = Self {
+        linear_mps: 0.0,
+        angular_radps: 0.0,
+    };
 }
 
 /// Pose and twist of the base as integrated by its odometry, in the `odom` frame.

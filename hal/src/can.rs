@@ -1,7 +1,9 @@
 //! CAN bus access through the `embedded-can` traits, shared by the real SocketCAN driver and the
 //! simulated bus, so one protocol implementation serves both.
 
-pub use embedded_can::{Error as CanError, ErrorKind as CanErrorKind, ExtendedId, Frame, Id, StandardId};
+pub use embedded_can::{
+    Error as CanError, ErrorKind as CanErrorKind, ExtendedId, Frame, Id, StandardId,
+};
 
 /// A non-blocking CAN bus: `transmit` and `receive` return `WouldBlock` instead of waiting.
 pub trait CanBus: embedded_can::nb::Can {}

@@ -52,12 +52,20 @@ pub struct Reading<T> {
 impl<T> Reading<T> {
     /// A fresh reading taken at `stamp_ns`.
     pub const fn fresh(value: T, stamp_ns: Nanos) -> Self {
-        Self { value, status: Status::Fresh, stamp_ns }
+        Self {
+            value,
+            status: Status::Fresh,
+            stamp_ns,
+        }
     }
 
     /// A failed reading that keeps `last` as its value.
     pub const fn failed(last: T, kind: ErrorKind, stamp_ns: Nanos) -> Self {
-        Self { value: last, status: Status::Failed(kind), stamp_ns }
+        Self {
+            value: last,
+            status: Status::Failed(kind),
+            stamp_ns,
+        }
     }
 
     /// True when the value was measured in this read window.

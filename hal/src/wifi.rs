@@ -61,7 +61,11 @@ impl Default for WifiReadings {
         Self {
             count: 0,
             adapters: [Reading::failed(
-                RssSample { rss_dbm: f32::NAN, link: LinkState::Disconnected, bssid: Bssid([0; 6]) },
+                RssSample {
+                    rss_dbm: f32::NAN,
+                    link: LinkState::Disconnected,
+                    bssid: Bssid([0; 6]),
+                },
                 crate::ErrorKind::Disconnected,
                 0,
             ); MAX_ADAPTERS],

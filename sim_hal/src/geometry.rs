@@ -37,7 +37,11 @@ fn polygon_distance(p: &Polygon, x: f64, y: f64) -> f64 {
 pub fn segment_distance(ax: f64, ay: f64, bx: f64, by: f64, x: f64, y: f64) -> f64 {
     let (dx, dy) = (bx - ax, by - ay);
     let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 { (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if len2 > 0.0 {
+        (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     (x - (ax + t * dx)).hypot(y - (ay + t * dy))
 }
 
@@ -47,10 +51,16 @@ mod tests {
 
     #[test]
     fn circle_and_square_distances() {
-        let c = Obstacle::Circle(Circle { x: 0.0, y: 0.0, r: 1.0 });
+        let c = Obstacle::Circle(Circle {
+            x: 0.0,
+            y: 0.0,
+            r: 1.0,
+        });
         assert!((signed_distance(&c, 3.0, 0.0) - 2.0).abs() < 1e-12);
         assert!((signed_distance(&c, 0.0, 0.0) + 1.0).abs() < 1e-12);
-        let sq = Obstacle::Polygon(Polygon { points: vec![[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]] });
+        let sq = Obstacle::Polygon(Polygon {
+            points: vec![[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]],
+        });
         assert!((signed_distance(&sq, 3.0, 1.0) - 1.0).abs() < 1e-12);
         assert!((signed_distance(&sq, 1.0, 1.5) + 0.5).abs() < 1e-12);
         assert!((signed_distance(&sq, 3.0, 3.0) - 2f64.sqrt()).abs() < 1e-12);

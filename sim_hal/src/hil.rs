@@ -11,7 +11,9 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ZeroCopySend;
 use ipc::node::{IpcError, publisher, subscriber};
-use ipc::{CircleMsg, HilBaseCommand, HilOdometry, HilTruth, MAX_MAP_CIRCLES, MapUpdate, Pose2, services};
+use ipc::{
+    CircleMsg, HilBaseCommand, HilOdometry, HilTruth, MAX_MAP_CIRCLES, MapUpdate, Pose2, services,
+};
 
 use crate::ugv::UgvWorld;
 
@@ -34,7 +36,8 @@ pub fn run_world(
     let odom_pub = publisher::<HilOdometry>(node, namespace, robot, services::HIL_ODOMETRY, 4)?;
     let truth_pub = publisher::<HilTruth>(node, namespace, robot, services::HIL_TRUTH, 4)?;
     let map_pub = publisher::<MapUpdate>(node, namespace, robot, services::MAP_UPDATE, 8)?;
-    let cmd_sub = subscriber::<HilBaseCommand>(node, namespace, robot, services::HIL_BASE_COMMAND, 4)?;
+    let cmd_sub =
+        subscriber::<HilBaseCommand>(node, namespace, robot, services::HIL_BASE_COMMAND, 4)?;
     let mut clock = drivers::MonotonicClock;
     let t0 = clock.now();
     let mut epoch = 0u64;
@@ -45,34 +48,47 @@ pub fn run_world(
         clock.sleep_until(deadline);
         while let Ok(Some(sample)) = cmd_sub.receive() {
             let c = *sample;
-            world.command(VelocityCommand { linear_mps: c.linear_mps, angular_radps: c.angular_radps });
+            world.command(VelocityCommand {
+                linear_mps: c.linear_mps,
+                angular_radps: c.angular_radps,
+            });
         }
         world.advance_to(clock.now().saturating_sub(t0));
         let r = world.read_odometry();
         let stamp = t0 + r.stamp_ns;
-        send(&odom_pub, HilOdometry {
-            stamp_ns: stamp,
-            x_m: r.value.x_m,
-            y_m: r.value.y_m,
-            yaw_rad: r.value.yaw_rad,
-            linear_mps: r.value.linear_mps,
-            angular_radps: r.value.angular_radps,
-            status: r.status.to_u8() as u32,
-            reserved: 0,
-        });
+        send(
+            &odom_pub,
+            HilOdometry {
+                stamp_ns: stamp,
+                x_m: r.value.x_m,
+                y_m: r.value.y_m,
+                yaw_rad: r.value.yaw_rad,
+                linear_mps: r.value.linear_mps,
+                angular_radps: r.value.angular_radps,
+                status: r.status.to_u8() as u32,
+                reserved: 0,
+            },
+        );
         for event in world.take_fired_events() {
             epoch += 1;
             send(&map_pub, map_update(epoch, &event.circles));
         }
-        if k % TRUTH_EVERY == 0 {
+        if k.is_multiple_of(TRUTH_EVERY) {
             let t = world.truth();
-            send(&truth_pub, HilTruth {
-                stamp_ns: t0 + t.now_ns,
-                pose: Pose2 { x: t.x_m, y: t.y_m, yaw: t.yaw_rad },
-                collisions: t.collisions,
-                min_clearance_m: t.min_clearance_m,
-                path_length_m: t.path_length_m,
-            });
+            send(
+                &truth_pub,
+                HilTruth {
+                    stamp_ns: t0 + t.now_ns,
+                    pose: Pose2 {
+                        x: t.x_m,
+                        y: t.y_m,
+                        yaw: t.yaw_rad,
+                    },
+                    collisions: t.collisions,
+                    min_clearance_m: t.min_clearance_m,
+                    path_length_m: t.path_length_m,
+                },
+            );
         }
     }
     Ok(())
@@ -80,18 +96,31 @@ pub fn run_world(
 
 /// A map update carrying `circles` (the first [`MAX_MAP_CIRCLES`] of them).
 pub fn map_update(epoch: u64, circles: &[settings::world::Circle]) -> MapUpdate {
-    let mut m = MapUpdate { epoch, ..MapUpdate::default() };
+    let mut m = MapUpdate {
+        epoch,
+        ..MapUpdate::default()
+    };
     if circles.len() > MAX_MAP_CIRCLES {
-        log::warn!("map update {epoch}: {} circles, only {MAX_MAP_CIRCLES} sent", circles.len());
+        log::warn!(
+            "map update {epoch}: {} circles, only {MAX_MAP_CIRCLES} sent",
+            circles.len()
+        );
     }
     for (slot, c) in m.circles.iter_mut().zip(circles) {
-        *slot = CircleMsg { x: c.x, y: c.y, r: c.r };
+        *slot = CircleMsg {
+            x: c.x,
+            y: c.y,
+            r: c.r,
+        };
     }
     m.len = circles.len().min(MAX_MAP_CIRCLES) as u32;
     m
 }
 
-fn send<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(p: &Publisher<ipc::Transport, T, ()>, msg: T) {
+fn send<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
+    p: &Publisher<ipc::Transport, T, ()>,
+    msg: T,
+) {
     if let Err(e) = p.send_copy(msg) {
         log::warn!("world: publish failed: {e:?}");
     }
@@ -116,10 +145,14 @@ impl HilBase {
         max_age_ns: Nanos,
     ) -> Result<Self, IpcError> {
         let (ns, rb) = (namespace.to_string(), robot.to_string());
-        let cmd_out = ipc::outbox::Outbox::spawn("hil-base-outbox", config.map(|p| p.to_path_buf()), move |node: &ipc::IpcNode| {
-            let p = publisher::<HilBaseCommand>(node, &ns, &rb, services::HIL_BASE_COMMAND, 4)?;
-            Ok(move |m: HilBaseCommand| p.send_copy(m).is_ok())
-        })?;
+        let cmd_out = ipc::outbox::Outbox::spawn(
+            "hil-base-outbox",
+            config.map(|p| p.to_path_buf()),
+            move |node: &ipc::IpcNode| {
+                let p = publisher::<HilBaseCommand>(node, &ns, &rb, services::HIL_BASE_COMMAND, 4)?;
+                Ok(move |m: HilBaseCommand| p.send_copy(m).is_ok())
+            },
+        )?;
         Ok(Self {
             cmd_out,
             odom_sub: subscriber(node, namespace, robot, services::HIL_ODOMETRY, 4)?,
@@ -144,8 +177,13 @@ impl DriveBase for HilBase {
                         linear_mps: m.linear_mps,
                         angular_radps: m.angular_radps,
                     };
-                    let status = Status::from_u8(m.status as u8).unwrap_or(Status::Failed(ErrorKind::InvalidData));
-                    self.last = Reading { value, status, stamp_ns: m.stamp_ns };
+                    let status = Status::from_u8(m.status as u8)
+                        .unwrap_or(Status::Failed(ErrorKind::InvalidData));
+                    self.last = Reading {
+                        value,
+                        status,
+                        stamp_ns: m.stamp_ns,
+                    };
                 }
                 Ok(None) => break,
                 Err(_) => {
@@ -158,7 +196,11 @@ impl DriveBase for HilBase {
     }
 
     fn command(&mut self, cmd: VelocityCommand, now: Nanos) -> Result<(), ErrorKind> {
-        let sent = self.cmd_out.send(HilBaseCommand { stamp_ns: now, linear_mps: cmd.linear_mps, angular_radps: cmd.angular_radps });
+        let sent = self.cmd_out.send(HilBaseCommand {
+            stamp_ns: now,
+            linear_mps: cmd.linear_mps,
+            angular_radps: cmd.angular_radps,
+        });
         if sent { Ok(()) } else { Err(ErrorKind::Busy) }
     }
 }
@@ -172,7 +214,10 @@ pub struct HilTruthReader {
 impl HilTruthReader {
     /// Subscribes to the world's ground truth.
     pub fn connect(node: &ipc::IpcNode, namespace: &str, robot: &str) -> Result<Self, IpcError> {
-        Ok(Self { sub: subscriber(node, namespace, robot, services::HIL_TRUTH, 4)?, last: None })
+        Ok(Self {
+            sub: subscriber(node, namespace, robot, services::HIL_TRUTH, 4)?,
+            last: None,
+        })
     }
 
     /// The newest ground truth received.

@@ -9,8 +9,8 @@
 pub mod geometry;
 pub mod hil;
 pub mod lockstep;
-pub mod paced;
 mod noise;
+pub mod paced;
 pub mod ugv;
 
 pub use lockstep::{LockstepClock, LockstepWorld, SimBase};

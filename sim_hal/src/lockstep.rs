@@ -59,7 +59,10 @@ impl DriveBase for SimBase {
     type Error = ErrorKind;
 
     fn read_odometry(&mut self, now: Nanos) -> Reading<Odometry> {
-        self.0.with(Reading::failed(Odometry::default(), ErrorKind::Busy, now), |w| w.read_odometry())
+        self.0.with(
+            Reading::failed(Odometry::default(), ErrorKind::Busy, now),
+            |w| w.read_odometry(),
+        )
     }
 
     fn command(&mut self, cmd: VelocityCommand, _now: Nanos) -> Result<(), ErrorKind> {

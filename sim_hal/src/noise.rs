@@ -11,7 +11,10 @@ pub(crate) struct Gaussian {
 
 impl Gaussian {
     pub(crate) fn new(seed: u64) -> Self {
-        Self { rng: ChaCha8Rng::seed_from_u64(seed), spare: None }
+        Self {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            spare: None,
+        }
     }
 
     pub(crate) fn sample(&mut self) -> f64 {
@@ -45,8 +48,14 @@ mod tests {
 
     #[test]
     fn same_seed_same_sequence() {
-        let a: Vec<f64> = { let mut g = Gaussian::new(9); (0..10).map(|_| g.sample()).collect() };
-        let b: Vec<f64> = { let mut g = Gaussian::new(9); (0..10).map(|_| g.sample()).collect() };
+        let a: Vec<f64> = {
+            let mut g = Gaussian::new(9);
+            (0..10).map(|_| g.sample()).collect()
+        };
+        let b: Vec<f64> = {
+            let mut g = Gaussian::new(9);
+            (0..10).map(|_| g.sample()).collect()
+        };
         assert_eq!(a, b);
     }
 }

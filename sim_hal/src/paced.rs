@@ -18,7 +18,11 @@ impl PacedClock {
     /// Starts the pacing now.
     pub fn new(world: LockstepWorld) -> Self {
         let real = MonotonicClock;
-        Self { t0: real.now(), world, real }
+        Self {
+            t0: real.now(),
+            world,
+            real,
+        }
     }
 }
 

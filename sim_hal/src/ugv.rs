@@ -87,7 +87,11 @@ impl UgvWorld {
             .collect();
         pending.sort_by_key(|(t, i, _)| (*t, *i));
         let odom_fail = mission.faults.odometry_fail_from_s.map(|from| {
-            let until = mission.faults.odometry_fail_until_s.map(secs_to_nanos).unwrap_or(Nanos::MAX);
+            let until = mission
+                .faults
+                .odometry_fail_until_s
+                .map(secs_to_nanos)
+                .unwrap_or(Nanos::MAX);
             (secs_to_nanos(from), until)
         });
         let mut world = Self {
@@ -106,7 +110,12 @@ impl UgvWorld {
             cmd_stamp_ns: 0,
             // The odom frame coincides with the world frame at the start (REP-105 leaves its
             // origin free; this makes the mission's coordinates usable onboard).
-            odom: Odometry { x_m: start.x, y_m: start.y, yaw_rad: start.yaw, ..Odometry::default() },
+            odom: Odometry {
+                x_m: start.x,
+                y_m: start.y,
+                yaw_rad: start.yaw,
+                ..Odometry::default()
+            },
             linear_noise: mission.sim.odometry_linear_noise,
             angular_noise: mission.sim.odometry_angular_noise,
             // A stream of its own, so that adding noise elsewhere does not change this one.
@@ -169,9 +178,15 @@ impl UgvWorld {
         };
         let l = &self.limits;
         let v_goal = target.linear_mps.clamp(-l.max_linear_mps, l.max_linear_mps);
-        let w_goal = target.angular_radps.clamp(-l.max_angular_radps, l.max_angular_radps);
-        self.v += (v_goal - self.v).clamp(-l.max_linear_accel_mps2 * dt, l.max_linear_accel_mps2 * dt);
-        self.w += (w_goal - self.w).clamp(-l.max_angular_accel_radps2 * dt, l.max_angular_accel_radps2 * dt);
+        let w_goal = target
+            .angular_radps
+            .clamp(-l.max_angular_radps, l.max_angular_radps);
+        self.v +=
+            (v_goal - self.v).clamp(-l.max_linear_accel_mps2 * dt, l.max_linear_accel_mps2 * dt);
+        self.w += (w_goal - self.w).clamp(
+            -l.max_angular_accel_radps2 * dt,
+            l.max_angular_accel_radps2 * dt,
+        );
 
         let (x0, y0) = (self.x, self.y);
         integrate_unicycle(&mut self.x, &mut self.y, &mut self.yaw, self.v, self.w, dt);
@@ -192,7 +207,12 @@ impl UgvWorld {
         let contact = clearance < 0.0;
         if contact && !self.in_contact {
             self.truth.collisions += 1;
-            log::warn!("sim: collision at ({:.2}, {:.2}), t = {:.2} s", self.x, self.y, self.now_ns as f64 * 1e-9);
+            log::warn!(
+                "sim: collision at ({:.2}, {:.2}), t = {:.2} s",
+                self.x,
+                self.y,
+                self.now_ns as f64 * 1e-9
+            );
         }
         self.in_contact = contact;
         self.sync_truth();
@@ -204,7 +224,8 @@ impl UgvWorld {
                 break;
             }
             let (_, index, circles) = self.pending_events.remove(0);
-            self.obstacles.extend(circles.iter().copied().map(Obstacle::Circle));
+            self.obstacles
+                .extend(circles.iter().copied().map(Obstacle::Circle));
             self.fired.push(FiredEvent { index, circles });
         }
     }
@@ -255,9 +276,11 @@ mod tests {
     use super::*;
 
     pub(crate) fn mission(extra: &str) -> (MissionConfig, RobotConfig) {
-        let robot: RobotConfig = settings::parse_toml(std::path::Path::new("robot.toml"), ROBOT).expect("robot");
+        let robot: RobotConfig =
+            settings::parse_toml(std::path::Path::new("robot.toml"), ROBOT).expect("robot");
         let text = format!("{MISSION}\n{extra}");
-        let mission: MissionConfig = settings::parse_toml(std::path::Path::new("m.toml"), &text).expect("mission");
+        let mission: MissionConfig =
+            settings::parse_toml(std::path::Path::new("m.toml"), &text).expect("mission");
         (mission, robot)
     }
 
@@ -304,7 +327,10 @@ circles = [{ x = 3.0, y = 0.0, r = 0.5 }]
     fn drives_straight_with_acceleration_limit() {
         let (m, r) = mission("[sim]\nodometry_linear_noise = 0.0\nodometry_angular_noise = 0.0");
         let mut w = UgvWorld::new(&m, &r);
-        w.command(VelocityCommand { linear_mps: 1.0, angular_radps: 0.0 });
+        w.command(VelocityCommand {
+            linear_mps: 1.0,
+            angular_radps: 0.0,
+        });
         w.advance_to(400_000_000);
         // v ramps at 1 m/s² for 0.4 s: x = a t² / 2 = 0.08 m.
         assert!((w.truth().x_m - 0.08).abs() < 1e-3, "x = {}", w.truth().x_m);
@@ -318,7 +344,10 @@ circles = [{ x = 3.0, y = 0.0, r = 0.5 }]
         let mut w = UgvWorld::new(&m, &r);
         assert!((w.truth().min_clearance_m - 2.1).abs() < 1e-9);
         for k in 1..=60 {
-            w.command(VelocityCommand { linear_mps: 1.0, angular_radps: 0.0 });
+            w.command(VelocityCommand {
+                linear_mps: 1.0,
+                angular_radps: 0.0,
+            });
             w.advance_to(k * 100_000_000);
         }
         let t = w.truth();
@@ -330,11 +359,17 @@ circles = [{ x = 3.0, y = 0.0, r = 0.5 }]
     fn watchdog_stops_base_without_commands() {
         let (m, r) = mission("");
         let mut w = UgvWorld::new(&m, &r);
-        w.command(VelocityCommand { linear_mps: 0.5, angular_radps: 0.0 });
+        w.command(VelocityCommand {
+            linear_mps: 0.5,
+            angular_radps: 0.0,
+        });
         w.advance_to(3 * NANOS_PER_SEC);
         let x = w.truth().x_m;
         w.advance_to(6 * NANOS_PER_SEC);
-        assert!((w.truth().x_m - x).abs() < 1e-9, "base kept moving after watchdog");
+        assert!(
+            (w.truth().x_m - x).abs() < 1e-9,
+            "base kept moving after watchdog"
+        );
     }
 
     #[test]
@@ -343,7 +378,10 @@ circles = [{ x = 3.0, y = 0.0, r = 0.5 }]
         let run = || {
             let (m, r) = mission(extra);
             let mut w = UgvWorld::new(&m, &r);
-            w.command(VelocityCommand { linear_mps: 0.3, angular_radps: 0.2 });
+            w.command(VelocityCommand {
+                linear_mps: 0.3,
+                angular_radps: 0.2,
+            });
             w.advance_to(NANOS_PER_SEC / 2);
             let a = w.read_odometry();
             w.advance_to(3 * NANOS_PER_SEC / 2);
@@ -359,7 +397,8 @@ circles = [{ x = 3.0, y = 0.0, r = 0.5 }]
 
     #[test]
     fn scripted_event_adds_obstacle() {
-        let (m, r) = mission("[[world.events]]\nat_s = 1.0\nadd_circles = [{ x = 0.0, y = 1.0, r = 0.2 }]");
+        let (m, r) =
+            mission("[[world.events]]\nat_s = 1.0\nadd_circles = [{ x = 0.0, y = 1.0, r = 0.2 }]");
         let mut w = UgvWorld::new(&m, &r);
         let before = w.clearance();
         w.advance_to(NANOS_PER_SEC + 1);

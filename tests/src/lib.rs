@@ -20,21 +20,31 @@ pub fn onboard() -> &'static Path {
             .status()
             .expect("cargo runs");
         assert!(status.success(), "building onboard failed");
-        let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("target"));
+        let target = std::env::var_os("CARGO_TARGET_DIR")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| root().join("target"));
         target.join("debug").join("onboard")
     })
 }
 
 /// Runs `onboard ARGS` in the workspace root.
 pub fn run(args: &[&str]) -> Output {
-    Command::new(onboard()).args(args).current_dir(root()).env("RUST_LOG", "warn").output().expect("onboard runs")
+    Command::new(onboard())
+        .args(args)
+        .current_dir(root())
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("onboard runs")
 }
 
 /// The last stdout line parsed as JSON.
 pub fn last_json(out: &Output) -> serde_json::Value {
     let stdout = String::from_utf8_lossy(&out.stdout);
     let Some(line) = stdout.lines().last() else {
-        panic!("no stdout; stderr:\n{}", String::from_utf8_lossy(&out.stderr))
+        panic!(
+            "no stdout; stderr:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
     };
     serde_json::from_str(line).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {line}"))
 }

@@ -3,11 +3,15 @@
 use mission_tests::{last_json, run, scratch, stderr};
 
 fn ok(v: &serde_json::Value, key: &str) -> bool {
-    v[key].as_bool().unwrap_or_else(|| panic!("{key} missing in {v}"))
+    v[key]
+        .as_bool()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
 
 fn num(v: &serde_json::Value, key: &str) -> f64 {
-    v[key].as_f64().unwrap_or_else(|| panic!("{key} missing in {v}"))
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
 
 #[test]
@@ -32,13 +36,22 @@ fn same_seed_gives_the_same_record_and_replay_is_bit_identical() {
     let a = scratch("a.bin");
     let b = scratch("b.bin");
     for p in [&a, &b] {
-        let out = run(&["sim", "config/missions/demo.toml", "--json", "--record", p.to_str().expect("utf-8")]);
+        let out = run(&[
+            "sim",
+            "config/missions/demo.toml",
+            "--json",
+            "--record",
+            p.to_str().expect("utf-8"),
+        ]);
         assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
         assert_eq!(last_json(&out)["record"]["dropped"], 0);
     }
     let (ra, rb) = (std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));
     assert!(ra.len() > 10_000);
-    assert!(ra == rb, "two runs with the same seed recorded different inputs or outputs");
+    assert!(
+        ra == rb,
+        "two runs with the same seed recorded different inputs or outputs"
+    );
 
     let out = run(&["replay", a.to_str().expect("utf-8"), "--json"]);
     let v = last_json(&out);
@@ -55,7 +68,11 @@ fn same_seed_gives_the_same_record_and_replay_is_bit_identical() {
     let v = last_json(&out);
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(v["identical"], false);
-    assert_eq!(v["first_differing_cycle"].as_f64(), Some(num(&v, "cycles") - 1.0), "{v}");
+    assert_eq!(
+        v["first_differing_cycle"].as_f64(),
+        Some(num(&v, "cycles") - 1.0),
+        "{v}"
+    );
 
     std::fs::write(&b, &ra[..ra.len() - 7]).expect("write");
     let v = last_json(&run(&["replay", b.to_str().expect("utf-8"), "--json"]));
@@ -65,7 +82,11 @@ fn same_seed_gives_the_same_record_and_replay_is_bit_identical() {
     std::fs::write(&b, b"not a record").expect("write");
     let out = run(&["replay", b.to_str().expect("utf-8"), "--json"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("not an onboard record"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("not an onboard record"),
+        "{}",
+        stderr(&out)
+    );
     for p in [a, b] {
         let _ = std::fs::remove_file(p);
     }
@@ -74,8 +95,14 @@ fn same_seed_gives_the_same_record_and_replay_is_bit_identical() {
 #[test]
 fn bad_mission_files_exit_2_with_one_clear_line() {
     let cases = [
-        ("tests/missions/bad_unknown_key.toml", "key `speed`: unknown field `speed`"),
-        ("tests/missions/bad_wrong_type.toml", "key `seed`: invalid type: string \"lucky\", expected u64"),
+        (
+            "tests/missions/bad_unknown_key.toml",
+            "key `speed`: unknown field `speed`",
+        ),
+        (
+            "tests/missions/bad_wrong_type.toml",
+            "key `seed`: invalid type: string \"lucky\", expected u64",
+        ),
         ("tests/missions/no_such_mission.toml", "cannot read file"),
     ];
     for (file, expected) in cases {
@@ -100,7 +127,11 @@ fn killed_planner_stops_the_base_and_the_mission_resumes_when_it_returns() {
     let safe = &v["safe_state"];
     assert!(safe["entries"].as_u64() >= Some(1), "{v}");
     let planner_lost = 1 << 1; // ipc::safe_reason::PLANNER_LOST
-    assert_ne!(safe["reasons_seen"].as_u64().unwrap_or(0) & planner_lost, 0, "{v}");
+    assert_ne!(
+        safe["reasons_seen"].as_u64().unwrap_or(0) & planner_lost,
+        0,
+        "{v}"
+    );
     // 4 s of outage less the 0.5 s timeout, give or take the re-handshake.
     let t = safe["time_s"].as_f64().unwrap_or(0.0);
     assert!((3.0..5.0).contains(&t), "safe state lasted {t} s");
@@ -114,7 +145,11 @@ fn odometry_dropout_enters_the_safe_state_and_recovers() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert!(ok(&v, "success"), "{v}");
     let odometry = 1; // ipc::safe_reason::ODOMETRY
-    assert_ne!(v["safe_state"]["reasons_seen"].as_u64().unwrap_or(0) & odometry, 0, "{v}");
+    assert_ne!(
+        v["safe_state"]["reasons_seen"].as_u64().unwrap_or(0) & odometry,
+        0,
+        "{v}"
+    );
     let t = v["safe_state"]["time_s"].as_f64().unwrap_or(0.0);
     assert!((0.5..1.5).contains(&t), "safe state lasted {t} s");
 }
@@ -153,7 +188,10 @@ fn real_backend_names_the_device_without_a_driver() {
     let out = run(&["run", "config/robots/ugv_real.toml"]);
     assert_eq!(out.status.code(), Some(2));
     let err = stderr(&out);
-    assert!(err.contains("devices.drive_base") && err.contains("no real driver"), "{err}");
+    assert!(
+        err.contains("devices.drive_base") && err.contains("no real driver"),
+        "{err}"
+    );
     let out = run(&["run", "config/robots/ugv.toml"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("backend = \"sim\""));

@@ -1,1 +1,173 @@
-fn main() {}
+//! Benchmarks: one controller cycle, and one plan round trip over iceoryx2 against a Unix-domain
+//! socket carrying the same bytes, in the same run.
+//!
+//! `cargo bench -p onboard --bench cycle_and_ipc`. Plain timing loops (warm-up, then median and
+//! p99 over many iterations); the numbers go into the notes, nothing is asserted.
+
+use std::io::{Read, Write};
+use std::os::unix::net::UnixStream;
+use std::time::{Duration, Instant};
+
+use controller::ports::NoPorts;
+use controller::ugv::UgvTaskConfig;
+use controller::ugv_loop::UgvLoop;
+use ipc::node::{publisher, subscriber};
+use ipc::{MAX_WAYPOINTS, Plan, PlanRequest, Point2};
+
+fn percentiles(mut v: Vec<f64>) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| v[((v.len() as f64 * q) as usize).min(v.len() - 1)];
+    (at(0.5), at(0.99), v.iter().sum::<f64>() / v.len() as f64)
+}
+
+fn report(name: &str, samples_ns: Vec<f64>) {
+    let n = samples_ns.len();
+    let (p50, p99, mean) = percentiles(samples_ns);
+    println!(
+        "{name:<44} n={n:>6}  median {:>9.2} us  p99 {:>9.2} us  mean {:>9.2} us",
+        p50 / 1e3,
+        p99 / 1e3,
+        mean / 1e3
+    );
+}
+
+fn bench_cycle() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let (mission, robot) =
+        settings::load_mission(&root.join("config/missions/demo.toml")).expect("demo mission");
+    let config = UgvTaskConfig::new(&robot, &mission.goals);
+    let world = sim_hal::LockstepWorld::new(sim_hal::UgvWorld::new(&mission, &robot));
+    let mut lp = UgvLoop::new(world.clock(), world.base(), &config, true, false);
+    let mut ports = NoPorts;
+    let mut samples = Vec::with_capacity(20_000);
+    for i in 0..22_000 {
+        let t0 = Instant::now();
+        lp.cycle(&mut ports);
+        let dt = t0.elapsed().as_nanos() as f64;
+        if i >= 2_000 {
+            samples.push(dt);
+        }
+        lp.clear_events();
+        lp.sleep();
+    }
+    report("controller cycle (UGV tasks, recording on)", samples);
+}
+
+fn plan_reply(req: &PlanRequest) -> Plan {
+    let mut p = Plan {
+        request_seq: req.seq,
+        plan_seq: req.seq,
+        len: MAX_WAYPOINTS as u32,
+        ..Plan::default()
+    };
+    for (i, w) in p.waypoints.iter_mut().enumerate() {
+        *w = Point2 {
+            x: i as f64 * 0.1,
+            y: req.goal.y,
+        };
+    }
+    p
+}
+
+fn bench_iceoryx2(n: usize) -> Vec<f64> {
+    let ns = format!("bench{}", std::process::id());
+    let node = ipc::open_node("bench-client", None).expect("node");
+    let requests =
+        publisher::<PlanRequest>(&node, &ns, "r", ipc::services::PLAN_REQUEST, 8).expect("pub");
+    let plans = subscriber::<Plan>(&node, &ns, "r", ipc::services::PLAN, 8).expect("sub");
+    let ns2 = ns.clone();
+    let server = std::thread::spawn(move || {
+        let node = ipc::open_node("bench-server", None).expect("node");
+        let reqs = subscriber::<PlanRequest>(&node, &ns2, "r", ipc::services::PLAN_REQUEST, 8)
+            .expect("sub");
+        let out = publisher::<Plan>(&node, &ns2, "r", ipc::services::PLAN, 8).expect("pub");
+        let mut served = 0;
+        while served < n + 100 {
+            if let Ok(Some(r)) = reqs.receive() {
+                // Zero-copy: the reply is written in place in shared memory.
+                let sample = out.loan_uninit().expect("loan");
+                let sample = sample.write_payload(plan_reply(&r));
+                sample.send().expect("send");
+                served += 1;
+            } else {
+                std::hint::spin_loop();
+            }
+        }
+    });
+    std::thread::sleep(Duration::from_millis(100));
+    let mut samples = Vec::with_capacity(n);
+    for i in 0..n + 100 {
+        let req = PlanRequest {
+            seq: i as u64 + 1,
+            ..PlanRequest::default()
+        };
+        let t0 = Instant::now();
+        requests.send_copy(req).expect("send");
+        loop {
+            if let Ok(Some(p)) = plans.receive() {
+                assert_eq!(p.request_seq, req.seq);
+                break;
+            }
+            std::hint::spin_loop();
+        }
+        if i >= 100 {
+            samples.push(t0.elapsed().as_nanos() as f64);
+        }
+    }
+    server.join().expect("server");
+    samples
+}
+
+fn as_bytes<T: Copy>(v: &T) -> &[u8] {
+    // SAFETY: T is a plain #[repr(C)] message of f64/u64/u32 fields without padding bytes of
+    // significance; reading its bytes is what a socket transport would do.
+    unsafe { std::slice::from_raw_parts((v as *const T).cast::<u8>(), std::mem::size_of::<T>()) }
+}
+
+fn bench_uds(n: usize) -> Vec<f64> {
+    let (mut client, mut server) = UnixStream::pair().expect("socket pair");
+    let handle = std::thread::spawn(move || {
+        let mut buf = vec![0u8; std::mem::size_of::<PlanRequest>()];
+        for _ in 0..n + 100 {
+            server.read_exact(&mut buf).expect("read");
+            // SAFETY: buf holds exactly the bytes of a PlanRequest written by the client.
+            let req: PlanRequest = unsafe { std::ptr::read_unaligned(buf.as_ptr().cast()) };
+            let plan = plan_reply(&req);
+            server.write_all(as_bytes(&plan)).expect("write");
+        }
+    });
+    let mut reply = vec![0u8; std::mem::size_of::<Plan>()];
+    let mut samples = Vec::with_capacity(n);
+    for i in 0..n + 100 {
+        let req = PlanRequest {
+            seq: i as u64 + 1,
+            ..PlanRequest::default()
+        };
+        let t0 = Instant::now();
+        client.write_all(as_bytes(&req)).expect("write");
+        client.read_exact(&mut reply).expect("read");
+        if i >= 100 {
+            samples.push(t0.elapsed().as_nanos() as f64);
+        }
+    }
+    handle.join().expect("server");
+    samples
+}
+
+fn main() {
+    println!(
+        "plan message: {} bytes, request: {} bytes",
+        std::mem::size_of::<Plan>(),
+        std::mem::size_of::<PlanRequest>()
+    );
+    bench_cycle();
+    let n = 20_000;
+    report(
+        "plan round trip, iceoryx2 (zero-copy, polled)",
+        bench_iceoryx2(n),
+    );
+    report(
+        "plan round trip, Unix-domain socket (blocking)",
+        bench_uds(n),
+    );
+}

@@ -18,20 +18,33 @@ pub struct ChildProcess {
 impl ChildProcess {
     /// Starts `onboard <role> MISSION --ns NS`.
     pub fn spawn(role: &'static str, mission: &Path, ns: &str) -> Result<Self, CliError> {
-        let mut c = Self { role, args: vec![role.to_string(), mission.display().to_string(), "--ns".into(), ns.to_string()], child: None, restarts: 0 };
+        let mut c = Self {
+            role,
+            args: vec![
+                role.to_string(),
+                mission.display().to_string(),
+                "--ns".into(),
+                ns.to_string(),
+            ],
+            child: None,
+            restarts: 0,
+        };
         c.start()?;
         Ok(c)
     }
 
     fn start(&mut self) -> Result<(), CliError> {
-        let exe = std::env::current_exe().map_err(|e| CliError::Runtime(format!("cannot find own executable: {e}")))?;
+        let exe = std::env::current_exe()
+            .map_err(|e| CliError::Runtime(format!("cannot find own executable: {e}")))?;
         let child = Command::new(exe)
             .args(&self.args)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
             .spawn()
-            .map_err(|e| CliError::Runtime(format!("cannot start the {} process: {e}", self.role)))?;
+            .map_err(|e| {
+                CliError::Runtime(format!("cannot start the {} process: {e}", self.role))
+            })?;
         log::info!("{} process started (pid {})", self.role, child.id());
         self.child = Some(child);
         Ok(())
@@ -87,10 +100,21 @@ pub fn planner_main(mission_path: &Path, ns: &str) -> Result<ExitCode, CliError>
     signals::install();
     let (mission, robot) = settings::load_mission(mission_path)?;
     let inflation = robot.geometry.radius_m + mission.planner.inflation_margin_m;
-    let grid = planner::OccupancyGrid::new(mission.world.bounds, mission.planner.resolution_m, inflation, &mission.world.initial_obstacles());
+    let grid = planner::OccupancyGrid::new(
+        mission.world.bounds,
+        mission.planner.resolution_m,
+        inflation,
+        &mission.world.initial_obstacles(),
+    );
     let cfg: Option<PathBuf> = paths::iceoryx2_config(mission_path);
     let node = ipc::open_node(&format!("planner-{}", std::process::id()), cfg.as_deref())?;
-    planner::service::serve(&node, ns, &robot.name, planner::service::PlannerState::new(grid), signals::stop_flag())?;
+    planner::service::serve(
+        &node,
+        ns,
+        &robot.name,
+        planner::service::PlannerState::new(grid),
+        signals::stop_flag(),
+    )?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -25,21 +25,41 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<Exi
     let (mission, robot) = settings::load_mission(mission_path)?;
     let ns = paths::run_namespace();
     let iox_cfg = paths::iceoryx2_config(mission_path);
-    let node = ipc::open_node(&format!("controller-{}", std::process::id()), iox_cfg.as_deref())?;
+    let node = ipc::open_node(
+        &format!("controller-{}", std::process::id()),
+        iox_cfg.as_deref(),
+    )?;
     let mut ports = ControllerPorts::open(&node, iox_cfg.as_deref(), &ns, &robot.name)?;
     let config = UgvTaskConfig::new(&robot, &mission.goals);
-    let mut base = HilBase::connect(&node, iox_cfg.as_deref(), &ns, &robot.name, config.odometry_timeout_ns)?;
+    let mut base = HilBase::connect(
+        &node,
+        iox_cfg.as_deref(),
+        &ns,
+        &robot.name,
+        config.odometry_timeout_ns,
+    )?;
     let mut truth = HilTruthReader::connect(&node, &ns, &robot.name)?;
     let mut world = ChildProcess::spawn("world", mission_path, &ns)?;
     let mut planner = ChildProcess::spawn("planner", mission_path, &ns)?;
     if !wait_for_world(&mut base, Duration::from_secs(20)) {
-        return Err(CliError::Runtime("the world process sent no odometry within 20 s".into()));
+        return Err(CliError::Runtime(
+            "the world process sent no odometry within 20 s".into(),
+        ));
     }
     if !ports.handshake(Duration::from_secs(20)) {
-        return Err(CliError::Runtime("the planner did not answer within 20 s".into()));
+        return Err(CliError::Runtime(
+            "the planner did not answer within 20 s".into(),
+        ));
     }
     let mut sink = match record {
-        Some(p) => Some(RecordSink::create(p, &RecordHeader { mission: mission.name.clone(), seed: mission.seed, tasks: config.clone() })?),
+        Some(p) => Some(RecordSink::create(
+            p,
+            &RecordHeader {
+                mission: mission.name.clone(),
+                seed: mission.seed,
+                tasks: config.clone(),
+            },
+        )?),
         None => None,
     };
     let rt = controller::rt::apply(&robot.realtime);
@@ -87,13 +107,21 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<Exi
         (Some(s), Some(p)) => {
             let dropped = s.dropped();
             let frames = s.finish()?;
-            Some(RecordInfo { path: p.display().to_string(), frames, dropped })
+            Some(RecordInfo {
+                path: p.display().to_string(),
+                frames,
+                dropped,
+            })
         }
         _ => None,
     };
     let stats = lp.stats().summary(&TASK_NAMES, &config.budgets_ns);
     let reached_goal = lp.tasks().mission_complete();
-    let last_goal = mission.goals.last().map(|g| (g.x, g.y)).unwrap_or((t.pose.x, t.pose.y));
+    let last_goal = mission
+        .goals
+        .last()
+        .map(|g| (g.x, g.y))
+        .unwrap_or((t.pose.x, t.pose.y));
     let report = MissionReport {
         success: reached_goal && t.collisions == 0,
         mission: mission.name.clone(),
@@ -105,7 +133,11 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<Exi
         deadline_misses: stats.deadline_misses,
         alloc_per_cycle_max: stats.alloc_per_cycle_max,
         reached_goal,
-        goals_reached: lp.outputs().state.goal_index.min(mission.goals.len() as u32),
+        goals_reached: lp
+            .outputs()
+            .state
+            .goal_index
+            .min(mission.goals.len() as u32),
         goals_total: mission.goals.len() as u32,
         collisions: t.collisions,
         min_clearance_m: t.min_clearance_m,
@@ -119,5 +151,9 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<Exi
         record: record_info,
     };
     report.print(json);
-    Ok(if report.success { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if report.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

@@ -18,7 +18,10 @@ pub fn run(path: &Path, json: bool) -> Result<ExitCode, CliError> {
         reader.header.mission,
         match report.first_differing_cycle {
             None => "every output bit-identical".to_string(),
-            Some(c) => format!("{} cycles differ, the first is cycle {c}", report.differing_cycles),
+            Some(c) => format!(
+                "{} cycles differ, the first is cycle {c}",
+                report.differing_cycles
+            ),
         }
     );
     if let Some(t) = &report.truncated {
@@ -30,5 +33,9 @@ pub fn run(path: &Path, json: bool) -> Result<ExitCode, CliError> {
             Err(e) => return Err(CliError::Runtime(format!("report not serialisable: {e}"))),
         }
     }
-    Ok(if report.identical && report.cycles > 0 { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if report.identical && report.cycles > 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

@@ -19,13 +19,19 @@ pub fn run(robot_path: &Path) -> Result<ExitCode, CliError> {
     }
     let missing = missing_drivers(&robot);
     if let Some(first) = missing.first() {
-        return Err(CliError::Usage(format!("{}: {first}", robot_path.display())));
+        return Err(CliError::Usage(format!(
+            "{}: {first}",
+            robot_path.display()
+        )));
     }
     // Every device has a driver: open what exists so a wrong interface name is reported now.
     if let Some(can) = &robot.devices.can {
         drivers::can::open(can).map_err(|e| CliError::Usage(e.to_string()))?;
     }
-    Err(CliError::Usage(format!("{}: no real drive base driver exists yet, so the UGV task set cannot run", robot_path.display())))
+    Err(CliError::Usage(format!(
+        "{}: no real drive base driver exists yet, so the UGV task set cannot run",
+        robot_path.display()
+    )))
 }
 
 /// One line per device the robot needs that has no real driver.
@@ -36,12 +42,18 @@ pub fn missing_drivers(robot: &settings::RobotConfig) -> Vec<String> {
         let role = drivers::registry::role(key);
         let what = role.map_or(key, |r| r.what);
         match name {
-            None => out.push(format!("devices.{key}: the robot has no {what} configured, and the UGV task set needs one")),
+            None => out.push(format!(
+                "devices.{key}: the robot has no {what} configured, and the UGV task set needs one"
+            )),
             Some(n) if !role.is_some_and(|r| r.drivers.contains(&n.as_str())) => {
                 let known = role.map(|r| r.drivers.join(", ")).unwrap_or_default();
                 out.push(format!(
                     "devices.{key} = {n:?}: no real driver for the {what} yet{}",
-                    if known.is_empty() { String::new() } else { format!(" (available: {known})") }
+                    if known.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" (available: {known})")
+                    }
                 ))
             }
             Some(_) => {}
@@ -51,7 +63,10 @@ pub fn missing_drivers(robot: &settings::RobotConfig) -> Vec<String> {
         need("drive_base", d.drive_base.as_ref(), &mut out);
     }
     if !d.wifi.is_empty() {
-        out.push(format!("devices.wifi = {:?}: no real driver for the WiFi adapters yet", d.wifi));
+        out.push(format!(
+            "devices.wifi = {:?}: no real driver for the WiFi adapters yet",
+            d.wifi
+        ));
     }
     if let Some(a) = &d.arm {
         need("arm", Some(a), &mut out);

@@ -29,7 +29,11 @@ const PROGRESS_EVERY_NS: u64 = 10_000_000_000;
 pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<ExitCode, CliError> {
     let report = run_mission(mission_path, record)?;
     report.print(json);
-    Ok(if report.success { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if report.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 /// Runs the mission and returns its report.
@@ -38,17 +42,30 @@ pub fn run_mission(mission_path: &Path, record: Option<&Path>) -> Result<Mission
     let (mission, robot) = settings::load_mission(mission_path)?;
     let ns = paths::run_namespace();
     let iox_cfg = paths::iceoryx2_config(mission_path);
-    let node = ipc::open_node(&format!("controller-{}", std::process::id()), iox_cfg.as_deref())?;
+    let node = ipc::open_node(
+        &format!("controller-{}", std::process::id()),
+        iox_cfg.as_deref(),
+    )?;
     let mut ports = ControllerPorts::open(&node, iox_cfg.as_deref(), &ns, &robot.name)?;
-    let map_pub = ipc::node::publisher::<MapUpdate>(&node, &ns, &robot.name, services::MAP_UPDATE, 8)?;
+    let map_pub =
+        ipc::node::publisher::<MapUpdate>(&node, &ns, &robot.name, services::MAP_UPDATE, 8)?;
     let mut planner = ChildProcess::spawn("planner", mission_path, &ns)?;
     if !ports.handshake(PLANNER_START_TIMEOUT) {
-        return Err(CliError::Runtime(format!("the planner did not answer within {PLANNER_START_TIMEOUT:?}")));
+        return Err(CliError::Runtime(format!(
+            "the planner did not answer within {PLANNER_START_TIMEOUT:?}"
+        )));
     }
 
     let config = UgvTaskConfig::new(&robot, &mission.goals);
     let mut sink = match record {
-        Some(p) => Some(RecordSink::create(p, &RecordHeader { mission: mission.name.clone(), seed: mission.seed, tasks: config.clone() })?),
+        Some(p) => Some(RecordSink::create(
+            p,
+            &RecordHeader {
+                mission: mission.name.clone(),
+                seed: mission.seed,
+                tasks: config.clone(),
+            },
+        )?),
         None => None,
     };
     let world = LockstepWorld::new(UgvWorld::new(&mission, &robot));
@@ -82,7 +99,10 @@ pub fn run_mission(mission_path: &Path, record: Option<&Path>) -> Result<Mission
         let mut expect_epoch = None;
         for event in world.with(Vec::new(), |w| w.take_fired_events()) {
             map_epoch += 1;
-            if map_pub.send_copy(sim_hal::hil::map_update(map_epoch, &event.circles)).is_err() {
+            if map_pub
+                .send_copy(sim_hal::hil::map_update(map_epoch, &event.circles))
+                .is_err()
+            {
                 log::warn!("map update {map_epoch} not delivered");
             }
             expect_epoch = Some(map_epoch);
@@ -90,7 +110,10 @@ pub fn run_mission(mission_path: &Path, record: Option<&Path>) -> Result<Mission
         if let Some(ep) = expect_epoch
             && planner_responsive
         {
-            let e = controller::ports::Expectation { map_epoch: Some(ep), ..Default::default() };
+            let e = controller::ports::Expectation {
+                map_epoch: Some(ep),
+                ..Default::default()
+            };
             planner_responsive = ports.wait_for(&e, reply_wait);
         }
 
@@ -122,11 +145,19 @@ pub fn run_mission(mission_path: &Path, record: Option<&Path>) -> Result<Mission
         if now >= next_progress {
             next_progress += PROGRESS_EVERY_NS;
             let t = world.with(sim_hal::Truth::default(), |w| w.truth());
-            log::info!("t={:.0}s at ({:.1}, {:.1}), goal {}", nanos_to_secs(now), t.x_m, t.y_m, out.state.goal_index);
+            log::info!(
+                "t={:.0}s at ({:.1}, {:.1}), goal {}",
+                nanos_to_secs(now),
+                t.x_m,
+                t.y_m,
+                out.state.goal_index
+            );
         }
         let expect = lp.expectation();
         if planner_responsive && !expect.is_empty() && !ports.wait_for(&expect, reply_wait) {
-            log::warn!("planner did not answer within {reply_wait:?}: the world goes on without it");
+            log::warn!(
+                "planner did not answer within {reply_wait:?}: the world goes on without it"
+            );
             planner_responsive = false;
         }
         lp.sleep();
@@ -137,16 +168,28 @@ pub fn run_mission(mission_path: &Path, record: Option<&Path>) -> Result<Mission
         (Some(s), Some(p)) => {
             let dropped = s.dropped();
             let frames = s.finish()?;
-            Some(RecordInfo { path: p.display().to_string(), frames, dropped })
+            Some(RecordInfo {
+                path: p.display().to_string(),
+                frames,
+                dropped,
+            })
         }
         _ => None,
     };
 
     let truth = world.with(sim_hal::Truth::default(), |w| w.truth());
     let stats = lp.stats().summary(&TASK_NAMES, &config.budgets_ns);
-    let goals_reached = lp.outputs().state.goal_index.min(mission.goals.len() as u32);
+    let goals_reached = lp
+        .outputs()
+        .state
+        .goal_index
+        .min(mission.goals.len() as u32);
     let reached_goal = lp.tasks().mission_complete();
-    let last_goal = mission.goals.last().map(|g| (g.x, g.y)).unwrap_or((truth.x_m, truth.y_m));
+    let last_goal = mission
+        .goals
+        .last()
+        .map(|g| (g.x, g.y))
+        .unwrap_or((truth.x_m, truth.y_m));
     Ok(MissionReport {
         success: reached_goal && truth.collisions == 0,
         mission: mission.name.clone(),

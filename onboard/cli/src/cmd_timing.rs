@@ -34,7 +34,9 @@ struct TimingReport {
 /// Runs the loop for `seconds` at `rate` Hz.
 pub fn run(rate: f64, seconds: f64, mission_path: &Path, json: bool) -> Result<ExitCode, CliError> {
     if !(rate.is_finite() && (1.0..=20_000.0).contains(&rate)) {
-        return Err(CliError::Usage(format!("--rate {rate}: must be between 1 and 20000 Hz")));
+        return Err(CliError::Usage(format!(
+            "--rate {rate}: must be between 1 and 20000 Hz"
+        )));
     }
     if !(seconds.is_finite() && seconds > 0.0) {
         return Err(CliError::Usage(format!("--seconds {seconds}: must be > 0")));
@@ -43,17 +45,28 @@ pub fn run(rate: f64, seconds: f64, mission_path: &Path, json: bool) -> Result<E
     let (mission, robot) = settings::load_mission(mission_path)?;
     let ns = paths::run_namespace();
     let iox_cfg = paths::iceoryx2_config(mission_path);
-    let node = ipc::open_node(&format!("timing-{}", std::process::id()), iox_cfg.as_deref())?;
+    let node = ipc::open_node(
+        &format!("timing-{}", std::process::id()),
+        iox_cfg.as_deref(),
+    )?;
     let mut ports = ControllerPorts::open(&node, iox_cfg.as_deref(), &ns, &robot.name)?;
     let mut planner = ChildProcess::spawn("planner", mission_path, &ns)?;
     if !ports.handshake(Duration::from_secs(20)) {
-        return Err(CliError::Runtime("the planner did not answer within 20 s".into()));
+        return Err(CliError::Runtime(
+            "the planner did not answer within 20 s".into(),
+        ));
     }
     let mut config = UgvTaskConfig::new(&robot, &mission.goals);
     config.period_ns = (1e9 / rate).round() as u64;
     let rt = controller::rt::apply(&robot.realtime);
     let world = LockstepWorld::new(UgvWorld::new(&mission, &robot));
-    let mut lp = UgvLoop::new(PacedClock::new(world.clone()), world.base(), &config, false, true);
+    let mut lp = UgvLoop::new(
+        PacedClock::new(world.clone()),
+        world.base(),
+        &config,
+        false,
+        true,
+    );
     let cycles = (seconds * rate).round() as u64;
     for _ in 0..cycles {
         if signals::stop_requested() {
@@ -97,7 +110,10 @@ pub fn run(rate: f64, seconds: f64, mission_path: &Path, json: bool) -> Result<E
         report.alloc_per_cycle_max
     );
     if json {
-        println!("{}", serde_json::to_string(&report).map_err(|e| CliError::Runtime(e.to_string()))?);
+        println!(
+            "{}",
+            serde_json::to_string(&report).map_err(|e| CliError::Runtime(e.to_string()))?
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -26,7 +26,11 @@ use controller::alloc_count::CountingAllocator;
 static ALLOCATOR: CountingAllocator<std::alloc::System> = CountingAllocator(std::alloc::System);
 
 #[derive(Parser)]
-#[command(name = "onboard", version, about = "Onboard software of the collaborative rescue robots")]
+#[command(
+    name = "onboard",
+    version,
+    about = "Onboard software of the collaborative rescue robots"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -105,14 +109,29 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn,onboard=info,controller=info"))
-        .format_timestamp_millis()
-        .init();
+    env_logger::Builder::from_env(
+        env_logger::Env::default().default_filter_or("warn,onboard=info,controller=info"),
+    )
+    .format_timestamp_millis()
+    .init();
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Sim { mission, json, record } => cmd_sim::run(&mission, json, record.as_deref()),
-        Command::Hil { mission, json, record } => cmd_hil::run(&mission, json, record.as_deref()),
-        Command::Timing { rate, seconds, mission, json } => cmd_timing::run(rate, seconds, &mission, json),
+        Command::Sim {
+            mission,
+            json,
+            record,
+        } => cmd_sim::run(&mission, json, record.as_deref()),
+        Command::Hil {
+            mission,
+            json,
+            record,
+        } => cmd_hil::run(&mission, json, record.as_deref()),
+        Command::Timing {
+            rate,
+            seconds,
+            mission,
+            json,
+        } => cmd_timing::run(rate, seconds, &mission, json),
         Command::Replay { record, json } => cmd_replay::run(&record, json),
         Command::Run { robot } => cmd_run::run(&robot),
         Command::Planner { mission, ns } => child::planner_main(&mission, &ns),

@@ -9,18 +9,26 @@ pub fn iceoryx2_config(near: &Path) -> Option<PathBuf> {
     if let Some(p) = std::env::var_os("ONBOARD_IOX2_CONFIG") {
         return Some(PathBuf::from(p));
     }
-    let start = std::fs::canonicalize(near).ok().and_then(|p| p.parent().map(Path::to_path_buf));
+    let start = std::fs::canonicalize(near)
+        .ok()
+        .and_then(|p| p.parent().map(Path::to_path_buf));
     let cwd = std::env::current_dir().ok();
     for base in start.iter().chain(cwd.iter()) {
         for dir in base.ancestors() {
-            for candidate in [dir.join("iceoryx2.toml"), dir.join("config").join("iceoryx2.toml")] {
+            for candidate in [
+                dir.join("iceoryx2.toml"),
+                dir.join("config").join("iceoryx2.toml"),
+            ] {
                 if candidate.is_file() {
                     return Some(candidate);
                 }
             }
         }
     }
-    log::warn!("no config/iceoryx2.toml found near {}; using iceoryx2 defaults", near.display());
+    log::warn!(
+        "no config/iceoryx2.toml found near {}; using iceoryx2 defaults",
+        near.display()
+    );
     None
 }
 

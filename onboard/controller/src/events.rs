@@ -94,20 +94,41 @@ pub fn log_event(e: &LoopEvent, task_names: &[&str]) {
     let s = |ns: Nanos| ns as f64 * 1e-9;
     match *e {
         LoopEvent::SafeStateEntered { at_ns, reasons } => {
-            log::warn!("t={:.3}s safe state: base stopped ({})", s(at_ns), describe_reasons(reasons))
+            log::warn!(
+                "t={:.3}s safe state: base stopped ({})",
+                s(at_ns),
+                describe_reasons(reasons)
+            )
         }
-        LoopEvent::SafeStateLeft { at_ns } => log::info!("t={:.3}s safe state left: moving again", s(at_ns)),
-        LoopEvent::PlanAccepted { at_ns, plan_seq, len } => {
-            log::info!("t={:.3}s plan {plan_seq} accepted ({len} waypoints)", s(at_ns))
+        LoopEvent::SafeStateLeft { at_ns } => {
+            log::info!("t={:.3}s safe state left: moving again", s(at_ns))
         }
-        LoopEvent::GoalReached { at_ns, index } => log::info!("t={:.3}s goal {index} reached", s(at_ns)),
-        LoopEvent::BudgetOverrun { at_ns, task, compute_ns } => log::debug!(
+        LoopEvent::PlanAccepted {
+            at_ns,
+            plan_seq,
+            len,
+        } => {
+            log::info!(
+                "t={:.3}s plan {plan_seq} accepted ({len} waypoints)",
+                s(at_ns)
+            )
+        }
+        LoopEvent::GoalReached { at_ns, index } => {
+            log::info!("t={:.3}s goal {index} reached", s(at_ns))
+        }
+        LoopEvent::BudgetOverrun {
+            at_ns,
+            task,
+            compute_ns,
+        } => log::debug!(
             "t={:.3}s task {} over budget: {:.1} us",
             s(at_ns),
             task_names.get(task as usize).copied().unwrap_or("?"),
             compute_ns as f64 / 1e3
         ),
-        LoopEvent::BaseFault { at_ns, kind } => log::warn!("t={:.3}s drive base rejected command: {kind}", s(at_ns)),
+        LoopEvent::BaseFault { at_ns, kind } => {
+            log::warn!("t={:.3}s drive base rejected command: {kind}", s(at_ns))
+        }
     }
 }
 
@@ -121,6 +142,10 @@ pub fn describe_reasons(reasons: u32) -> String {
         (NO_PATH, "no path"),
         (BASE_FAULT, "base fault"),
     ];
-    let v: Vec<&str> = names.iter().filter(|(b, _)| reasons & b != 0).map(|(_, n)| *n).collect();
+    let v: Vec<&str> = names
+        .iter()
+        .filter(|(b, _)| reasons & b != 0)
+        .map(|(_, n)| *n)
+        .collect();
     v.join(", ")
 }

@@ -7,7 +7,10 @@
 //! The UGV task set ([`ugv`]) is the first task set; every run can be recorded and replayed bit
 //! for bit ([`record`]).
 #![warn(missing_docs)]
-#![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
 
 pub mod alloc_count;
 pub mod events;

@@ -77,20 +77,29 @@ pub struct ControllerPorts {
 
 impl ControllerPorts {
     /// Opens every endpoint (start-up); `config` is the iceoryx2 file for the outbox's node.
-    pub fn open(node: &IpcNode, config: Option<&Path>, namespace: &str, robot: &str) -> Result<Self, IpcError> {
+    pub fn open(
+        node: &IpcNode,
+        config: Option<&Path>,
+        namespace: &str,
+        robot: &str,
+    ) -> Result<Self, IpcError> {
         let (ns, rb) = (namespace.to_string(), robot.to_string());
-        let outbox = Outbox::spawn("controller-outbox", config.map(Path::to_path_buf), move |node: &IpcNode| {
-            let state = publisher::<RobotState>(node, &ns, &rb, services::ROBOT_STATE, 4)?;
-            let request = publisher::<PlanRequest>(node, &ns, &rb, services::PLAN_REQUEST, 8)?;
-            let ping = publisher::<Ping>(node, &ns, &rb, services::PING, 8)?;
-            let telemetry = publisher::<Telemetry>(node, &ns, &rb, services::TELEMETRY, 4)?;
-            Ok(move |m: ControllerMessage| match m {
-                ControllerMessage::State(v) => state.send_copy(v).is_ok(),
-                ControllerMessage::Request(v) => request.send_copy(v).is_ok(),
-                ControllerMessage::Ping(v) => ping.send_copy(v).is_ok(),
-                ControllerMessage::Telemetry(v) => telemetry.send_copy(v).is_ok(),
-            })
-        })?;
+        let outbox = Outbox::spawn(
+            "controller-outbox",
+            config.map(Path::to_path_buf),
+            move |node: &IpcNode| {
+                let state = publisher::<RobotState>(node, &ns, &rb, services::ROBOT_STATE, 4)?;
+                let request = publisher::<PlanRequest>(node, &ns, &rb, services::PLAN_REQUEST, 8)?;
+                let ping = publisher::<Ping>(node, &ns, &rb, services::PING, 8)?;
+                let telemetry = publisher::<Telemetry>(node, &ns, &rb, services::TELEMETRY, 4)?;
+                Ok(move |m: ControllerMessage| match m {
+                    ControllerMessage::State(v) => state.send_copy(v).is_ok(),
+                    ControllerMessage::Request(v) => request.send_copy(v).is_ok(),
+                    ControllerMessage::Ping(v) => ping.send_copy(v).is_ok(),
+                    ControllerMessage::Telemetry(v) => telemetry.send_copy(v).is_ok(),
+                })
+            },
+        )?;
         Ok(Self {
             outbox,
             plans: subscriber(node, namespace, robot, services::PLAN, 8)?,
@@ -124,8 +133,12 @@ impl ControllerPorts {
     }
 
     fn satisfied(&self, e: &Expectation) -> bool {
-        let plan_ok = e.plan_for.is_none_or(|seq| self.pending_plan.is_some_and(|p| p.request_seq >= seq));
-        let pong_ok = e.pong_for.is_none_or(|seq| self.pending_pong.is_some_and(|p| p.seq >= seq));
+        let plan_ok = e
+            .plan_for
+            .is_none_or(|seq| self.pending_plan.is_some_and(|p| p.request_seq >= seq));
+        let pong_ok = e
+            .pong_for
+            .is_none_or(|seq| self.pending_pong.is_some_and(|p| p.seq >= seq));
         let map_ok = e.map_epoch.is_none_or(|ep| self.map_epoch_seen >= ep);
         plan_ok && pong_ok && map_ok
     }
@@ -136,7 +149,10 @@ impl ControllerPorts {
         self.handshake_seen = false;
         let start = Instant::now();
         while start.elapsed() < timeout {
-            self.outbox.send(ControllerMessage::Ping(Ping { seq: 0, stamp_ns: 0 }));
+            self.outbox.send(ControllerMessage::Ping(Ping {
+                seq: 0,
+                stamp_ns: 0,
+            }));
             let until = Instant::now() + Duration::from_millis(20);
             while Instant::now() < until {
                 self.poll();

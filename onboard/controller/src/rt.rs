@@ -36,10 +36,16 @@ pub fn apply(opts: &Realtime) -> RealtimeReport {
         note(&mut r, ok, format!("cpu affinity {cpu}"));
     }
     if opts.sched_fifo {
-        let param = libc::sched_param { sched_priority: opts.priority };
+        let param = libc::sched_param {
+            sched_priority: opts.priority,
+        };
         // SAFETY: valid sched_param for the calling thread (pid 0).
         let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-        note(&mut r, rc == 0, format!("SCHED_FIFO priority {}", opts.priority));
+        note(
+            &mut r,
+            rc == 0,
+            format!("SCHED_FIFO priority {}", opts.priority),
+        );
     }
     r
 }

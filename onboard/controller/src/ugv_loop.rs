@@ -78,18 +78,31 @@ impl<C: Clock, B: DriveBase> UgvLoop<C, B> {
         self.inputs.now_ns = wake;
         self.inputs.odometry = self.base.read_odometry(wake);
         ports.receive(&mut self.inputs);
-        self.inputs.overrun_streak = if self.realtime { self.stats.overrun_streak } else { 0 };
+        self.inputs.overrun_streak = if self.realtime {
+            self.stats.overrun_streak
+        } else {
+            0
+        };
         self.inputs.base_fault = self.base_fault.take();
 
         // Tasks.
-        self.tasks.process(&self.inputs, &mut self.outputs, &mut self.events, &mut self.stats, &self.watch);
+        self.tasks.process(
+            &self.inputs,
+            &mut self.outputs,
+            &mut self.events,
+            &mut self.stats,
+            &self.watch,
+        );
 
         // Write.
         if let Err(e) = self.base.command(self.outputs.command, wake) {
             self.base_fault = Some(e.kind());
         }
         ports.publish(&self.outputs);
-        if self.last_telemetry.is_none_or(|t| wake.saturating_sub(t) >= TELEMETRY_PERIOD_NS) {
+        if self
+            .last_telemetry
+            .is_none_or(|t| wake.saturating_sub(t) >= TELEMETRY_PERIOD_NS)
+        {
             self.last_telemetry = Some(wake);
             ports.publish_telemetry(&self.telemetry(wake));
         }

@@ -34,17 +34,31 @@ impl DriveBase for ScriptedBase {
     type Error = ErrorKind;
     fn read_odometry(&mut self, now: Nanos) -> Reading<Odometry> {
         self.cycle += 1;
-        let odo = Odometry { x_m: self.x, y_m: 1.0, ..Odometry::default() };
+        let odo = Odometry {
+            x_m: self.x,
+            y_m: 1.0,
+            ..Odometry::default()
+        };
         match self.cycle % 50 {
             10..=14 => Reading::failed(odo, ErrorKind::Timeout, now),
-            20 => Reading::fresh(Odometry { x_m: f64::NAN, ..odo }, now),
+            20 => Reading::fresh(
+                Odometry {
+                    x_m: f64::NAN,
+                    ..odo
+                },
+                now,
+            ),
             _ => Reading::fresh(odo, now),
         }
     }
     fn command(&mut self, cmd: VelocityCommand, _now: Nanos) -> Result<(), ErrorKind> {
         assert!(cmd.linear_mps.is_finite() && cmd.angular_radps.is_finite());
         self.x += cmd.linear_mps * 0.01;
-        if self.cycle % 97 == 0 { Err(ErrorKind::Disconnected) } else { Ok(()) }
+        if self.cycle.is_multiple_of(97) {
+            Err(ErrorKind::Disconnected)
+        } else {
+            Ok(())
+        }
     }
 }
 
@@ -60,17 +74,30 @@ impl MessagePorts for ScriptedPorts {
     fn receive(&mut self, inputs: &mut UgvInputs) {
         self.n += 1;
         inputs.plan = self.pending_request.take().map(|seq| {
-            let mut p = Plan { request_seq: seq, plan_seq: self.n, status: plan_status::OK, len: 3, ..Plan::default() };
+            let mut p = Plan {
+                request_seq: seq,
+                plan_seq: self.n,
+                status: plan_status::OK,
+                len: 3,
+                ..Plan::default()
+            };
             p.waypoints[0] = Point2 { x: 0.0, y: 1.0 };
             p.waypoints[1] = Point2 { x: 5.0, y: 1.0 };
             p.waypoints[2] = Point2 { x: 10.0, y: 3.0 };
-            if self.n % 7 == 0 {
+            if self.n.is_multiple_of(7) {
                 p.len = u32::MAX; // garbage length: must be clamped, not indexed
-                p.waypoints[1] = Point2 { x: f64::NAN, y: f64::INFINITY };
+                p.waypoints[1] = Point2 {
+                    x: f64::NAN,
+                    y: f64::INFINITY,
+                };
             }
             p
         });
-        inputs.pong = self.pending_ping.take().map(|seq| Pong { seq, stamp_ns: 0, map_epoch: 0 });
+        inputs.pong = self.pending_ping.take().map(|seq| Pong {
+            seq,
+            stamp_ns: 0,
+            map_epoch: 0,
+        });
     }
     fn publish(&mut self, o: &UgvOutputs) {
         if let Some(r) = o.plan_request {
@@ -96,13 +123,23 @@ fn config() -> UgvTaskConfig {
         ping_period_ns: 100_000_000,
         overrun_limit: 10,
         budgets_ns: [20_000; 4],
-        goals: vec![controller::ugv::GoalSpec { x: 100.0, y: 100.0, tolerance_m: 0.3 }],
+        goals: vec![controller::ugv::GoalSpec {
+            x: 100.0,
+            y: 100.0,
+            tolerance_m: 0.3,
+        }],
     }
 }
 
 #[test]
 fn cycles_after_start_up_never_allocate_even_under_faults() {
-    let mut lp = UgvLoop::new(StepClock(0), ScriptedBase { cycle: 0, x: 0.0 }, &config(), true, false);
+    let mut lp = UgvLoop::new(
+        StepClock(0),
+        ScriptedBase { cycle: 0, x: 0.0 },
+        &config(),
+        true,
+        false,
+    );
     let mut ports = ScriptedPorts::default();
     // Start-up: the first cycles may touch lazily initialised state.
     for _ in 0..5 {

@@ -14,7 +14,10 @@ pub struct CanOpenError {
 
 /// Opens `interface` as a non-blocking raw CAN socket; it implements `embedded_can::nb::Can`.
 pub fn open(interface: &str) -> Result<CanSocket, CanOpenError> {
-    let err = |e: std::io::Error| CanOpenError { interface: interface.to_string(), reason: e.to_string() };
+    let err = |e: std::io::Error| CanOpenError {
+        interface: interface.to_string(),
+        reason: e.to_string(),
+    };
     let socket = CanSocket::open(interface).map_err(err)?;
     socket.set_nonblocking(true).map_err(err)?;
     Ok(socket)

@@ -9,7 +9,10 @@ pub struct MonotonicClock;
 
 /// The current `CLOCK_MONOTONIC` time, ns.
 pub fn monotonic_now() -> Nanos {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as Nanos * 1_000_000_000 + ts.tv_nsec as Nanos
@@ -28,7 +31,12 @@ impl Clock for MonotonicClock {
         loop {
             // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
             let rc = unsafe {
-                libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut())
+                libc::clock_nanosleep(
+                    libc::CLOCK_MONOTONIC,
+                    libc::TIMER_ABSTIME,
+                    &ts,
+                    std::ptr::null_mut(),
+                )
             };
             // EINTR: a signal woke us early; the deadline is absolute, so sleep again.
             if rc != libc::EINTR {

@@ -14,11 +14,31 @@ pub struct Role {
 /// Every device role and its real drivers. Empty lists are devices whose drivers arrive with
 /// later issues.
 pub const ROLES: &[Role] = &[
-    Role { key: "drive_base", what: "drive base", drivers: &[] },
-    Role { key: "wifi", what: "WiFi adapters", drivers: &[] },
-    Role { key: "can", what: "CAN bus", drivers: &["socketcan"] },
-    Role { key: "arm", what: "arm", drivers: &[] },
-    Role { key: "force_sensor", what: "force sensor", drivers: &[] },
+    Role {
+        key: "drive_base",
+        what: "drive base",
+        drivers: &[],
+    },
+    Role {
+        key: "wifi",
+        what: "WiFi adapters",
+        drivers: &[],
+    },
+    Role {
+        key: "can",
+        what: "CAN bus",
+        drivers: &["socketcan"],
+    },
+    Role {
+        key: "arm",
+        what: "arm",
+        drivers: &[],
+    },
+    Role {
+        key: "force_sensor",
+        what: "force sensor",
+        drivers: &[],
+    },
 ];
 
 /// The role of `key`, if it is one.

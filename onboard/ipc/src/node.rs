@@ -51,22 +51,33 @@ pub fn open_node(name: &str, config_path: Option<&Path>) -> Result<Node<ipc::Ser
         Some(p) => load_config(p)?,
         None => Config::default(),
     };
-    let node_name = NodeName::new(name)
-        .map_err(|e| IpcError::Name { name: name.to_string(), reason: format!("{e:?}") })?;
+    let node_name = NodeName::new(name).map_err(|e| IpcError::Name {
+        name: name.to_string(),
+        reason: format!("{e:?}"),
+    })?;
     NodeBuilder::new()
         .name(&node_name)
         // The controller handles SIGINT/SIGTERM itself to stop the base before it exits.
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .config(&config)
         .create::<ipc::Service>()
-        .map_err(|e| IpcError::Setup { what: format!("iceoryx2 node {name}"), reason: format!("{e:?}") })
+        .map_err(|e| IpcError::Setup {
+            what: format!("iceoryx2 node {name}"),
+            reason: format!("{e:?}"),
+        })
 }
 
 fn load_config(path: &Path) -> Result<Config, IpcError> {
     let display = path.display().to_string();
-    let file = iceoryx2::prelude::FilePath::new(display.as_bytes())
-        .map_err(|e| IpcError::Config { path: display.clone(), reason: format!("{e:?}") })?;
-    Config::from_file(&file).map_err(|e| IpcError::Config { path: display, reason: format!("{e:?}") })
+    let file =
+        iceoryx2::prelude::FilePath::new(display.as_bytes()).map_err(|e| IpcError::Config {
+            path: display.clone(),
+            reason: format!("{e:?}"),
+        })?;
+    Config::from_file(&file).map_err(|e| IpcError::Config {
+        path: display,
+        reason: format!("{e:?}"),
+    })
 }
 
 /// Opens (or creates) the publish-subscribe service `topic` and a publisher on it.
@@ -83,7 +94,10 @@ pub fn publisher<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
     service
         .publisher_builder()
         .create()
-        .map_err(|e| IpcError::Setup { what: format!("publisher on {topic}"), reason: format!("{e:?}") })
+        .map_err(|e| IpcError::Setup {
+            what: format!("publisher on {topic}"),
+            reason: format!("{e:?}"),
+        })
 }
 
 /// Opens (or creates) the publish-subscribe service `topic` and a subscriber on it.
@@ -99,7 +113,10 @@ pub fn subscriber<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
         .subscriber_builder()
         .buffer_size(buffer)
         .create()
-        .map_err(|e| IpcError::Setup { what: format!("subscriber on {topic}"), reason: format!("{e:?}") })
+        .map_err(|e| IpcError::Setup {
+            what: format!("subscriber on {topic}"),
+            reason: format!("{e:?}"),
+        })
 }
 
 fn open_service<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
@@ -122,5 +139,8 @@ fn open_service<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
         .max_subscribers(8)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(|e| IpcError::Setup { what: format!("service {name}"), reason: format!("{e:?}") })
+        .map_err(|e| IpcError::Setup {
+            what: format!("service {name}"),
+            reason: format!("{e:?}"),
+        })
 }

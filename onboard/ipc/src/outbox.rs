@@ -48,7 +48,8 @@ impl<M: Send + 'static> Outbox<M> {
         let handle = std::thread::Builder::new()
             .name(name.to_string())
             .spawn(move || {
-                let setup_result = open_node(&node_name, config.as_deref()).and_then(|node| setup(&node).map(|p| (node, p)));
+                let setup_result = open_node(&node_name, config.as_deref())
+                    .and_then(|node| setup(&node).map(|p| (node, p)));
                 let (_node, mut publish) = match setup_result {
                     Ok(v) => {
                         let _ = ready_tx.send(Ok(()));
@@ -73,14 +74,29 @@ impl<M: Send + 'static> Outbox<M> {
                     std::thread::park_timeout(Duration::from_millis(5));
                 }
             })
-            .map_err(|e| IpcError::Setup { what: format!("thread {name}"), reason: e.to_string() })?;
+            .map_err(|e| IpcError::Setup {
+                what: format!("thread {name}"),
+                reason: e.to_string(),
+            })?;
         match ready_rx.recv() {
             Ok(Ok(())) => {}
             Ok(Err(e)) => return Err(e),
-            Err(_) => return Err(IpcError::Setup { what: format!("thread {name}"), reason: "exited during set-up".into() }),
+            Err(_) => {
+                return Err(IpcError::Setup {
+                    what: format!("thread {name}"),
+                    reason: "exited during set-up".into(),
+                });
+            }
         }
         let thread = handle.thread().clone();
-        Ok(Self { producer, thread, dropped: 0, stop, sent, handle: Some(handle) })
+        Ok(Self {
+            producer,
+            thread,
+            dropped: 0,
+            stop,
+            sent,
+            handle: Some(handle),
+        })
     }
 
     /// Queues `m` for publishing and wakes the thread; a full queue drops it (counted).

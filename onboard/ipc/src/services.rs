@@ -30,7 +30,10 @@ pub const HIL_TRUTH: &str = "hil/truth/v1";
 /// The full name of `topic` for `robot` in `namespace`.
 pub fn service_name(namespace: &str, robot: &str, topic: &str) -> Result<ServiceName, IpcError> {
     let full = format!("{namespace}/{robot}/{topic}");
-    ServiceName::new(&full).map_err(|e| IpcError::Name { name: full, reason: format!("{e:?}") })
+    ServiceName::new(&full).map_err(|e| IpcError::Name {
+        name: full,
+        reason: format!("{e:?}"),
+    })
 }
 
 #[cfg(test)]

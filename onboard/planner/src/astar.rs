@@ -83,7 +83,11 @@ pub fn plan_path(grid: &OccupancyGrid, start: (f64, f64), goal: (f64, f64)) -> P
     let h = |c: usize| octile(c % w, c / w, g.0, g.1);
     let mut open = BinaryHeap::new();
     g_cost[idx(s)] = 0.0;
-    open.push(Open { f: h(idx(s)), g: 0.0, cell: idx(s) });
+    open.push(Open {
+        f: h(idx(s)),
+        g: 0.0,
+        cell: idx(s),
+    });
     let goal_idx = idx(g);
     while let Some(Open { g: gc, cell, .. }) = open.pop() {
         if closed[cell] {
@@ -100,7 +104,11 @@ pub fn plan_path(grid: &OccupancyGrid, start: (f64, f64), goal: (f64, f64)) -> P
                 continue;
             }
             // No corner cutting: a diagonal step needs both side cells free.
-            if di != 0 && dj != 0 && (grid.blocked((ci + di) as usize, cj as usize) || grid.blocked(ci as usize, (cj + dj) as usize)) {
+            if di != 0
+                && dj != 0
+                && (grid.blocked((ci + di) as usize, cj as usize)
+                    || grid.blocked(ci as usize, (cj + dj) as usize))
+            {
                 continue;
             }
             let next = nj as usize * w + ni as usize;
@@ -108,7 +116,11 @@ pub fn plan_path(grid: &OccupancyGrid, start: (f64, f64), goal: (f64, f64)) -> P
             if ng < g_cost[next] {
                 g_cost[next] = ng;
                 parent[next] = cell;
-                open.push(Open { f: ng + h(next), g: ng, cell: next });
+                open.push(Open {
+                    f: ng + h(next),
+                    g: ng,
+                    cell: next,
+                });
             }
         }
     }
@@ -127,12 +139,23 @@ pub fn plan_path(grid: &OccupancyGrid, start: (f64, f64), goal: (f64, f64)) -> P
     if let Some(last) = pts.last_mut() {
         *last = goal;
     }
-    PlanOutcome::Path { waypoints: shortcut(grid, &pts), start_blocked }
+    PlanOutcome::Path {
+        waypoints: shortcut(grid, &pts),
+        start_blocked,
+    }
 }
 
 const D: f64 = std::f64::consts::SQRT_2;
-const NEIGHBOURS: [(i64, i64, f64); 8] =
-    [(1, 0, 1.0), (-1, 0, 1.0), (0, 1, 1.0), (0, -1, 1.0), (1, 1, D), (1, -1, D), (-1, 1, D), (-1, -1, D)];
+const NEIGHBOURS: [(i64, i64, f64); 8] = [
+    (1, 0, 1.0),
+    (-1, 0, 1.0),
+    (0, 1, 1.0),
+    (0, -1, 1.0),
+    (1, 1, D),
+    (1, -1, D),
+    (-1, 1, D),
+    (-1, -1, D),
+];
 
 fn octile(i: usize, j: usize, gi: usize, gj: usize) -> f64 {
     let dx = (i as f64 - gi as f64).abs();
@@ -159,7 +182,9 @@ fn nearest_free(grid: &OccupancyGrid, s: (usize, usize)) -> Option<(usize, usize
 
 /// Greedy line-of-sight shortcutting: from each kept point, jump to the farthest visible one.
 fn shortcut(grid: &OccupancyGrid, pts: &[(f64, f64)]) -> Vec<(f64, f64)> {
-    let Some(&first) = pts.first() else { return Vec::new() };
+    let Some(&first) = pts.first() else {
+        return Vec::new();
+    };
     let mut out = vec![first];
     let mut i = 0;
     while i + 1 < pts.len() {
@@ -180,18 +205,37 @@ mod tests {
 
     fn wall_world() -> OccupancyGrid {
         // A wall across the middle with a gap at the top.
-        let wall = Polygon { points: vec![[4.8, 0.0], [5.2, 0.0], [5.2, 7.0], [4.8, 7.0]] };
-        OccupancyGrid::new(Bounds { min_x: 0.0, min_y: 0.0, max_x: 10.0, max_y: 10.0 }, 0.1, 0.4, &[Obstacle::Polygon(wall)])
+        let wall = Polygon {
+            points: vec![[4.8, 0.0], [5.2, 0.0], [5.2, 7.0], [4.8, 7.0]],
+        };
+        OccupancyGrid::new(
+            Bounds {
+                min_x: 0.0,
+                min_y: 0.0,
+                max_x: 10.0,
+                max_y: 10.0,
+            },
+            0.1,
+            0.4,
+            &[Obstacle::Polygon(wall)],
+        )
     }
 
     #[test]
     fn finds_the_gap_and_keeps_the_path_free() {
         let g = wall_world();
-        let PlanOutcome::Path { waypoints, start_blocked } = plan_path(&g, (1.0, 1.0), (9.0, 1.0)) else {
+        let PlanOutcome::Path {
+            waypoints,
+            start_blocked,
+        } = plan_path(&g, (1.0, 1.0), (9.0, 1.0))
+        else {
             panic!("no path")
         };
         assert!(!start_blocked);
-        assert!(waypoints.iter().any(|p| p.1 > 7.0), "path must go through the gap: {waypoints:?}");
+        assert!(
+            waypoints.iter().any(|p| p.1 > 7.0),
+            "path must go through the gap: {waypoints:?}"
+        );
         for w in waypoints.windows(2) {
             assert!(g.line_free(w[0], w[1]), "segment {w:?} crosses an obstacle");
         }
@@ -201,20 +245,40 @@ mod tests {
     #[test]
     fn reports_blocked_goal_and_disconnected_space() {
         let g = wall_world();
-        assert_eq!(plan_path(&g, (1.0, 1.0), (5.0, 3.0)), PlanOutcome::GoalBlocked);
-        assert_eq!(plan_path(&g, (1.0, 1.0), (50.0, 3.0)), PlanOutcome::OutsideMap);
+        assert_eq!(
+            plan_path(&g, (1.0, 1.0), (5.0, 3.0)),
+            PlanOutcome::GoalBlocked
+        );
+        assert_eq!(
+            plan_path(&g, (1.0, 1.0), (50.0, 3.0)),
+            PlanOutcome::OutsideMap
+        );
         let mut closed = wall_world();
-        closed.add(&Obstacle::Polygon(Polygon { points: vec![[4.8, 6.0], [5.2, 6.0], [5.2, 10.0], [4.8, 10.0]] }));
-        assert_eq!(plan_path(&closed, (1.0, 1.0), (9.0, 1.0)), PlanOutcome::NoPath);
+        closed.add(&Obstacle::Polygon(Polygon {
+            points: vec![[4.8, 6.0], [5.2, 6.0], [5.2, 10.0], [4.8, 10.0]],
+        }));
+        assert_eq!(
+            plan_path(&closed, (1.0, 1.0), (9.0, 1.0)),
+            PlanOutcome::NoPath
+        );
     }
 
     #[test]
     fn start_in_the_margin_escapes_to_the_nearest_free_cell() {
         let g = OccupancyGrid::new(
-            Bounds { min_x: 0.0, min_y: 0.0, max_x: 10.0, max_y: 10.0 },
+            Bounds {
+                min_x: 0.0,
+                min_y: 0.0,
+                max_x: 10.0,
+                max_y: 10.0,
+            },
             0.1,
             0.5,
-            &[Obstacle::Circle(Circle { x: 5.0, y: 5.0, r: 1.0 })],
+            &[Obstacle::Circle(Circle {
+                x: 5.0,
+                y: 5.0,
+                r: 1.0,
+            })],
         );
         match plan_path(&g, (6.3, 5.0), (9.0, 9.0)) {
             PlanOutcome::Path { start_blocked, .. } => assert!(start_blocked),

@@ -20,7 +20,14 @@ impl OccupancyGrid {
     pub fn new(bounds: Bounds, resolution: f64, inflation_m: f64, obstacles: &[Obstacle]) -> Self {
         let width = (((bounds.max_x - bounds.min_x) / resolution).ceil() as usize).max(1);
         let height = (((bounds.max_y - bounds.min_y) / resolution).ceil() as usize).max(1);
-        let mut g = Self { bounds, resolution, width, height, occupied: vec![false; width * height], inflation: inflation_m };
+        let mut g = Self {
+            bounds,
+            resolution,
+            width,
+            height,
+            occupied: vec![false; width * height],
+            inflation: inflation_m,
+        };
         for o in obstacles {
             g.add(o);
         }
@@ -42,7 +49,12 @@ impl OccupancyGrid {
         let (min_x, min_y, max_x, max_y) = match o {
             Obstacle::Circle(c) => (c.x - c.r, c.y - c.r, c.x + c.r, c.y + c.r),
             Obstacle::Polygon(p) => p.points.iter().fold(
-                (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY),
+                (
+                    f64::INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::NEG_INFINITY,
+                ),
                 |(a, b, c, d), q| (a.min(q[0]), b.min(q[1]), c.max(q[0]), d.max(q[1])),
             ),
         };
@@ -73,12 +85,17 @@ impl OccupancyGrid {
         }
         let i = ((x - self.bounds.min_x) / self.resolution).floor();
         let j = ((y - self.bounds.min_y) / self.resolution).floor();
-        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height).then(|| (i as usize, j as usize))
+        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height)
+            .then_some((i as usize, j as usize))
     }
 
     fn cell_clamped(&self, x: f64, y: f64) -> (usize, usize) {
-        let i = ((x - self.bounds.min_x) / self.resolution).floor().clamp(0.0, (self.width - 1) as f64);
-        let j = ((y - self.bounds.min_y) / self.resolution).floor().clamp(0.0, (self.height - 1) as f64);
+        let i = ((x - self.bounds.min_x) / self.resolution)
+            .floor()
+            .clamp(0.0, (self.width - 1) as f64);
+        let j = ((y - self.bounds.min_y) / self.resolution)
+            .floor()
+            .clamp(0.0, (self.height - 1) as f64);
         (i as usize, j as usize)
     }
 
@@ -122,7 +139,11 @@ fn distance(o: &Obstacle, x: f64, y: f64) -> f64 {
                 let [bx, by] = p.points[(k + 1) % n];
                 let (dx, dy) = (bx - ax, by - ay);
                 let len2 = dx * dx + dy * dy;
-                let t = if len2 > 0.0 { (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                let t = if len2 > 0.0 {
+                    (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
                 d = d.min((x - ax - t * dx).hypot(y - ay - t * dy));
                 if (ay > y) != (by > y) && x < ax + (y - ay) * dx / dy {
                     inside = !inside;
@@ -139,12 +160,26 @@ mod tests {
     use settings::world::Polygon;
 
     fn bounds() -> Bounds {
-        Bounds { min_x: 0.0, min_y: 0.0, max_x: 10.0, max_y: 10.0 }
+        Bounds {
+            min_x: 0.0,
+            min_y: 0.0,
+            max_x: 10.0,
+            max_y: 10.0,
+        }
     }
 
     #[test]
     fn circle_is_inflated_by_the_margin() {
-        let g = OccupancyGrid::new(bounds(), 0.1, 0.5, &[Obstacle::Circle(Circle { x: 5.0, y: 5.0, r: 1.0 })]);
+        let g = OccupancyGrid::new(
+            bounds(),
+            0.1,
+            0.5,
+            &[Obstacle::Circle(Circle {
+                x: 5.0,
+                y: 5.0,
+                r: 1.0,
+            })],
+        );
         let at = |x, y| {
             let (i, j) = g.cell(x, y).expect("inside");
             g.blocked(i, j)
@@ -158,7 +193,9 @@ mod tests {
 
     #[test]
     fn polygon_interior_is_blocked() {
-        let sq = Polygon { points: vec![[2.0, 2.0], [4.0, 2.0], [4.0, 4.0], [2.0, 4.0]] };
+        let sq = Polygon {
+            points: vec![[2.0, 2.0], [4.0, 2.0], [4.0, 4.0], [2.0, 4.0]],
+        };
         let g = OccupancyGrid::new(bounds(), 0.1, 0.2, &[Obstacle::Polygon(sq)]);
         let (i, j) = g.cell(3.0, 3.0).expect("inside");
         assert!(g.blocked(i, j));

@@ -5,7 +5,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use ipc::node::{IpcError, publisher, subscriber};
-use ipc::{IpcNode, MAX_WAYPOINTS, MapUpdate, Ping, Plan, PlanRequest, Point2, Pong, plan_status, services};
+use ipc::{
+    IpcNode, MAX_WAYPOINTS, MapUpdate, Ping, Plan, PlanRequest, Point2, Pong, plan_status, services,
+};
 use settings::world::Circle;
 
 use crate::astar::{PlanOutcome, plan_path};
@@ -25,21 +27,42 @@ pub struct PlannerState {
 impl PlannerState {
     /// A planner over `grid`.
     pub fn new(grid: OccupancyGrid) -> Self {
-        Self { grid, map_epoch: 0, plan_seq: 0, current: None }
+        Self {
+            grid,
+            map_epoch: 0,
+            plan_seq: 0,
+            current: None,
+        }
     }
 
     /// Answers a request.
     pub fn answer(&mut self, req: &PlanRequest) -> Plan {
         let started = std::time::Instant::now();
-        let outcome = plan_path(&self.grid, (req.start.x, req.start.y), (req.goal.x, req.goal.y));
+        let outcome = plan_path(
+            &self.grid,
+            (req.start.x, req.start.y),
+            (req.goal.x, req.goal.y),
+        );
         self.plan_seq += 1;
-        let mut plan = Plan { request_seq: req.seq, plan_seq: self.plan_seq, map_epoch: self.map_epoch, ..Plan::default() };
+        let mut plan = Plan {
+            request_seq: req.seq,
+            plan_seq: self.plan_seq,
+            map_epoch: self.map_epoch,
+            ..Plan::default()
+        };
         match outcome {
-            PlanOutcome::Path { waypoints, start_blocked } => {
+            PlanOutcome::Path {
+                waypoints,
+                start_blocked,
+            } => {
                 if waypoints.len() > MAX_WAYPOINTS {
                     plan.status = plan_status::TOO_LONG;
                 } else {
-                    plan.status = if start_blocked { plan_status::START_BLOCKED } else { plan_status::OK };
+                    plan.status = if start_blocked {
+                        plan_status::START_BLOCKED
+                    } else {
+                        plan_status::OK
+                    };
                     for (slot, p) in plan.waypoints.iter_mut().zip(&waypoints) {
                         *slot = Point2 { x: p.0, y: p.1 };
                     }
@@ -71,17 +94,32 @@ impl PlannerState {
     /// Takes a map update in; when the current path now crosses an obstacle, returns the notice
     /// that tells the controller to ask again from where it is.
     pub fn apply_map_update(&mut self, update: &MapUpdate) -> Option<Plan> {
-        let circles: Vec<Circle> =
-            update.circles[..(update.len as usize).min(update.circles.len())].iter().map(|c| Circle { x: c.x, y: c.y, r: c.r }).collect();
+        let circles: Vec<Circle> = update.circles
+            [..(update.len as usize).min(update.circles.len())]
+            .iter()
+            .map(|c| Circle {
+                x: c.x,
+                y: c.y,
+                r: c.r,
+            })
+            .collect();
         self.grid.add_circles(&circles);
         self.map_epoch = self.map_epoch.max(update.epoch);
-        log::info!("map epoch {}: {} obstacles added", self.map_epoch, circles.len());
+        log::info!(
+            "map epoch {}: {} obstacles added",
+            self.map_epoch,
+            circles.len()
+        );
         let (req, path) = self.current.as_ref()?;
         let blocked = path.windows(2).any(|w| !self.grid.line_free(w[0], w[1]));
         if !blocked {
             return None;
         }
-        log::info!("path of request {} blocked by map epoch {}: asking for a new request", req.seq, self.map_epoch);
+        log::info!(
+            "path of request {} blocked by map epoch {}: asking for a new request",
+            req.seq,
+            self.map_epoch
+        );
         self.plan_seq += 1;
         let notice = Plan {
             request_seq: req.seq,
@@ -133,7 +171,11 @@ pub fn serve(
             }
             // Acknowledge after any replan is out, so a lock-step runner that waits for this
             // epoch finds the new plan already delivered.
-            send_pong(Pong { seq: 0, stamp_ns: 0, map_epoch: state.map_epoch() });
+            send_pong(Pong {
+                seq: 0,
+                stamp_ns: 0,
+                map_epoch: state.map_epoch(),
+            });
         }
         let mut latest = None;
         while let Ok(Some(r)) = requests.receive() {
@@ -145,7 +187,11 @@ pub fn serve(
         }
         while let Ok(Some(p)) = pings.receive() {
             busy = true;
-            send_pong(Pong { seq: p.seq, stamp_ns: p.stamp_ns, map_epoch: state.map_epoch() });
+            send_pong(Pong {
+                seq: p.seq,
+                stamp_ns: p.stamp_ns,
+                map_epoch: state.map_epoch(),
+            });
         }
         if !busy {
             std::thread::sleep(IDLE_SLEEP);

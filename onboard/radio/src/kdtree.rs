@@ -80,30 +80,32 @@ impl KdTree {
             return None;
         }
         let mut best = (usize::MAX, f64::INFINITY);
-        self.nearest_from(0, 0, p, &mut best);
+        // Explicit stack of (node, axis, squared distance to its splitting plane): the tree is
+        // not rebalanced, so recursion depth is not bounded by log n.
+        let mut stack = vec![(0usize, 0usize, 0.0f64)];
+        while let Some((at, axis, plane2)) = stack.pop() {
+            if plane2 >= best.1 {
+                continue;
+            }
+            let node = &self.nodes[at];
+            let d2 = dist2(node.p, p);
+            if d2 < best.1 {
+                best = (node.item, d2);
+            }
+            let diff = p[axis] - node.p[axis];
+            let (near, far) = if diff < 0.0 {
+                (node.left, node.right)
+            } else {
+                (node.right, node.left)
+            };
+            if let Some(f) = far {
+                stack.push((f, axis ^ 1, diff * diff));
+            }
+            if let Some(n) = near {
+                stack.push((n, axis ^ 1, 0.0));
+            }
+        }
         Some(best)
-    }
-
-    fn nearest_from(&self, at: usize, axis: usize, p: Point, best: &mut (usize, f64)) {
-        let node = &self.nodes[at];
-        let d2 = dist2(node.p, p);
-        if d2 < best.1 {
-            *best = (node.item, d2);
-        }
-        let diff = p[axis] - node.p[axis];
-        let (near, far) = if diff < 0.0 {
-            (node.left, node.right)
-        } else {
-            (node.right, node.left)
-        };
-        if let Some(n) = near {
-            self.nearest_from(n, axis ^ 1, p, best);
-        }
-        if let Some(f) = far
-            && diff * diff < best.1
-        {
-            self.nearest_from(f, axis ^ 1, p, best);
-        }
     }
 
     /// True when some stored point lies within `radius` m of `p`.
@@ -114,28 +116,29 @@ impl KdTree {
     /// Items of all stored points within `radius` m of `p`, in no particular order.
     pub fn within(&self, p: Point, radius: f64) -> Vec<usize> {
         let mut out = Vec::new();
-        if !self.nodes.is_empty() {
-            self.within_from(0, 0, p, radius, &mut out);
+        let mut stack = if self.nodes.is_empty() {
+            vec![]
+        } else {
+            vec![(0usize, 0usize)]
+        };
+        while let Some((at, axis)) = stack.pop() {
+            let node = &self.nodes[at];
+            if dist2(node.p, p) <= radius * radius {
+                out.push(node.item);
+            }
+            let diff = p[axis] - node.p[axis];
+            if let Some(l) = node.left
+                && diff - radius < 0.0
+            {
+                stack.push((l, axis ^ 1));
+            }
+            if let Some(r) = node.right
+                && diff + radius >= 0.0
+            {
+                stack.push((r, axis ^ 1));
+            }
         }
         out
-    }
-
-    fn within_from(&self, at: usize, axis: usize, p: Point, r: f64, out: &mut Vec<usize>) {
-        let node = &self.nodes[at];
-        if dist2(node.p, p) <= r * r {
-            out.push(node.item);
-        }
-        let diff = p[axis] - node.p[axis];
-        if let Some(l) = node.left
-            && diff - r < 0.0
-        {
-            self.within_from(l, axis ^ 1, p, r, out);
-        }
-        if let Some(rt) = node.right
-            && diff + r >= 0.0
-        {
-            self.within_from(rt, axis ^ 1, p, r, out);
-        }
     }
 }
 
@@ -174,6 +177,19 @@ mod tests {
                 .collect();
             assert_eq!(got, want);
         }
+    }
+
+    #[test]
+    fn a_degenerate_line_of_points_does_not_overflow_the_stack() {
+        let mut tree = KdTree::new();
+        for i in 0..30_000 {
+            tree.insert([i as f64, i as f64], i);
+        }
+        assert_eq!(
+            tree.nearest([15_000.2, 15_000.0]).map(|(i, _)| i),
+            Some(15_000)
+        );
+        assert_eq!(tree.within([10.0, 10.0], 1.5).len(), 3);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! Scenario 1 (fig. 2): a 40 m × 40 m site with a damaged building in the middle and one AP in
 //! the north. The building shadows the south, so the AP covers the northern half only. Start
 //! and goal lie west and east of the building, in coverage; the short way round the building
-//! is through the uncovered south, the covered way round the north is about 20 % longer.
+//! is through the uncovered south, the covered way round the north is about 25 % longer.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

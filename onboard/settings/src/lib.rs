@@ -47,17 +47,29 @@ impl Validator {
 
 /// `v` must be finite and > 0.
 pub(crate) fn positive(v: f64) -> Check {
-    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("must be a finite number > 0, got {v}")) }
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("must be a finite number > 0, got {v}"))
+    }
 }
 
 /// `v` must be finite and >= 0.
 pub(crate) fn non_negative(v: f64) -> Check {
-    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("must be a finite number >= 0, got {v}")) }
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!("must be a finite number >= 0, got {v}"))
+    }
 }
 
 /// `v` must be finite.
 pub(crate) fn finite(v: f64) -> Check {
-    if v.is_finite() { Ok(()) } else { Err(format!("must be a finite number, got {v}")) }
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("must be a finite number, got {v}"))
+    }
 }
 
 /// `v` must lie in `[lo, hi]`.

@@ -13,7 +13,12 @@ pub fn parse_toml<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, Con
     let schema_error = |key: Option<String>, err: toml::de::Error| {
         let line = err.span().map(|s| line_of(text, s.start));
         let reason = err.message().replace('\n', " ").trim().to_string();
-        ConfigError::Schema { path: path.to_path_buf(), key, line, reason }
+        ConfigError::Schema {
+            path: path.to_path_buf(),
+            key,
+            line,
+            reason,
+        }
     };
     let de = toml::Deserializer::parse(text).map_err(|e| schema_error(None, e))?;
     serde_path_to_error::deserialize(de).map_err(|e| {
@@ -24,16 +29,27 @@ pub fn parse_toml<T: DeserializeOwned>(path: &Path, text: &str) -> Result<T, Con
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
-    text.as_bytes().iter().take(offset).filter(|&&b| b == b'\n').count() + 1
+    text.as_bytes()
+        .iter()
+        .take(offset)
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
 }
 
 fn read(path: &Path) -> Result<String, ConfigError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| ConfigError::Io { path: path.to_path_buf(), reason: e.to_string() })
+    std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
 }
 
 fn invalid(path: &Path, (key, reason): (String, String)) -> ConfigError {
-    ConfigError::Invalid { path: path.to_path_buf(), key, reason }
+    ConfigError::Invalid {
+        path: path.to_path_buf(),
+        key,
+        reason,
+    }
 }
 
 /// Loads and validates a robot file.
@@ -49,7 +65,9 @@ pub fn load_mission(path: &Path) -> Result<(MissionConfig, RobotConfig), ConfigE
     mission.validate().map_err(|e| invalid(path, e))?;
     let robot_path = robot_path(path, &mission);
     let robot = load_robot(&robot_path)?;
-    mission.validate_against(&robot).map_err(|e| invalid(path, e))?;
+    mission
+        .validate_against(&robot)
+        .map_err(|e| invalid(path, e))?;
     Ok((mission, robot))
 }
 
@@ -72,7 +90,12 @@ mod tests {
     fn robot_err(text: &str) -> String {
         match parse_toml::<RobotConfig>(Path::new("r.toml"), text).map(|r| r.validate()) {
             Err(e) => e.to_string(),
-            Ok(Err((key, reason))) => ConfigError::Invalid { path: "r.toml".into(), key, reason }.to_string(),
+            Ok(Err((key, reason))) => ConfigError::Invalid {
+                path: "r.toml".into(),
+                key,
+                reason,
+            }
+            .to_string(),
             Ok(Ok(())) => String::new(),
         }
     }
@@ -102,15 +125,23 @@ mod tests {
     #[test]
     fn out_of_range_names_the_key_and_reason() {
         let e = robot_err(&ROBOT.replace("radius_m = 0.45", "radius_m = -1.0"));
-        assert_eq!(e, "r.toml: key `geometry.radius_m`: must be a finite number > 0, got -1");
-        let e = robot_err(&ROBOT.replace("planner_ping_period_s = 0.1", "planner_ping_period_s = 0.9"));
+        assert_eq!(
+            e,
+            "r.toml: key `geometry.radius_m`: must be a finite number > 0, got -1"
+        );
+        let e =
+            robot_err(&ROBOT.replace("planner_ping_period_s = 0.1", "planner_ping_period_s = 0.9"));
         assert!(e.contains("control.planner_ping_period_s"), "{e}");
     }
 
     #[test]
     fn missing_file_is_an_io_error_naming_it() {
         let e = load_robot(Path::new("/nonexistent/robot.toml")).expect_err("missing");
-        assert!(e.to_string().starts_with("/nonexistent/robot.toml: cannot read file"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("/nonexistent/robot.toml: cannot read file"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -131,8 +162,17 @@ mod tests {
     fn mission_range_errors_name_nested_keys() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/missions/demo.toml");
         let text = std::fs::read_to_string(&dir).expect("demo");
-        let text = text.replace("{ x = 6.0, y = 3.5, r = 1.0 }", "{ x = 6.0, y = 3.5, r = 0.0 }");
+        let text = text.replace(
+            "{ x = 6.0, y = 3.5, r = 1.0 }",
+            "{ x = 6.0, y = 3.5, r = 0.0 }",
+        );
         let m: MissionConfig = parse_toml(Path::new("m.toml"), &text).expect("parses");
-        assert_eq!(m.validate(), Err(("world.circles[0].r".to_string(), "must be a finite number > 0, got 0".to_string())));
+        assert_eq!(
+            m.validate(),
+            Err((
+                "world.circles[0].r".to_string(),
+                "must be a finite number > 0, got 0".to_string()
+            ))
+        );
     }
 }

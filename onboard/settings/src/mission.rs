@@ -134,7 +134,10 @@ fn default_margin() -> f64 {
 
 impl Default for PlannerSettings {
     fn default() -> Self {
-        Self { resolution_m: default_resolution(), inflation_margin_m: default_margin() }
+        Self {
+            resolution_m: default_resolution(),
+            inflation_margin_m: default_margin(),
+        }
     }
 }
 
@@ -179,13 +182,28 @@ impl MissionConfig {
             v.check(format!("goals[{i}].y"), finite(g.y));
             v.check(format!("goals[{i}].tolerance_m"), positive(g.tolerance_m));
             if !self.world.bounds.contains(g.x, g.y) {
-                v.check(format!("goals[{i}]"), Err("lies outside world.bounds".into()));
+                v.check(
+                    format!("goals[{i}]"),
+                    Err("lies outside world.bounds".into()),
+                );
             }
         }
-        v.check("sim.odometry_linear_noise", within(self.sim.odometry_linear_noise, 0.0, 1.0));
-        v.check("sim.odometry_angular_noise", within(self.sim.odometry_angular_noise, 0.0, 1.0));
-        v.check("planner.resolution_m", within(self.planner.resolution_m, 0.01, 5.0));
-        v.check("planner.inflation_margin_m", non_negative(self.planner.inflation_margin_m));
+        v.check(
+            "sim.odometry_linear_noise",
+            within(self.sim.odometry_linear_noise, 0.0, 1.0),
+        );
+        v.check(
+            "sim.odometry_angular_noise",
+            within(self.sim.odometry_angular_noise, 0.0, 1.0),
+        );
+        v.check(
+            "planner.resolution_m",
+            within(self.planner.resolution_m, 0.01, 5.0),
+        );
+        v.check(
+            "planner.inflation_margin_m",
+            non_negative(self.planner.inflation_margin_m),
+        );
         let f = &self.faults;
         for (k, t) in [
             ("faults.planner_kill_at_s", f.planner_kill_at_s),
@@ -200,10 +218,16 @@ impl MissionConfig {
         if let (Some(k), Some(r)) = (f.planner_kill_at_s, f.planner_restart_at_s)
             && r <= k
         {
-            v.check("faults.planner_restart_at_s", Err("must be after faults.planner_kill_at_s".into()));
+            v.check(
+                "faults.planner_restart_at_s",
+                Err("must be after faults.planner_kill_at_s".into()),
+            );
         }
         if f.planner_restart_at_s.is_some() && f.planner_kill_at_s.is_none() {
-            v.check("faults.planner_restart_at_s", Err("needs faults.planner_kill_at_s".into()));
+            v.check(
+                "faults.planner_restart_at_s",
+                Err("needs faults.planner_kill_at_s".into()),
+            );
         }
         v.finish()
     }
@@ -214,7 +238,10 @@ impl MissionConfig {
         let r = robot.geometry.radius_m;
         for (i, c) in self.world.circles.iter().enumerate() {
             if (c.x - self.start.x).hypot(c.y - self.start.y) < c.r + r {
-                v.check("start", Err(format!("the robot's body overlaps world.circles[{i}]")));
+                v.check(
+                    "start",
+                    Err(format!("the robot's body overlaps world.circles[{i}]")),
+                );
             }
         }
         v.finish()

@@ -160,31 +160,82 @@ impl RobotConfig {
     /// Checks every value's range; `Err((key, reason))` for the first that is out.
     pub fn validate(&self) -> Result<(), (String, String)> {
         let mut v = Validator::new();
-        if self.name.is_empty() || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-            v.check("name", Err(format!("must be non-empty ASCII letters, digits, '_' or '-', got {:?}", self.name)));
+        if self.name.is_empty()
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            v.check(
+                "name",
+                Err(format!(
+                    "must be non-empty ASCII letters, digits, '_' or '-', got {:?}",
+                    self.name
+                )),
+            );
         }
         v.check("geometry.radius_m", positive(self.geometry.radius_m));
-        v.check("geometry.track_width_m", positive(self.geometry.track_width_m));
-        v.check("limits.max_linear_mps", positive(self.limits.max_linear_mps));
-        v.check("limits.max_angular_radps", positive(self.limits.max_angular_radps));
-        v.check("limits.max_linear_accel_mps2", positive(self.limits.max_linear_accel_mps2));
-        v.check("limits.max_angular_accel_radps2", positive(self.limits.max_angular_accel_radps2));
+        v.check(
+            "geometry.track_width_m",
+            positive(self.geometry.track_width_m),
+        );
+        v.check(
+            "limits.max_linear_mps",
+            positive(self.limits.max_linear_mps),
+        );
+        v.check(
+            "limits.max_angular_radps",
+            positive(self.limits.max_angular_radps),
+        );
+        v.check(
+            "limits.max_linear_accel_mps2",
+            positive(self.limits.max_linear_accel_mps2),
+        );
+        v.check(
+            "limits.max_angular_accel_radps2",
+            positive(self.limits.max_angular_accel_radps2),
+        );
         let c = &self.control;
         v.check("control.rate_hz", within(c.rate_hz, 1.0, 20_000.0));
         v.check("control.odometry_timeout_s", positive(c.odometry_timeout_s));
         v.check("control.planner_timeout_s", positive(c.planner_timeout_s));
-        v.check("control.planner_ping_period_s", positive(c.planner_ping_period_s));
+        v.check(
+            "control.planner_ping_period_s",
+            positive(c.planner_ping_period_s),
+        );
         if c.planner_ping_period_s.is_finite() && c.planner_ping_period_s >= c.planner_timeout_s {
-            v.check("control.planner_ping_period_s", Err("must be shorter than control.planner_timeout_s".into()));
+            v.check(
+                "control.planner_ping_period_s",
+                Err("must be shorter than control.planner_timeout_s".into()),
+            );
         }
-        v.check("control.overrun_limit", if c.overrun_limit >= 1 { Ok(()) } else { Err("must be at least 1".into()) });
+        v.check(
+            "control.overrun_limit",
+            if c.overrun_limit >= 1 {
+                Ok(())
+            } else {
+                Err("must be at least 1".into())
+            },
+        );
         v.check("control.lookahead_m", positive(c.lookahead_m));
         let b = &c.budgets_us;
-        v.check("control.budgets_us.state_estimator", non_negative(b.state_estimator));
-        v.check("control.budgets_us.plan_client", non_negative(b.plan_client));
-        v.check("control.budgets_us.path_follower", non_negative(b.path_follower));
+        v.check(
+            "control.budgets_us.state_estimator",
+            non_negative(b.state_estimator),
+        );
+        v.check(
+            "control.budgets_us.plan_client",
+            non_negative(b.plan_client),
+        );
+        v.check(
+            "control.budgets_us.path_follower",
+            non_negative(b.path_follower),
+        );
         v.check("control.budgets_us.safety", non_negative(b.safety));
-        v.check("realtime.priority", within(self.realtime.priority as f64, 1.0, 99.0));
+        v.check(
+            "realtime.priority",
+            within(self.realtime.priority as f64, 1.0, 99.0),
+        );
         v.finish()
     }
 }

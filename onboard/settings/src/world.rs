@@ -96,11 +96,19 @@ impl WorldSpec {
 
     pub(crate) fn validate(&self, v: &mut Validator) {
         let b = &self.bounds;
-        for (k, x) in [("min_x", b.min_x), ("min_y", b.min_y), ("max_x", b.max_x), ("max_y", b.max_y)] {
+        for (k, x) in [
+            ("min_x", b.min_x),
+            ("min_y", b.min_y),
+            ("max_x", b.max_x),
+            ("max_y", b.max_y),
+        ] {
             v.check(format!("world.bounds.{k}"), finite(x));
         }
         if !(b.max_x > b.min_x && b.max_y > b.min_y) {
-            v.check("world.bounds", Err("max_x and max_y must exceed min_x and min_y".into()));
+            v.check(
+                "world.bounds",
+                Err("max_x and max_y must exceed min_x and min_y".into()),
+            );
         }
         for (i, c) in self.circles.iter().enumerate() {
             v.check(format!("world.circles[{i}].x"), finite(c.x));
@@ -109,17 +117,29 @@ impl WorldSpec {
         }
         for (i, p) in self.polygons.iter().enumerate() {
             if p.points.len() < 3 {
-                v.check(format!("world.polygons[{i}].points"), Err(format!("needs at least 3 vertices, got {}", p.points.len())));
+                v.check(
+                    format!("world.polygons[{i}].points"),
+                    Err(format!("needs at least 3 vertices, got {}", p.points.len())),
+                );
             }
             for (j, q) in p.points.iter().enumerate() {
-                v.check(format!("world.polygons[{i}].points[{j}]"), finite(q[0]).and(finite(q[1])));
+                v.check(
+                    format!("world.polygons[{i}].points[{j}]"),
+                    finite(q[0]).and(finite(q[1])),
+                );
             }
         }
         for (i, e) in self.events.iter().enumerate() {
             v.check(format!("world.events[{i}].at_s"), non_negative(e.at_s));
             for (j, c) in e.add_circles.iter().enumerate() {
-                v.check(format!("world.events[{i}].add_circles[{j}].r"), positive(c.r));
-                v.check(format!("world.events[{i}].add_circles[{j}].x"), finite(c.x).and(finite(c.y)));
+                v.check(
+                    format!("world.events[{i}].add_circles[{j}].r"),
+                    positive(c.r),
+                );
+                v.check(
+                    format!("world.events[{i}].add_circles[{j}].x"),
+                    finite(c.x).and(finite(c.y)),
+                );
             }
         }
     }

@@ -65,8 +65,14 @@ struct Reader<'a> {
 
 impl Reader<'_> {
     fn take<const N: usize>(&mut self) -> Result<[u8; N], DecodeError> {
-        let end = self.at.checked_add(N).ok_or(DecodeError::Truncated(self.at))?;
-        let s = self.b.get(self.at..end).ok_or(DecodeError::Truncated(self.at))?;
+        let end = self
+            .at
+            .checked_add(N)
+            .ok_or(DecodeError::Truncated(self.at))?;
+        let s = self
+            .b
+            .get(self.at..end)
+            .ok_or(DecodeError::Truncated(self.at))?;
         let mut a = [0u8; N];
         a.copy_from_slice(s);
         self.at = end;
@@ -92,17 +98,27 @@ impl Reader<'_> {
         }
     }
     fn pose(&mut self) -> Result<Pose2, DecodeError> {
-        Ok(Pose2 { x: self.f64()?, y: self.f64()?, yaw: self.f64()? })
+        Ok(Pose2 {
+            x: self.f64()?,
+            y: self.f64()?,
+            yaw: self.f64()?,
+        })
     }
     fn point(&mut self) -> Result<Point2, DecodeError> {
-        Ok(Point2 { x: self.f64()?, y: self.f64()? })
+        Ok(Point2 {
+            x: self.f64()?,
+            y: self.f64()?,
+        })
     }
 }
 
 /// Encodes one cycle's inputs and outputs into `buf` (cleared first); false if it did not fit.
 pub fn encode_frame(inputs: &UgvInputs, outputs: &UgvOutputs, buf: &mut Frame) -> bool {
     buf.clear();
-    let mut w = Writer { buf, overflow: false };
+    let mut w = Writer {
+        buf,
+        overflow: false,
+    };
     encode_inputs(&mut w, inputs);
     encode_outputs(&mut w, outputs);
     !w.overflow
@@ -111,7 +127,13 @@ pub fn encode_frame(inputs: &UgvInputs, outputs: &UgvOutputs, buf: &mut Frame) -
 fn encode_inputs(w: &mut Writer<'_>, i: &UgvInputs) {
     w.u64(i.now_ns);
     let o = &i.odometry;
-    for v in [o.value.x_m, o.value.y_m, o.value.yaw_rad, o.value.linear_mps, o.value.angular_radps] {
+    for v in [
+        o.value.x_m,
+        o.value.y_m,
+        o.value.yaw_rad,
+        o.value.linear_mps,
+        o.value.angular_radps,
+    ] {
         w.f64(v);
     }
     w.u8(o.status.to_u8());
@@ -181,7 +203,10 @@ fn encode_outputs(w: &mut Writer<'_>, o: &UgvOutputs) {
 /// Encodes only the outputs (what replay compares).
 pub fn encode_outputs_only(outputs: &UgvOutputs, buf: &mut Frame) -> bool {
     buf.clear();
-    let mut w = Writer { buf, overflow: false };
+    let mut w = Writer {
+        buf,
+        overflow: false,
+    };
     encode_outputs(&mut w, outputs);
     !w.overflow
 }
@@ -201,7 +226,13 @@ pub fn decode_frame(bytes: &[u8]) -> Result<(UgvInputs, usize), DecodeError> {
     let status = Status::from_u8(r.u8()?).ok_or(DecodeError::Invalid(status_at))?;
     let stamp_ns = r.u64()?;
     let plan = if r.flag()? {
-        let mut p = Plan { request_seq: r.u64()?, plan_seq: r.u64()?, map_epoch: r.u64()?, status: r.u32()?, ..Plan::default() };
+        let mut p = Plan {
+            request_seq: r.u64()?,
+            plan_seq: r.u64()?,
+            map_epoch: r.u64()?,
+            status: r.u32()?,
+            ..Plan::default()
+        };
         let len_at = r.at;
         let len = r.u32()? as usize;
         if len > MAX_WAYPOINTS {
@@ -215,7 +246,15 @@ pub fn decode_frame(bytes: &[u8]) -> Result<(UgvInputs, usize), DecodeError> {
     } else {
         None
     };
-    let pong = if r.flag()? { Some(Pong { seq: r.u64()?, stamp_ns: r.u64()?, map_epoch: r.u64()? }) } else { None };
+    let pong = if r.flag()? {
+        Some(Pong {
+            seq: r.u64()?,
+            stamp_ns: r.u64()?,
+            map_epoch: r.u64()?,
+        })
+    } else {
+        None
+    };
     let overrun_streak = r.u32()?;
     let fault_at = r.at;
     let base_fault = match r.u8()? {
@@ -224,7 +263,11 @@ pub fn decode_frame(bytes: &[u8]) -> Result<(UgvInputs, usize), DecodeError> {
     };
     let inputs = UgvInputs {
         now_ns,
-        odometry: Reading { value, status, stamp_ns },
+        odometry: Reading {
+            value,
+            status,
+            stamp_ns,
+        },
         plan,
         pong,
         overrun_streak,
@@ -242,7 +285,10 @@ pub fn decode_frame(bytes: &[u8]) -> Result<(UgvInputs, usize), DecodeError> {
 /// Decodes the outputs part of a frame.
 pub fn decode_outputs(bytes: &[u8]) -> Result<UgvOutputs, DecodeError> {
     let mut r = Reader { b: bytes, at: 0 };
-    let command = VelocityCommand { linear_mps: r.f64()?, angular_radps: r.f64()? };
+    let command = VelocityCommand {
+        linear_mps: r.f64()?,
+        angular_radps: r.f64()?,
+    };
     let state = RobotState {
         stamp_ns: r.u64()?,
         cycle: r.u64()?,
@@ -256,15 +302,33 @@ pub fn decode_outputs(bytes: &[u8]) -> Result<UgvOutputs, DecodeError> {
         reserved: 0,
     };
     let plan_request = if r.flag()? {
-        Some(PlanRequest { seq: r.u64()?, stamp_ns: r.u64()?, start: r.pose()?, goal: r.point()?, goal_tolerance_m: r.f64()? })
+        Some(PlanRequest {
+            seq: r.u64()?,
+            stamp_ns: r.u64()?,
+            start: r.pose()?,
+            goal: r.point()?,
+            goal_tolerance_m: r.f64()?,
+        })
     } else {
         None
     };
-    let ping = if r.flag()? { Some(Ping { seq: r.u64()?, stamp_ns: r.u64()? }) } else { None };
+    let ping = if r.flag()? {
+        Some(Ping {
+            seq: r.u64()?,
+            stamp_ns: r.u64()?,
+        })
+    } else {
+        None
+    };
     if r.at != bytes.len() {
         return Err(DecodeError::Invalid(r.at));
     }
-    Ok(UgvOutputs { command, state, plan_request, ping })
+    Ok(UgvOutputs {
+        command,
+        state,
+        plan_request,
+        ping,
+    })
 }
 
 #[cfg(test)]
@@ -272,22 +336,55 @@ mod tests {
     use super::*;
 
     fn sample() -> (UgvInputs, UgvOutputs) {
-        let mut plan = Plan { request_seq: 3, plan_seq: 9, map_epoch: 1, status: 0, len: 3, ..Plan::default() };
+        let mut plan = Plan {
+            request_seq: 3,
+            plan_seq: 9,
+            map_epoch: 1,
+            status: 0,
+            len: 3,
+            ..Plan::default()
+        };
         plan.waypoints[0] = Point2 { x: 1.0, y: 2.0 };
         plan.waypoints[1] = Point2 { x: 3.0, y: -4.5 };
-        plan.waypoints[2] = Point2 { x: f64::NAN, y: 0.0 };
+        plan.waypoints[2] = Point2 {
+            x: f64::NAN,
+            y: 0.0,
+        };
         let inputs = UgvInputs {
             now_ns: 123_456,
-            odometry: Reading { value: Odometry { x_m: 1.5, yaw_rad: -0.3, ..Odometry::default() }, status: Status::Failed(ErrorKind::Timeout), stamp_ns: 99 },
+            odometry: Reading {
+                value: Odometry {
+                    x_m: 1.5,
+                    yaw_rad: -0.3,
+                    ..Odometry::default()
+                },
+                status: Status::Failed(ErrorKind::Timeout),
+                stamp_ns: 99,
+            },
             plan: Some(plan),
-            pong: Some(Pong { seq: 4, stamp_ns: 5, map_epoch: 6 }),
+            pong: Some(Pong {
+                seq: 4,
+                stamp_ns: 5,
+                map_epoch: 6,
+            }),
             overrun_streak: 2,
             base_fault: Some(ErrorKind::Busy),
         };
         let outputs = UgvOutputs {
-            command: VelocityCommand { linear_mps: 0.5, angular_radps: -0.1 },
-            state: RobotState { stamp_ns: 1, cycle: 2, safe_state: 3, ..RobotState::default() },
-            plan_request: Some(PlanRequest { seq: 7, ..PlanRequest::default() }),
+            command: VelocityCommand {
+                linear_mps: 0.5,
+                angular_radps: -0.1,
+            },
+            state: RobotState {
+                stamp_ns: 1,
+                cycle: 2,
+                safe_state: 3,
+                ..RobotState::default()
+            },
+            plan_request: Some(PlanRequest {
+                seq: 7,
+                ..PlanRequest::default()
+            }),
             ping: None,
         };
         (inputs, outputs)
@@ -301,7 +398,11 @@ mod tests {
         let (di, at) = decode_frame(&buf).expect("decodes");
         let mut a = Frame::new();
         let mut b = Frame::new();
-        assert!(encode_frame(&di, &decode_outputs(&buf[at..]).expect("outputs"), &mut a));
+        assert!(encode_frame(
+            &di,
+            &decode_outputs(&buf[at..]).expect("outputs"),
+            &mut a
+        ));
         assert!(encode_frame(&i, &o, &mut b));
         assert_eq!(a, b);
         assert_eq!(di.odometry.status, Status::Failed(ErrorKind::Timeout));
@@ -315,6 +416,40 @@ mod tests {
         assert!(encode_frame(&i, &o, &mut buf));
         for n in 0..buf.len() {
             assert!(decode_frame(&buf[..n]).is_err(), "prefix {n} decoded");
+        }
+    }
+
+    #[test]
+    fn random_and_mutated_bytes_never_panic() {
+        // A stable-toolchain stand-in for the fuzz target `fuzz/fuzz_targets/record_frame.rs`.
+        let (i, o) = sample();
+        let mut valid = Frame::new();
+        assert!(encode_frame(&i, &o, &mut valid));
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..20_000 {
+            let mut bytes = valid.to_vec();
+            for _ in 0..(next() % 4 + 1) {
+                let at = (next() as usize) % bytes.len();
+                bytes[at] = next() as u8;
+            }
+            if let Ok((di, at)) = decode_frame(&bytes) {
+                let mut again = Frame::new();
+                assert!(encode_frame(
+                    &di,
+                    &decode_outputs(&bytes[at..]).expect("checked"),
+                    &mut again
+                ));
+                assert_eq!(again.as_slice(), bytes.as_slice());
+            }
+            let len = (next() % 600) as usize;
+            let noise: Vec<u8> = (0..len).map(|_| next() as u8).collect();
+            let _ = decode_frame(&noise);
         }
     }
 

@@ -68,21 +68,37 @@ pub struct RecordWriter {
 impl RecordWriter {
     /// Creates `path` and writes the header.
     pub fn create(path: &Path, header: &RecordHeader) -> Result<Self, RecordError> {
-        let io = |e: std::io::Error| RecordError::Io { path: path.to_path_buf(), reason: e.to_string() };
+        let io = |e: std::io::Error| RecordError::Io {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        };
         let file = File::create(path).map_err(io)?;
         let mut out = BufWriter::with_capacity(1 << 20, file);
-        let json = serde_json::to_vec(header).map_err(|e| RecordError::Format { path: path.to_path_buf(), reason: e.to_string() })?;
+        let json = serde_json::to_vec(header).map_err(|e| RecordError::Format {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
         out.write_all(MAGIC).map_err(io)?;
         out.write_all(&VERSION.to_le_bytes()).map_err(io)?;
-        out.write_all(&(json.len() as u32).to_le_bytes()).map_err(io)?;
+        out.write_all(&(json.len() as u32).to_le_bytes())
+            .map_err(io)?;
         out.write_all(&json).map_err(io)?;
-        Ok(Self { out, path: path.to_path_buf(), frames: 0 })
+        Ok(Self {
+            out,
+            path: path.to_path_buf(),
+            frames: 0,
+        })
     }
 
     /// Appends a frame.
     pub fn write_frame(&mut self, frame: &[u8]) -> Result<(), RecordError> {
-        let io = |e: std::io::Error| RecordError::Io { path: self.path.clone(), reason: e.to_string() };
-        self.out.write_all(&(frame.len() as u32).to_le_bytes()).map_err(io)?;
+        let io = |e: std::io::Error| RecordError::Io {
+            path: self.path.clone(),
+            reason: e.to_string(),
+        };
+        self.out
+            .write_all(&(frame.len() as u32).to_le_bytes())
+            .map_err(io)?;
         self.out.write_all(frame).map_err(io)?;
         self.frames += 1;
         Ok(())
@@ -95,7 +111,10 @@ impl RecordWriter {
 
     /// Flushes everything to the file.
     pub fn finish(mut self) -> Result<u64, RecordError> {
-        self.out.flush().map_err(|e| RecordError::Io { path: self.path.clone(), reason: e.to_string() })?;
+        self.out.flush().map_err(|e| RecordError::Io {
+            path: self.path.clone(),
+            reason: e.to_string(),
+        })?;
         Ok(self.frames)
     }
 }
@@ -116,27 +135,41 @@ impl RecordReader {
         let mut bytes = Vec::new();
         File::open(path)
             .and_then(|mut f| f.read_to_end(&mut bytes))
-            .map_err(|e| RecordError::Io { path: path.to_path_buf(), reason: e.to_string() })?;
+            .map_err(|e| RecordError::Io {
+                path: path.to_path_buf(),
+                reason: e.to_string(),
+            })?;
         Self::from_bytes(path, bytes)
     }
 
     /// Parses a record held in memory (`path` names it in errors).
     pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> Result<Self, RecordError> {
-        let format = |reason: String| RecordError::Format { path: path.to_path_buf(), reason };
+        let format = |reason: String| RecordError::Format {
+            path: path.to_path_buf(),
+            reason,
+        };
         if bytes.len() < 12 || &bytes[..6] != MAGIC {
             return Err(format("missing ONBREC magic".into()));
         }
         let version = u16::from_le_bytes([bytes[6], bytes[7]]);
         if version != VERSION {
-            return Err(format(format!("format version {version}, this build reads {VERSION}")));
+            return Err(format(format!(
+                "format version {version}, this build reads {VERSION}"
+            )));
         }
         let len = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
         if len > MAX_HEADER || 12 + len > bytes.len() {
             return Err(format(format!("header length {len} does not fit the file")));
         }
-        let header: RecordHeader =
-            serde_json::from_slice(&bytes[12..12 + len]).map_err(|e| format(format!("header: {e}")))?;
-        Ok(Self { header, bytes, at: 12 + len, frame: 0, path: path.to_path_buf() })
+        let header: RecordHeader = serde_json::from_slice(&bytes[12..12 + len])
+            .map_err(|e| format(format!("header: {e}")))?;
+        Ok(Self {
+            header,
+            bytes,
+            at: 12 + len,
+            frame: 0,
+            path: path.to_path_buf(),
+        })
     }
 
     /// The next frame's bytes; `Ok(None)` at the end; an error for a truncated or oversized frame.
@@ -154,7 +187,8 @@ impl RecordReader {
         let Some(len_bytes) = self.bytes.get(self.at..self.at + 4) else {
             return Err(err("truncated length (the run was cut short)"));
         };
-        let len = u32::from_le_bytes([len_bytes[0], len_bytes[1], len_bytes[2], len_bytes[3]]) as usize;
+        let len =
+            u32::from_le_bytes([len_bytes[0], len_bytes[1], len_bytes[2], len_bytes[3]]) as usize;
         if len > MAX_FRAME {
             return Err(err("frame longer than any encoder writes"));
         }

@@ -39,8 +39,13 @@ pub fn replay(reader: &mut RecordReader) -> Result<ReplayReport, RecordError> {
     let mut events = EventBuffer::default();
     let mut outputs = UgvOutputs::default();
     let mut encoded = Frame::new();
-    let mut report =
-        ReplayReport { cycles: 0, identical: true, first_differing_cycle: None, differing_cycles: 0, truncated: None };
+    let mut report = ReplayReport {
+        cycles: 0,
+        identical: true,
+        first_differing_cycle: None,
+        differing_cycles: 0,
+        truncated: None,
+    };
     loop {
         let frame = match reader.next_frame() {
             Ok(Some(f)) => f,

@@ -29,7 +29,8 @@ impl RecordSink {
         let mut writer = RecordWriter::create(path, header)?;
         // The queue lives for the rest of the process: a 'static split without unsafe code.
         let queue: &'static mut Queue<Frame, QUEUE> = Box::leak(Box::new(Queue::new()));
-        let (producer, mut consumer): (Producer<'static, Frame>, Consumer<'static, Frame>) = queue.split();
+        let (producer, mut consumer): (Producer<'static, Frame>, Consumer<'static, Frame>) =
+            queue.split();
         let done = Arc::new(AtomicBool::new(false));
         let written = Arc::new(AtomicU64::new(0));
         let (done2, written2) = (done.clone(), written.clone());
@@ -53,8 +54,17 @@ impl RecordSink {
                 }
                 writer.finish()
             })
-            .map_err(|e| RecordError::Io { path: path.to_path_buf(), reason: format!("writer thread: {e}") })?;
-        Ok(Self { producer, dropped: 0, done, written, writer: Some(handle) })
+            .map_err(|e| RecordError::Io {
+                path: path.to_path_buf(),
+                reason: format!("writer thread: {e}"),
+            })?;
+        Ok(Self {
+            producer,
+            dropped: 0,
+            done,
+            written,
+            writer: Some(handle),
+        })
     }
 
     /// Hands a frame to the writer without blocking; a full queue drops it and counts it.
@@ -88,7 +98,10 @@ impl RecordSink {
         self.done.store(true, Ordering::Release);
         match self.writer.take().map(JoinHandle::join) {
             Some(Ok(r)) => r,
-            _ => Err(RecordError::Io { path: "record".into(), reason: "writer thread panicked".into() }),
+            _ => Err(RecordError::Io {
+                path: "record".into(),
+                reason: "writer thread panicked".into(),
+            }),
         }
     }
 }

@@ -20,13 +20,22 @@ pub struct LatencyHistogram {
 
 impl Default for LatencyHistogram {
     fn default() -> Self {
-        Self { counts: [0; BUCKETS], total: 0, max: 0, min: u64::MAX, sum: 0 }
+        Self {
+            counts: [0; BUCKETS],
+            total: 0,
+            max: 0,
+            min: u64::MAX,
+            sum: 0,
+        }
     }
 }
 
 impl core::fmt::Debug for LatencyHistogram {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("LatencyHistogram").field("total", &self.total).field("max", &self.max).finish()
+        f.debug_struct("LatencyHistogram")
+            .field("total", &self.total)
+            .field("max", &self.max)
+            .finish()
     }
 }
 
@@ -74,7 +83,11 @@ impl LatencyHistogram {
 
     /// Mean of the values recorded (exact), 0 when empty.
     pub fn mean(&self) -> f64 {
-        if self.total == 0 { 0.0 } else { self.sum as f64 / self.total as f64 }
+        if self.total == 0 {
+            0.0
+        } else {
+            self.sum as f64 / self.total as f64
+        }
     }
 
     /// The value at quantile `q` in [0, 1] (the bucket's upper bound, capped at the exact max);
@@ -107,7 +120,10 @@ mod tests {
         }
         for (q, exact) in [(0.5, 500_000.0), (0.99, 990_000.0), (0.999, 999_000.0)] {
             let got = h.quantile(q) as f64;
-            assert!((got - exact).abs() / exact < 0.035, "q{q}: {got} vs {exact}");
+            assert!(
+                (got - exact).abs() / exact < 0.035,
+                "q{q}: {got} vs {exact}"
+            );
         }
         assert_eq!(h.max(), 1_000_000);
         assert_eq!(h.quantile(1.0), 1_000_000);
@@ -115,11 +131,27 @@ mod tests {
 
     #[test]
     fn every_value_lands_in_a_bucket_whose_bound_covers_it() {
-        for v in [0u64, 1, 31, 32, 33, 63, 64, 1000, 123_456_789, u64::MAX / 2, u64::MAX] {
+        for v in [
+            0u64,
+            1,
+            31,
+            32,
+            33,
+            63,
+            64,
+            1000,
+            123_456_789,
+            u64::MAX / 2,
+            u64::MAX,
+        ] {
             let b = bucket_of(v);
             assert!(b < BUCKETS);
             if b < BUCKETS - 1 {
-                assert!(bucket_high(b) >= v, "v {v} bucket {b} high {}", bucket_high(b));
+                assert!(
+                    bucket_high(b) >= v,
+                    "v {v} bucket {b} high {}",
+                    bucket_high(b)
+                );
             }
         }
     }

@@ -24,6 +24,6 @@ pub struct TaskSlot {
 impl TaskSlot {
     /// True when the task runs in cycle `cycle`.
     pub fn due(&self, cycle: u64) -> bool {
-        self.divisor <= 1 || cycle % self.divisor as u64 == 0
+        self.divisor <= 1 || cycle.is_multiple_of(self.divisor as u64)
     }
 }

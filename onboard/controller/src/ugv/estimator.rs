@@ -32,7 +32,11 @@ pub struct StateEstimator {
 impl StateEstimator {
     /// A new estimator with nothing seen yet.
     pub fn new(config: &UgvTaskConfig) -> Self {
-        Self { last: EstimatedState::default(), last_fresh_ns: None, timeout_ns: config.odometry_timeout_ns }
+        Self {
+            last: EstimatedState::default(),
+            last_fresh_ns: None,
+            timeout_ns: config.odometry_timeout_ns,
+        }
     }
 
     /// The latest estimate.
@@ -43,7 +47,9 @@ impl StateEstimator {
     /// Takes this cycle's odometry.
     pub fn process(&mut self, input: &UgvInputs) -> EstimatedState {
         let o = input.odometry.value;
-        let finite = [o.x_m, o.y_m, o.yaw_rad, o.linear_mps, o.angular_radps].iter().all(|v| v.is_finite());
+        let finite = [o.x_m, o.y_m, o.yaw_rad, o.linear_mps, o.angular_radps]
+            .iter()
+            .all(|v| v.is_finite());
         if input.odometry.is_fresh() && finite {
             self.last = EstimatedState {
                 x_m: o.x_m,

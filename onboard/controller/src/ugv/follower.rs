@@ -50,8 +50,16 @@ impl PathFollower {
     }
 
     /// This cycle's command.
-    pub fn process(&mut self, now: Nanos, est: &EstimatedState, client: &PlanClient) -> VelocityCommand {
-        let dt = self.last_ns.map(|t| now.saturating_sub(t) as f64 * 1e-9).unwrap_or(0.0);
+    pub fn process(
+        &mut self,
+        now: Nanos,
+        est: &EstimatedState,
+        client: &PlanClient,
+    ) -> VelocityCommand {
+        let dt = self
+            .last_ns
+            .map(|t| now.saturating_sub(t) as f64 * 1e-9)
+            .unwrap_or(0.0);
         self.last_ns = Some(now);
         let desired = match client.plan() {
             Some(plan) if est.valid => {
@@ -64,15 +72,25 @@ impl PathFollower {
             _ => VelocityCommand::STOP,
         };
         let cmd = VelocityCommand {
-            linear_mps: ramp(self.last_cmd.linear_mps, desired.linear_mps, self.max_a * dt),
-            angular_radps: ramp(self.last_cmd.angular_radps, desired.angular_radps, self.max_alpha * dt),
+            linear_mps: ramp(
+                self.last_cmd.linear_mps,
+                desired.linear_mps,
+                self.max_a * dt,
+            ),
+            angular_radps: ramp(
+                self.last_cmd.angular_radps,
+                desired.angular_radps,
+                self.max_alpha * dt,
+            ),
         };
         self.last_cmd = cmd;
         cmd
     }
 
     fn pursue(&mut self, est: &EstimatedState, path: &[Point2]) -> VelocityCommand {
-        let Some(last) = path.last() else { return VelocityCommand::STOP };
+        let Some(last) = path.last() else {
+            return VelocityCommand::STOP;
+        };
         let (x, y) = (est.x_m, est.y_m);
         // Closest segment, searching forward only: progress along the path never goes back.
         let mut best = (f64::INFINITY, self.segment, 0.0);
@@ -88,7 +106,10 @@ impl PathFollower {
         let to_goal = (last.x - x).hypot(last.y - y);
         let alpha = angle_diff((target.y - y).atan2(target.x - x), est.yaw_rad);
         if alpha.abs() > TURN_IN_PLACE_RAD {
-            return VelocityCommand { linear_mps: 0.0, angular_radps: (TURN_GAIN * alpha).clamp(-self.max_w, self.max_w) };
+            return VelocityCommand {
+                linear_mps: 0.0,
+                angular_radps: (TURN_GAIN * alpha).clamp(-self.max_w, self.max_w),
+            };
         }
         let ld = (target.x - x).hypot(target.y - y).max(1e-3);
         let curvature = 2.0 * alpha.sin() / ld;
@@ -98,12 +119,18 @@ impl PathFollower {
         if (v * curvature).abs() > self.max_w {
             v = self.max_w / curvature.abs();
         }
-        VelocityCommand { linear_mps: v, angular_radps: v * curvature }
+        VelocityCommand {
+            linear_mps: v,
+            angular_radps: v * curvature,
+        }
     }
 
     fn lookahead_point(&self, path: &[Point2], seg: usize, t: f64) -> Point2 {
         let (a, b) = (path[seg], path[(seg + 1).min(path.len() - 1)]);
-        let mut p = Point2 { x: a.x + t * (b.x - a.x), y: a.y + t * (b.y - a.y) };
+        let mut p = Point2 {
+            x: a.x + t * (b.x - a.x),
+            y: a.y + t * (b.y - a.y),
+        };
         let mut left = self.lookahead_m;
         let mut i = seg + 1;
         while i < path.len() {
@@ -111,7 +138,10 @@ impl PathFollower {
             let d = (q.x - p.x).hypot(q.y - p.y);
             if d >= left {
                 let f = left / d;
-                return Point2 { x: p.x + f * (q.x - p.x), y: p.y + f * (q.y - p.y) };
+                return Point2 {
+                    x: p.x + f * (q.x - p.x),
+                    y: p.y + f * (q.y - p.y),
+                };
             }
             left -= d;
             p = q;
@@ -125,7 +155,11 @@ impl PathFollower {
 fn project(a: Point2, b: Point2, x: f64, y: f64) -> (f64, f64) {
     let (dx, dy) = (b.x - a.x, b.y - a.y);
     let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 { (((x - a.x) * dx + (y - a.y) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if len2 > 0.0 {
+        (((x - a.x) * dx + (y - a.y) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     ((x - a.x - t * dx).hypot(y - a.y - t * dy), t)
 }
 

@@ -83,8 +83,17 @@ impl UgvTaskConfig {
             planner_timeout_ns: ns(c.planner_timeout_s),
             ping_period_ns: ns(c.planner_ping_period_s),
             overrun_limit: c.overrun_limit,
-            budgets_ns: [b.state_estimator, b.plan_client, b.path_follower, b.safety].map(|us| (us * 1e3).round() as Nanos),
-            goals: goals.iter().take(MAX_GOALS).map(|g| GoalSpec { x: g.x, y: g.y, tolerance_m: g.tolerance_m }).collect(),
+            budgets_ns: [b.state_estimator, b.plan_client, b.path_follower, b.safety]
+                .map(|us| (us * 1e3).round() as Nanos),
+            goals: goals
+                .iter()
+                .take(MAX_GOALS)
+                .map(|g| GoalSpec {
+                    x: g.x,
+                    y: g.y,
+                    tolerance_m: g.tolerance_m,
+                })
+                .collect(),
         }
     }
 }
@@ -148,7 +157,11 @@ pub struct UgvTasks {
 impl UgvTasks {
     /// Builds the tasks (start-up: may allocate).
     pub fn new(config: &UgvTaskConfig) -> Self {
-        let slot = |i: usize| TaskSlot { name: TASK_NAMES[i], divisor: 1, budget_ns: config.budgets_ns[i] };
+        let slot = |i: usize| TaskSlot {
+            name: TASK_NAMES[i],
+            divisor: 1,
+            budget_ns: config.budgets_ns[i],
+        };
         Self {
             slots: [slot(0), slot(1), slot(2), slot(3)],
             estimator: StateEstimator::new(config),
@@ -193,24 +206,37 @@ impl UgvTasks {
                 0 => est = self.estimator.process(input),
                 1 => self.plan_client.process(input, &est, out, events),
                 2 => out.command = self.follower.process(now, &est, &self.plan_client),
-                _ => self.safety.process(input, &est, &self.plan_client, out, events),
+                _ => self
+                    .safety
+                    .process(input, &est, &self.plan_client, out, events),
             }
             let dt = watch.now_ns().saturating_sub(t0);
             let ts = &mut stats.tasks[i];
             ts.compute.record(dt);
             if slot.budget_ns > 0 && dt > slot.budget_ns {
                 ts.budget_overruns += 1;
-                events.push(LoopEvent::BudgetOverrun { at_ns: now, task: i as u8, compute_ns: dt });
+                events.push(LoopEvent::BudgetOverrun {
+                    at_ns: now,
+                    task: i as u8,
+                    compute_ns: dt,
+                });
             }
         }
         let goal = self.plan_client.current_goal();
         out.state = RobotState {
             stamp_ns: now,
             cycle,
-            pose: ipc::Pose2 { x: est.x_m, y: est.y_m, yaw: est.yaw_rad },
+            pose: ipc::Pose2 {
+                x: est.x_m,
+                y: est.y_m,
+                yaw: est.yaw_rad,
+            },
             linear_mps: est.linear_mps,
             angular_radps: est.angular_radps,
-            goal: ipc::Point2 { x: goal.x, y: goal.y },
+            goal: ipc::Point2 {
+                x: goal.x,
+                y: goal.y,
+            },
             goal_index: self.plan_client.goal_index() as u32,
             safe_state: self.safety.reasons(),
             mission_complete: self.plan_client.complete() as u32,

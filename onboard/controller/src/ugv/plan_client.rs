@@ -65,7 +65,11 @@ impl PlanClient {
     /// The goal being driven to (the last one once complete).
     pub fn current_goal(&self) -> GoalSpec {
         let i = self.goal_index.min(self.goals.len().saturating_sub(1));
-        self.goals.get(i).copied().unwrap_or(GoalSpec { x: 0.0, y: 0.0, tolerance_m: 0.0 })
+        self.goals.get(i).copied().unwrap_or(GoalSpec {
+            x: 0.0,
+            y: 0.0,
+            tolerance_m: 0.0,
+        })
     }
 
     /// Index of the current goal.
@@ -94,7 +98,13 @@ impl PlanClient {
     }
 
     /// One cycle.
-    pub fn process(&mut self, input: &UgvInputs, est: &EstimatedState, out: &mut UgvOutputs, events: &mut EventBuffer) {
+    pub fn process(
+        &mut self,
+        input: &UgvInputs,
+        est: &EstimatedState,
+        out: &mut UgvOutputs,
+        events: &mut EventBuffer,
+    ) {
         let now = input.now_ns;
         self.update_liveness(input, now);
         if let Some(plan) = &input.plan {
@@ -104,10 +114,16 @@ impl PlanClient {
         if self.complete {
             return;
         }
-        if self.last_ping_ns.is_none_or(|t| now.saturating_sub(t) >= self.ping_period_ns) {
+        if self
+            .last_ping_ns
+            .is_none_or(|t| now.saturating_sub(t) >= self.ping_period_ns)
+        {
             self.ping_seq += 1;
             self.last_ping_ns = Some(now);
-            out.ping = Some(Ping { seq: self.ping_seq, stamp_ns: now });
+            out.ping = Some(Ping {
+                seq: self.ping_seq,
+                stamp_ns: now,
+            });
         }
         if self.alive && est.valid && self.needs_request(now) {
             self.request_seq += 1;
@@ -116,7 +132,11 @@ impl PlanClient {
             out.plan_request = Some(PlanRequest {
                 seq: self.request_seq,
                 stamp_ns: now,
-                start: Pose2 { x: est.x_m, y: est.y_m, yaw: est.yaw_rad },
+                start: Pose2 {
+                    x: est.x_m,
+                    y: est.y_m,
+                    yaw: est.yaw_rad,
+                },
                 goal: ipc::Point2 { x: g.x, y: g.y },
                 goal_tolerance_m: g.tolerance_m,
             });
@@ -147,7 +167,10 @@ impl PlanClient {
         if plan.request_seq != self.request_seq || plan.request_seq == 0 {
             return; // an answer to an older goal or start
         }
-        if self.answered_seq == plan.request_seq && self.plan_valid && plan.plan_seq <= self.plan.plan_seq {
+        if self.answered_seq == plan.request_seq
+            && self.plan_valid
+            && plan.plan_seq <= self.plan.plan_seq
+        {
             return; // a duplicate
         }
         self.answered_seq = plan.request_seq;
@@ -156,7 +179,11 @@ impl PlanClient {
                 self.plan = *plan;
                 self.plan_valid = true;
                 self.no_path = false;
-                events.push(LoopEvent::PlanAccepted { at_ns: now, plan_seq: plan.plan_seq, len: plan.len });
+                events.push(LoopEvent::PlanAccepted {
+                    at_ns: now,
+                    plan_seq: plan.plan_seq,
+                    len: plan.len,
+                });
             }
             plan_status::MAP_CHANGED => {
                 // The map changed under the path: stop following it and ask again now.
@@ -177,7 +204,10 @@ impl PlanClient {
         }
         let g = self.current_goal();
         if (est.x_m - g.x).hypot(est.y_m - g.y) <= g.tolerance_m {
-            events.push(LoopEvent::GoalReached { at_ns: now, index: self.goal_index as u32 });
+            events.push(LoopEvent::GoalReached {
+                at_ns: now,
+                index: self.goal_index as u32,
+            });
             self.goal_index += 1;
             self.plan_valid = false;
             self.no_path = false;
@@ -193,7 +223,9 @@ impl PlanClient {
         match since(self.last_request_ns) {
             None => true,
             Some(dt) if self.no_path => dt >= NO_PATH_RETRY_NS,
-            Some(dt) => !self.plan_valid && self.answered_seq < self.request_seq && dt >= REQUEST_RETRY_NS,
+            Some(dt) => {
+                !self.plan_valid && self.answered_seq < self.request_seq && dt >= REQUEST_RETRY_NS
+            }
         }
     }
 }

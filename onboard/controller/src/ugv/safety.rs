@@ -17,7 +17,10 @@ pub struct Safety {
 impl Safety {
     /// A supervisor for `config`.
     pub fn new(config: &UgvTaskConfig) -> Self {
-        Self { reasons: 0, overrun_limit: config.overrun_limit }
+        Self {
+            reasons: 0,
+            overrun_limit: config.overrun_limit,
+        }
     }
 
     /// Current safe-state reasons (0: none).
@@ -49,17 +52,29 @@ impl Safety {
         }
         if let Some(kind) = input.base_fault {
             r |= safe_reason::BASE_FAULT;
-            events.push(LoopEvent::BaseFault { at_ns: input.now_ns, kind });
+            events.push(LoopEvent::BaseFault {
+                at_ns: input.now_ns,
+                kind,
+            });
         }
         if r != self.reasons {
             if r == 0 {
-                events.push(LoopEvent::SafeStateLeft { at_ns: input.now_ns });
+                events.push(LoopEvent::SafeStateLeft {
+                    at_ns: input.now_ns,
+                });
             } else {
-                events.push(LoopEvent::SafeStateEntered { at_ns: input.now_ns, reasons: r });
+                events.push(LoopEvent::SafeStateEntered {
+                    at_ns: input.now_ns,
+                    reasons: r,
+                });
             }
         }
         self.reasons = r;
-        if r != 0 || client.complete() || !out.command.linear_mps.is_finite() || !out.command.angular_radps.is_finite() {
+        if r != 0
+            || client.complete()
+            || !out.command.linear_mps.is_finite()
+            || !out.command.angular_radps.is_finite()
+        {
             out.command = VelocityCommand::STOP;
         }
     }

@@ -61,7 +61,7 @@ pub struct CostConfig {
 impl Default for CostConfig {
     /// λ_t = 1 and λ_r = 4 make a dead zone cost up to five times open, connected ground, which
     /// in our scenario tests is enough to pay a 25 % detour; τ = 5 s at 10 µs per expansion
-    /// (about what benches/rcamp.rs measures) decays π2 after ~500 000 expansions, far beyond
+    /// (benches/rcamp.rs measures 10-15 µs) decays π2 after ~500 000 expansions, far beyond
     /// the default budget, so it only matters for long searches as annex B intends.
     fn default() -> Self {
         Self {

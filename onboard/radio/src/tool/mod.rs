@@ -97,12 +97,13 @@ pub struct FitConfig {
 }
 
 impl Default for FitConfig {
-    /// 0.5 m as online; 800 samples fit in about a second (benches/wmg.rs); a 100-cell grid
-    /// with 10 % margin shows the surroundings of the explored area.
+    /// 0.5 m as online; 500 samples keep the fit to a few seconds (a likelihood evaluation costs
+    /// ~0.5 s at 1000 samples and scales with n³, benches/wmg.rs); a 100-cell grid with 10 %
+    /// margin shows the surroundings of the explored area.
     fn default() -> Self {
         Self {
             min_spacing_m: 0.5,
-            max_samples: 800,
+            max_samples: 500,
             grid_cells: 100,
             margin_frac: 0.1,
             initial: Hyper::default(),

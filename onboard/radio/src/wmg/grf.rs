@@ -10,7 +10,7 @@ use crate::wmg::hyper::Hyper;
 pub struct Prediction {
     /// Posterior mean f̄_* (eq. 8), dBm.
     pub mean_dbm: f64,
-    /// Posterior variance V[f_*] of the latent field (eq. 9, noise excluded), dB².
+    /// Posterior variance V\[f_*\] of the latent field (eq. 9, noise excluded), dB².
     pub var_db2: f64,
 }
 
