@@ -17,6 +17,7 @@ use sim_hal::{LockstepWorld, UgvWorld};
 use crate::child::ChildProcess;
 use crate::error::CliError;
 use crate::report::{MissionReport, RecordInfo, SafeStateLog};
+use crate::svg::{MissionTrace, write_mission_svg};
 use crate::{paths, signals};
 
 /// Wall time the planner gets to come up.
@@ -26,8 +27,21 @@ const PLANNER_START_TIMEOUT: Duration = Duration::from_secs(20);
 const PROGRESS_EVERY_NS: u64 = 10_000_000_000;
 
 /// Runs the mission at `mission_path`; exit 0 on success, 1 on failure.
-pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<ExitCode, CliError> {
-    let report = run_mission(mission_path, record)?;
+pub fn run(
+    mission_path: &Path,
+    json: bool,
+    record: Option<&Path>,
+    svg: Option<&Path>,
+) -> Result<ExitCode, CliError> {
+    let mut trace = MissionTrace::default();
+    let report = run_mission(mission_path, record, &mut trace)?;
+    if let Some(p) = svg {
+        let (mission, robot) = settings::load_mission(mission_path)?;
+        write_mission_svg(p, &mission, robot.geometry.radius_m, &trace).map_err(|e| {
+            CliError::Runtime(format!("{}: cannot write picture: {e}", p.display()))
+        })?;
+        eprintln!("picture written to {}", p.display());
+    }
     report.print(json);
     Ok(if report.success {
         ExitCode::SUCCESS
@@ -37,7 +51,11 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<Exi
 }
 
 /// Runs the mission and returns its report.
-pub fn run_mission(mission_path: &Path, record: Option<&Path>) -> Result<MissionReport, CliError> {
+pub fn run_mission(
+    mission_path: &Path,
+    record: Option<&Path>,
+    trace: &mut MissionTrace,
+) -> Result<MissionReport, CliError> {
     signals::install();
     let (mission, robot) = settings::load_mission(mission_path)?;
     let ns = paths::run_namespace();
@@ -99,6 +117,7 @@ pub fn run_mission(mission_path: &Path, record: Option<&Path>) -> Result<Mission
         let mut expect_epoch = None;
         for event in world.with(Vec::new(), |w| w.take_fired_events()) {
             map_epoch += 1;
+            trace.added.extend(event.circles.iter().copied());
             if map_pub
                 .send_copy(sim_hal::hil::map_update(map_epoch, &event.circles))
                 .is_err()
@@ -119,8 +138,18 @@ pub fn run_mission(mission_path: &Path, record: Option<&Path>) -> Result<Mission
 
         lp.cycle(&mut ports);
 
-        if lp.inputs().plan.is_some() {
+        if let Some(plan) = &lp.inputs().plan {
             plans_received += 1;
+            if !plan.path().is_empty() {
+                trace
+                    .plans
+                    .push(plan.path().iter().map(|p| (p.x, p.y)).collect());
+            }
+        }
+        // Ground truth for the picture, every 0.1 s (outside the cycle).
+        if now % 100_000_000 == 0 {
+            let t = world.with(sim_hal::Truth::default(), |w| w.truth());
+            trace.driven.push((t.x_m, t.y_m));
         }
         if lp.inputs().pong.is_some() {
             planner_responsive = true;

@@ -14,6 +14,7 @@ mod error;
 mod paths;
 mod report;
 mod signals;
+mod svg;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -48,6 +49,9 @@ enum Command {
         /// Write a binary record of every cycle's inputs and outputs to this file.
         #[arg(long, value_name = "FILE")]
         record: Option<PathBuf>,
+        /// Draw the world, the plans and the driven path into this SVG file.
+        #[arg(long, value_name = "FILE")]
+        svg: Option<PathBuf>,
     },
     /// Run a mission in real time with the world in its own process (hardware in the loop).
     Hil {
@@ -120,7 +124,8 @@ fn main() -> ExitCode {
             mission,
             json,
             record,
-        } => cmd_sim::run(&mission, json, record.as_deref()),
+            svg,
+        } => cmd_sim::run(&mission, json, record.as_deref(), svg.as_deref()),
         Command::Hil {
             mission,
             json,
