@@ -16,7 +16,7 @@ use sim_hal::hil::{HilBase, HilTruthReader, wait_for_world};
 
 use crate::child::ChildProcess;
 use crate::error::CliError;
-use crate::report::{MissionReport, RecordInfo, SafeStateLog};
+use crate::report::{FinalTruth, MissionReport, RunFacts, SafeStateLog, finish_record};
 use crate::{paths, signals};
 
 /// Runs the mission in real time; exit 0 on success, 1 on failure.
@@ -103,53 +103,27 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<Exi
     let t = truth.latest().unwrap_or_default();
     planner.stop();
     world.stop();
-    let record_info = match (sink, record) {
-        (Some(s), Some(p)) => {
-            let dropped = s.dropped();
-            let frames = s.finish()?;
-            Some(RecordInfo {
-                path: p.display().to_string(),
-                frames,
-                dropped,
-            })
-        }
-        _ => None,
-    };
-    let stats = lp.stats().summary(&TASK_NAMES, &config.budgets_ns);
-    let reached_goal = lp.tasks().mission_complete();
-    let last_goal = mission
-        .goals
-        .last()
-        .map(|g| (g.x, g.y))
-        .unwrap_or((t.pose.x, t.pose.y));
-    let report = MissionReport {
-        success: reached_goal && t.collisions == 0,
-        mission: mission.name.clone(),
+    let record_info = finish_record(sink, record)?;
+    let facts = RunFacts {
         mode: "hil",
-        seed: mission.seed,
-        cycles: stats.cycles,
         sim_time_s: nanos_to_secs(lp.inputs().now_ns.saturating_sub(t0)),
         wall_time_s: wall.elapsed().as_secs_f64(),
-        deadline_misses: stats.deadline_misses,
-        alloc_per_cycle_max: stats.alloc_per_cycle_max,
-        reached_goal,
-        goals_reached: lp
-            .outputs()
-            .state
-            .goal_index
-            .min(mission.goals.len() as u32),
-        goals_total: mission.goals.len() as u32,
-        collisions: t.collisions,
-        min_clearance_m: t.min_clearance_m,
-        path_length_m: t.path_length_m,
+        reached_goal: lp.tasks().mission_complete(),
+        goals_reached: lp.outputs().state.goal_index,
         time_to_goal_s: time_to_goal,
-        final_goal_distance_m: (t.pose.x - last_goal.0).hypot(t.pose.y - last_goal.1),
         safe_state: safe,
         plans_received,
         planner_restarts: 0,
-        stats,
-        record: record_info,
     };
+    let truth = FinalTruth {
+        x_m: t.pose.x,
+        y_m: t.pose.y,
+        collisions: t.collisions,
+        min_clearance_m: t.min_clearance_m,
+        path_length_m: t.path_length_m,
+    };
+    let stats = lp.stats().summary(&TASK_NAMES, &config.budgets_ns);
+    let report = MissionReport::new(&mission, facts, truth, stats, record_info);
     report.print(json);
     Ok(if report.success {
         ExitCode::SUCCESS

@@ -16,7 +16,7 @@ use sim_hal::{LockstepWorld, UgvWorld};
 
 use crate::child::ChildProcess;
 use crate::error::CliError;
-use crate::report::{MissionReport, RecordInfo, SafeStateLog};
+use crate::report::{FinalTruth, MissionReport, RunFacts, SafeStateLog, finish_record};
 use crate::svg::{MissionTrace, write_mission_svg};
 use crate::{paths, signals};
 
@@ -147,7 +147,7 @@ pub fn run_mission(
             }
         }
         // Ground truth for the picture, every 0.1 s (outside the cycle).
-        if now % 100_000_000 == 0 {
+        if now.is_multiple_of(100_000_000) {
             let t = world.with(sim_hal::Truth::default(), |w| w.truth());
             trace.driven.push((t.x_m, t.y_m));
         }
@@ -193,54 +193,32 @@ pub fn run_mission(
     }
     lp.stop_base();
     planner.stop();
-    let record_info = match (sink, record) {
-        (Some(s), Some(p)) => {
-            let dropped = s.dropped();
-            let frames = s.finish()?;
-            Some(RecordInfo {
-                path: p.display().to_string(),
-                frames,
-                dropped,
-            })
-        }
-        _ => None,
-    };
-
-    let truth = world.with(sim_hal::Truth::default(), |w| w.truth());
-    let stats = lp.stats().summary(&TASK_NAMES, &config.budgets_ns);
-    let goals_reached = lp
-        .outputs()
-        .state
-        .goal_index
-        .min(mission.goals.len() as u32);
-    let reached_goal = lp.tasks().mission_complete();
-    let last_goal = mission
-        .goals
-        .last()
-        .map(|g| (g.x, g.y))
-        .unwrap_or((truth.x_m, truth.y_m));
-    Ok(MissionReport {
-        success: reached_goal && truth.collisions == 0,
-        mission: mission.name.clone(),
+    let record_info = finish_record(sink, record)?;
+    let t = world.with(sim_hal::Truth::default(), |w| w.truth());
+    let facts = RunFacts {
         mode: "sim",
-        seed: mission.seed,
-        cycles: stats.cycles,
-        sim_time_s: nanos_to_secs(truth.now_ns),
+        sim_time_s: nanos_to_secs(t.now_ns),
         wall_time_s: wall.elapsed().as_secs_f64(),
-        deadline_misses: stats.deadline_misses,
-        alloc_per_cycle_max: stats.alloc_per_cycle_max,
-        reached_goal,
-        goals_reached,
-        goals_total: mission.goals.len() as u32,
-        collisions: truth.collisions,
-        min_clearance_m: truth.min_clearance_m,
-        path_length_m: truth.path_length_m,
+        reached_goal: lp.tasks().mission_complete(),
+        goals_reached: lp.outputs().state.goal_index,
         time_to_goal_s: time_to_goal,
-        final_goal_distance_m: (truth.x_m - last_goal.0).hypot(truth.y_m - last_goal.1),
         safe_state: safe,
         plans_received,
         planner_restarts: planner.restarts(),
+    };
+    let truth = FinalTruth {
+        x_m: t.x_m,
+        y_m: t.y_m,
+        collisions: t.collisions,
+        min_clearance_m: t.min_clearance_m,
+        path_length_m: t.path_length_m,
+    };
+    let stats = lp.stats().summary(&TASK_NAMES, &config.budgets_ns);
+    Ok(MissionReport::new(
+        &mission,
+        facts,
+        truth,
         stats,
-        record: record_info,
-    })
+        record_info,
+    ))
 }

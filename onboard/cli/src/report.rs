@@ -1,7 +1,12 @@
 //! The mission report: what `--json` prints, and the human summary.
 
+use std::path::Path;
+
+use controller::record::RecordSink;
 use controller::runtime::StatsSummary;
 use serde::Serialize;
+
+use crate::error::CliError;
 
 /// Safe-state bookkeeping over a run.
 #[derive(Debug, Default, Clone, Copy, Serialize)]
@@ -119,5 +124,103 @@ impl MissionReport {
                 Err(e) => eprintln!("error: report not serialisable: {e}"),
             }
         }
+    }
+}
+
+/// Ground truth at the end of a run, from whichever world ran it.
+#[derive(Debug, Clone, Copy)]
+pub struct FinalTruth {
+    /// True x, m.
+    pub x_m: f64,
+    /// True y, m.
+    pub y_m: f64,
+    /// Collisions.
+    pub collisions: u64,
+    /// Smallest clearance, m.
+    pub min_clearance_m: f64,
+    /// Distance driven, m.
+    pub path_length_m: f64,
+}
+
+/// What a run observed besides the loop statistics and the truth.
+#[derive(Debug, Clone)]
+pub struct RunFacts {
+    /// `sim` or `hil`.
+    pub mode: &'static str,
+    /// Mission time, s.
+    pub sim_time_s: f64,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+    /// Every goal reached.
+    pub reached_goal: bool,
+    /// Goal index at the end.
+    pub goals_reached: u32,
+    /// When the last goal was reached, s.
+    pub time_to_goal_s: Option<f64>,
+    /// Safe-state log.
+    pub safe_state: SafeStateLog,
+    /// Plans received.
+    pub plans_received: u64,
+    /// Planner restarts.
+    pub planner_restarts: u32,
+}
+
+impl MissionReport {
+    /// Assembles the report of a finished run.
+    pub fn new(
+        mission: &settings::MissionConfig,
+        facts: RunFacts,
+        truth: FinalTruth,
+        stats: StatsSummary,
+        record: Option<RecordInfo>,
+    ) -> Self {
+        let goals_total = mission.goals.len() as u32;
+        let last_goal = mission
+            .goals
+            .last()
+            .map_or((truth.x_m, truth.y_m), |g| (g.x, g.y));
+        Self {
+            success: facts.reached_goal && truth.collisions == 0,
+            mission: mission.name.clone(),
+            mode: facts.mode,
+            seed: mission.seed,
+            cycles: stats.cycles,
+            sim_time_s: facts.sim_time_s,
+            wall_time_s: facts.wall_time_s,
+            deadline_misses: stats.deadline_misses,
+            alloc_per_cycle_max: stats.alloc_per_cycle_max,
+            reached_goal: facts.reached_goal,
+            goals_reached: facts.goals_reached.min(goals_total),
+            goals_total,
+            collisions: truth.collisions,
+            min_clearance_m: truth.min_clearance_m,
+            path_length_m: truth.path_length_m,
+            time_to_goal_s: facts.time_to_goal_s,
+            final_goal_distance_m: (truth.x_m - last_goal.0).hypot(truth.y_m - last_goal.1),
+            safe_state: facts.safe_state,
+            plans_received: facts.plans_received,
+            planner_restarts: facts.planner_restarts,
+            stats,
+            record,
+        }
+    }
+}
+
+/// Flushes a run's record and says what it holds.
+pub fn finish_record(
+    sink: Option<RecordSink>,
+    path: Option<&Path>,
+) -> Result<Option<RecordInfo>, CliError> {
+    match (sink, path) {
+        (Some(s), Some(p)) => {
+            let dropped = s.dropped();
+            let frames = s.finish()?;
+            Ok(Some(RecordInfo {
+                path: p.display().to_string(),
+                frames,
+                dropped,
+            }))
+        }
+        _ => Ok(None),
     }
 }
