@@ -10,6 +10,7 @@ mod cmd_replay;
 mod cmd_run;
 mod cmd_sim;
 mod cmd_timing;
+mod cmd_wmg;
 mod error;
 mod paths;
 mod report;
@@ -92,6 +93,28 @@ enum Command {
         /// The robot file (TOML).
         robot: PathBuf,
     },
+    /// Fit a wireless map (GRF, annex B) to a logged RSS trace and predict mean and variance.
+    Wmg {
+        /// The log: CSV with columns t,x,y,rss_dbm (and optionally bssid).
+        #[arg(long, value_name = "LOG.csv")]
+        log: PathBuf,
+        /// Points to predict at: CSV with columns x,y (default: a grid over the log's extent).
+        #[arg(long, value_name = "POINTS.csv")]
+        predict: Option<PathBuf>,
+        /// Use these hyperparameters as they are, without optimisation.
+        #[arg(
+            long,
+            value_name = "C,SIGMA_C,SIGMA_W,SIGMA_N",
+            allow_hyphen_values = true
+        )]
+        hyper: Option<String>,
+        /// Output: CSV with columns x,y,mean,var.
+        #[arg(long, value_name = "OUT.csv")]
+        out: PathBuf,
+        /// Also draw the mean and variance maps.
+        #[arg(long, value_name = "MAP.png")]
+        png: Option<PathBuf>,
+    },
     /// The planner process (started by `sim`, `hil` and `timing`).
     #[command(hide = true)]
     Planner {
@@ -139,6 +162,19 @@ fn main() -> ExitCode {
         } => cmd_timing::run(rate, seconds, &mission, json),
         Command::Replay { record, json } => cmd_replay::run(&record, json),
         Command::Run { robot } => cmd_run::run(&robot),
+        Command::Wmg {
+            log,
+            predict,
+            hyper,
+            out,
+            png,
+        } => cmd_wmg::run(cmd_wmg::WmgOptions {
+            log,
+            predict,
+            hyper,
+            out,
+            png,
+        }),
         Command::Planner { mission, ns } => child::planner_main(&mission, &ns),
         Command::World { mission, ns } => child::world_main(&mission, &ns),
     };

@@ -1,0 +1,59 @@
+//! `onboard wmg`: the offline wireless map tool (annex B WMG on a logged RSS trace).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use radio::tool::{WmgArgs, parse_hyper, run_wmg};
+
+use crate::error::CliError;
+
+/// The tool's options, as given on the command line.
+pub struct WmgOptions {
+    /// `t,x,y,rss_dbm[,bssid]` log.
+    pub log: PathBuf,
+    /// `x,y` points to predict at.
+    pub predict: Option<PathBuf>,
+    /// `C,SIGMA_C,SIGMA_W,SIGMA_N`, used as given.
+    pub hyper: Option<String>,
+    /// `x,y,mean,var` output.
+    pub out: PathBuf,
+    /// Picture of the map.
+    pub png: Option<PathBuf>,
+}
+
+/// Fits the map and writes the predictions.
+pub fn run(o: WmgOptions) -> Result<ExitCode, CliError> {
+    let mut args = WmgArgs::new(o.log, o.out);
+    args.predict = o.predict;
+    args.png = o.png;
+    if let Some(h) = &o.hyper {
+        args.hyper = Some(parse_hyper(h).map_err(|e| CliError::Usage(format!("--hyper: {e}")))?);
+    }
+    let report = run_wmg(&args).map_err(|e| CliError::Usage(e.to_string()))?;
+    for l in &report.layers {
+        let h = l.grf.hyper();
+        eprintln!(
+            "layer {:?}: {} rows, {} samples kept, C = {:.2} dBm, sigma_c = {:.2} dB, sigma_w = {:.2} m, sigma_n = {:.2} dB, \
+             log marginal likelihood {:.2}{}",
+            l.bssid,
+            l.rows,
+            l.grf.len(),
+            h.mean_dbm,
+            h.sigma_c_db,
+            h.sigma_w_m,
+            h.sigma_n_db,
+            l.lml,
+            if l.given_hyper {
+                " (hyperparameters as given)"
+            } else {
+                " (optimised)"
+            }
+        );
+    }
+    eprintln!(
+        "{} predictions written to {}",
+        report.points_written,
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
