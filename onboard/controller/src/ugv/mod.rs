@@ -255,3 +255,6 @@ pub(crate) fn angle_diff(a: f64, b: f64) -> f64 {
     }
     d
 }
+
+#[cfg(test)]
+mod tests;
