@@ -5,6 +5,7 @@
 //! file, a record, a missing driver).
 
 mod child;
+mod cmd_formation;
 mod cmd_hil;
 mod cmd_replay;
 mod cmd_run;
@@ -93,6 +94,9 @@ enum Command {
         /// The robot file (TOML).
         robot: PathBuf,
     },
+    /// Formation obstacle avoidance (CBP-RRT, annex A).
+    #[command(subcommand)]
+    Formation(FormationCommand),
     /// Fit a wireless map (GRF, annex B) to a logged RSS trace and predict mean and variance.
     Wmg {
         /// The log: CSV with columns t,x,y,rss_dbm (and optionally bssid).
@@ -135,6 +139,60 @@ enum Command {
     },
 }
 
+#[derive(Subcommand)]
+enum FormationCommand {
+    /// Plan a formation motion on a world file.
+    Plan {
+        /// The world (JSON: obstacles, start, goal, formation, clearance).
+        #[arg(long, value_name = "WORLD.json")]
+        world: PathBuf,
+        /// `cbp` (CBP-RRT) or `li` (LI-RRT, the baseline).
+        #[arg(long, value_parser = parse_method, default_value = "cbp")]
+        method: formation::Method,
+        /// `rrt`, `birrt` or `rrtstar` (remark 3.1).
+        #[arg(long, value_parser = parse_variant, default_value = "rrt")]
+        variant: formation::Variant,
+        /// Random seed of the tree.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Print one JSON object as the last line of stdout.
+        #[arg(long)]
+        json: bool,
+        /// Draw the world, the tree and formation snapshots into this SVG file.
+        #[arg(long, value_name = "OUT.svg")]
+        svg: Option<PathBuf>,
+    },
+    /// The Table I experiment: both methods on the same random worlds.
+    Bench {
+        /// Obstacle counts, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "0,25,50,100,150,200,250")]
+        obstacles: Vec<usize>,
+        /// Runs per obstacle count.
+        #[arg(long, default_value_t = 100)]
+        runs: usize,
+        /// Print one JSON object (`{"rows": [...]}`) as the last line of stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn parse_method(s: &str) -> Result<formation::Method, String> {
+    match s {
+        "cbp" => Ok(formation::Method::Cbp),
+        "li" => Ok(formation::Method::Li),
+        _ => Err(format!("unknown method {s:?}: use cbp or li")),
+    }
+}
+
+fn parse_variant(s: &str) -> Result<formation::Variant, String> {
+    match s {
+        "rrt" => Ok(formation::Variant::Rrt),
+        "birrt" => Ok(formation::Variant::BiRrt),
+        "rrtstar" => Ok(formation::Variant::RrtStar),
+        _ => Err(format!("unknown variant {s:?}: use rrt, birrt or rrtstar")),
+    }
+}
+
 fn main() -> ExitCode {
     env_logger::Builder::from_env(
         env_logger::Env::default().default_filter_or("warn,onboard=info,controller=info"),
@@ -162,6 +220,19 @@ fn main() -> ExitCode {
         } => cmd_timing::run(rate, seconds, &mission, json),
         Command::Replay { record, json } => cmd_replay::run(&record, json),
         Command::Run { robot } => cmd_run::run(&robot),
+        Command::Formation(FormationCommand::Plan {
+            world,
+            method,
+            variant,
+            seed,
+            json,
+            svg,
+        }) => cmd_formation::plan(&world, method, variant, seed, json, svg.as_deref()),
+        Command::Formation(FormationCommand::Bench {
+            obstacles,
+            runs,
+            json,
+        }) => cmd_formation::bench(&obstacles, runs, json),
         Command::Wmg {
             log,
             predict,

@@ -105,7 +105,12 @@ impl ObstacleGrid {
             return None;
         }
         let clamp = |v: f64, n: f64| v.max(0.0).min(n - 1.0) as usize;
-        Some((clamp(fx0, nx), clamp(fx1, nx), clamp(fy0, ny), clamp(fy1, ny)))
+        Some((
+            clamp(fx0, nx),
+            clamp(fx1, nx),
+            clamp(fy0, ny),
+            clamp(fy1, ny),
+        ))
     }
 
     /// Calls `f(k)` for every obstacle `k` whose disk may come within `reach` of `p` (a superset;
@@ -166,14 +171,22 @@ mod tests {
         let obs: Vec<Obstacle> = (0..60)
             .map(|k| {
                 let t = f64::from(k);
-                Obstacle { x: (t * 1.37).sin() * 9.0, y: (t * 0.71).cos() * 9.0, r: (k % 4) as f64 * 0.7 }
+                Obstacle {
+                    x: (t * 1.37).sin() * 9.0,
+                    y: (t * 0.71).cos() * 9.0,
+                    r: (k % 4) as f64 * 0.7,
+                }
             })
             .collect();
         let grid = ObstacleGrid::new(&obs);
         for i in 0..80 {
             for j in 0..80 {
                 let p = [-12.0 + 0.3 * f64::from(i), -12.0 + 0.3 * f64::from(j)];
-                assert_eq!(grid.collides(p, 0.5).is_some(), brute(&obs, p, 0.5), "at {p:?}");
+                assert_eq!(
+                    grid.collides(p, 0.5).is_some(),
+                    brute(&obs, p, 0.5),
+                    "at {p:?}"
+                );
             }
         }
     }

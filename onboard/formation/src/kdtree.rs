@@ -56,7 +56,12 @@ fn arc_distance(q: f64, lo: f64, hi: f64) -> f64 {
 impl KdTree {
     /// An empty tree.
     pub fn new() -> Self {
-        Self { nodes: Vec::new(), root: NONE, built: 0, stack: Vec::new() }
+        Self {
+            nodes: Vec::new(),
+            root: NONE,
+            built: 0,
+            stack: Vec::new(),
+        }
     }
 
     /// Number of points.
@@ -74,7 +79,13 @@ impl KdTree {
         let p = [p[0], p[1], wrap_angle(p[2])];
         let idx = self.nodes.len() as u32;
         if self.root == NONE {
-            self.nodes.push(Node { p, id, left: NONE, right: NONE, axis: 0 });
+            self.nodes.push(Node {
+                p,
+                id,
+                left: NONE,
+                right: NONE,
+                axis: 0,
+            });
             self.root = idx;
             return;
         }
@@ -85,7 +96,13 @@ impl KdTree {
             let go_left = p[a] < node.p[a];
             let child = if go_left { node.left } else { node.right };
             if child == NONE {
-                self.nodes.push(Node { p, id, left: NONE, right: NONE, axis: ((a + 1) % 3) as u8 });
+                self.nodes.push(Node {
+                    p,
+                    id,
+                    left: NONE,
+                    right: NONE,
+                    axis: ((a + 1) % 3) as u8,
+                });
                 if go_left {
                     self.nodes[cur].left = idx;
                 } else {
@@ -116,7 +133,13 @@ impl KdTree {
         pts.select_nth_unstable_by(mid, |x, y| x.0[a].total_cmp(&y.0[a]));
         let (p, id) = pts[mid];
         let idx = nodes.len() as u32;
-        nodes.push(Node { p, id, left: NONE, right: NONE, axis: a as u8 });
+        nodes.push(Node {
+            p,
+            id,
+            left: NONE,
+            right: NONE,
+            axis: a as u8,
+        });
         let (lower, rest) = pts.split_at_mut(mid);
         let left = Self::build(nodes, lower, depth + 1);
         let right = Self::build(nodes, &mut rest[1..], depth + 1);
@@ -127,7 +150,12 @@ impl KdTree {
 
     /// Visits the subtrees that may hold a point closer than the current bound, nearest side
     /// first; `visit` sees each point with its squared distance and returns the new bound.
-    fn search(&mut self, q: &[f64; 3], mut bound: f64, mut visit: impl FnMut(u32, f64, f64) -> f64) {
+    fn search(
+        &mut self,
+        q: &[f64; 3],
+        mut bound: f64,
+        mut visit: impl FnMut(u32, f64, f64) -> f64,
+    ) {
         if self.root == NONE {
             return;
         }
@@ -146,15 +174,28 @@ impl KdTree {
             let (lb_left, lb_right, left_arc, right_arc) = if a == 2 {
                 let dl = arc_distance(q[2], lo, s.max(lo));
                 let dr = arc_distance(q[2], s.min(hi), hi);
-                (lb.max(dl * dl), lb.max(dr * dr), (lo, s.max(lo)), (s.min(hi), hi))
+                (
+                    lb.max(dl * dl),
+                    lb.max(dr * dr),
+                    (lo, s.max(lo)),
+                    (s.min(hi), hi),
+                )
             } else {
                 let d = q[a] - s;
                 let far = lb.max(d * d);
-                if d < 0.0 { (lb, far, (lo, hi), (lo, hi)) } else { (far, lb, (lo, hi), (lo, hi)) }
+                if d < 0.0 {
+                    (lb, far, (lo, hi), (lo, hi))
+                } else {
+                    (far, lb, (lo, hi), (lo, hi))
+                }
             };
             let left = (node.left, lb_left, left_arc.0, left_arc.1);
             let right = (node.right, lb_right, right_arc.0, right_arc.1);
-            let (first, second) = if lb_left <= lb_right { (left, right) } else { (right, left) };
+            let (first, second) = if lb_left <= lb_right {
+                (left, right)
+            } else {
+                (right, left)
+            };
             for c in [second, first] {
                 if c.0 != NONE && c.1 <= bound {
                     self.stack.push(c);
@@ -199,7 +240,11 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn random_point(rng: &mut ChaCha8Rng) -> [f64; 3] {
-        [rng.random_range(-10.0..10.0), rng.random_range(-10.0..10.0), rng.random_range(-PI..PI)]
+        [
+            rng.random_range(-10.0..10.0),
+            rng.random_range(-10.0..10.0),
+            rng.random_range(-PI..PI),
+        ]
     }
 
     #[test]
@@ -224,7 +269,10 @@ mod tests {
                     .min_by(|a, b| a.1.total_cmp(&b.1))
                     .expect("nonempty");
                 let (id_k, d_k) = tree.nearest(&q).expect("nonempty");
-                assert!((d_k * d_k - brute.1).abs() < 1e-12, "kd {id_k} {d_k} vs {brute:?}");
+                assert!(
+                    (d_k * d_k - brute.1).abs() < 1e-12,
+                    "kd {id_k} {d_k} vs {brute:?}"
+                );
                 let within = tree.within(&q, 2.0);
                 let count = pts.iter().filter(|p| metric2(&q, p) <= 4.0).count();
                 assert_eq!(within.len(), count);

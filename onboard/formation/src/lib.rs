@@ -5,7 +5,7 @@
 //! - [`rrt`]: algorithm 1 with SELECT_INPUT by linear interpolation or CBP; RRT, BiRRT, RRT*.
 //! - [`world`]: obstacle worlds from JSON files or random as in annex A §IV.
 //! - [`svg`]: pictures of worlds, trees and formation snapshots.
-//! - [`bench`]: the Table I experiment and the reference's numbers.
+//! - [`bench`](mod@bench): the Table I experiment and the reference's numbers.
 #![warn(missing_docs)]
 
 pub mod bench;

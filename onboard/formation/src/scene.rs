@@ -39,6 +39,7 @@ impl Scene {
     /// The first (robot, obstacle) pair of state q that violates the clearance.
     pub fn state_collision(&self, q: &[f64]) -> Option<(usize, usize)> {
         let c = self.world.clearance;
-        (0..robot_count(q.len())).find_map(|i| self.grid.collides(robot_of(q, i), c).map(|k| (i, k)))
+        (0..robot_count(q.len()))
+            .find_map(|i| self.grid.collides(robot_of(q, i), c).map(|k| (i, k)))
     }
 }

@@ -59,12 +59,12 @@ impl State {
 }
 
 /// The virtual-structure pose held in q (q must have at least 3 entries).
-pub fn pose_of(q: &[f64]) -> Pose {
+pub(crate) fn pose_of(q: &[f64]) -> Pose {
     Pose::new(q[0], q[1], q[THETA])
 }
 
 /// Robot `i`'s position in q.
-pub fn robot_of(q: &[f64], i: usize) -> [f64; 2] {
+pub(crate) fn robot_of(q: &[f64], i: usize) -> [f64; 2] {
     let k = robot_index(i);
     [q[k], q[k + 1]]
 }
@@ -76,7 +76,7 @@ pub fn slot(pose: &Pose, d: &Point) -> [f64; 2] {
 }
 
 /// Writes into q the pose and the robots exactly at their slots; q has length 3 + 2M.
-pub fn write_in_formation(q: &mut [f64], pose: Pose, formation: &[Point]) {
+pub(crate) fn write_in_formation(q: &mut [f64], pose: Pose, formation: &[Point]) {
     q[0] = pose.x;
     q[1] = pose.y;
     q[THETA] = pose.theta;
@@ -89,14 +89,14 @@ pub fn write_in_formation(q: &mut [f64], pose: Pose, formation: &[Point]) {
 }
 
 /// Formation error e_i = p_i − p_vs − R(θ) d_i of robot `i` (annex A eq. 15, before squaring).
-pub fn formation_error(q: &[f64], formation: &[Point], i: usize) -> [f64; 2] {
+pub(crate) fn formation_error(q: &[f64], formation: &[Point], i: usize) -> [f64; 2] {
     let s = slot(&pose_of(q), &formation[i]);
     let p = robot_of(q, i);
     [p[0] - s[0], p[1] - s[1]]
 }
 
 /// Largest ‖e_i‖ over the robots, m.
-pub fn max_formation_error(q: &[f64], formation: &[Point]) -> f64 {
+pub(crate) fn max_formation_error(q: &[f64], formation: &[Point]) -> f64 {
     (0..formation.len())
         .map(|i| {
             let e = formation_error(q, formation, i);

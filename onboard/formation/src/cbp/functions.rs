@@ -1,17 +1,20 @@
-//! The CBP functions of annex A eqs. 14-16 and their time derivatives, eqs. 17-19.
+//! The CBP functions of annex A eqs. 14-16 and their time derivatives, eqs. 17-19. The QP rows
+//! in `qp.rs` are their gradients; the tests check both against finite differences.
+// Some are used only by the tests, which hold the QP rows to them.
+#![cfg_attr(not(test), allow(dead_code))]
 
 use crate::geom::{Point, Pose, rotate, rotate_perp, wrap_angle};
 use crate::state::{THETA, robot_index};
 
 /// f_A(q) = ‖p_vs − p_goal‖² + (θ_vs − θ_goal)², annex A eq. 14; the heading difference is
 /// wrapped to (-π, π] so the formation turns the short way.
-pub fn f_a(q: &[f64], goal: &Pose) -> f64 {
+pub(crate) fn f_a(q: &[f64], goal: &Pose) -> f64 {
     let dt = wrap_angle(q[THETA] - goal.theta);
     (q[0] - goal.x).powi(2) + (q[1] - goal.y).powi(2) + dt * dt
 }
 
 /// ḟ_A = 2(p_vs − p_goal)ᵀu_vs + 2(θ_vs − θ_goal)ω_vs, annex A eq. 17.
-pub fn f_a_dot(q: &[f64], u: &[f64], goal: &Pose) -> f64 {
+pub(crate) fn f_a_dot(q: &[f64], u: &[f64], goal: &Pose) -> f64 {
     let dt = wrap_angle(q[THETA] - goal.theta);
     2.0 * (q[0] - goal.x) * u[0] + 2.0 * (q[1] - goal.y) * u[1] + 2.0 * dt * u[THETA]
 }
@@ -24,13 +27,13 @@ fn residual(q: &[f64], d: &Point, i: usize) -> [f64; 2] {
 }
 
 /// f_Bi(q) = ‖p_i − p_vs − R(θ)d_i‖², annex A eq. 15 (zero when robot i is in its slot).
-pub fn f_b(q: &[f64], d: &Point, i: usize) -> f64 {
+pub(crate) fn f_b(q: &[f64], d: &Point, i: usize) -> f64 {
     let e = residual(q, d, i);
     e[0] * e[0] + e[1] * e[1]
 }
 
 /// ḟ_Bi = 2(p_i − p_vs − R(θ)d_i)ᵀ(u_i − u_vs − R(θ + π/2)d_i ω_vs), annex A eq. 18.
-pub fn f_b_dot(q: &[f64], u: &[f64], d: &Point, i: usize) -> f64 {
+pub(crate) fn f_b_dot(q: &[f64], u: &[f64], d: &Point, i: usize) -> f64 {
     let e = residual(q, d, i);
     let rp = rotate_perp(q[THETA], d.xy());
     let k = robot_index(i);
@@ -39,13 +42,13 @@ pub fn f_b_dot(q: &[f64], u: &[f64], d: &Point, i: usize) -> f64 {
 }
 
 /// f_Cik(q) = ‖p_i − p_obs-k‖² − r_k², annex A eq. 16 (≥ 0 outside the disk of radius `r`).
-pub fn f_c(q: &[f64], i: usize, obs: [f64; 2], r: f64) -> f64 {
+pub(crate) fn f_c(q: &[f64], i: usize, obs: [f64; 2], r: f64) -> f64 {
     let k = robot_index(i);
     (q[k] - obs[0]).powi(2) + (q[k + 1] - obs[1]).powi(2) - r * r
 }
 
 /// ḟ_Cik = 2(p_i − p_obs-k)ᵀu_i, annex A eq. 19.
-pub fn f_c_dot(q: &[f64], u: &[f64], i: usize, obs: [f64; 2]) -> f64 {
+pub(crate) fn f_c_dot(q: &[f64], u: &[f64], i: usize, obs: [f64; 2]) -> f64 {
     let k = robot_index(i);
     2.0 * ((q[k] - obs[0]) * u[k] + (q[k + 1] - obs[1]) * u[k + 1])
 }
@@ -73,7 +76,11 @@ mod tests {
             let q: Vec<f64> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
             let u: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
             // Keep θ − θ_goal away from ±π, where the wrap makes f_A non-smooth.
-            let goal = Pose::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0), q[THETA] + 0.5);
+            let goal = Pose::new(
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-3.0..3.0),
+                q[THETA] + 0.5,
+            );
             let tol = |x: f64| 1e-6 * (1.0 + x.abs());
             let (a, b) = (f_a_dot(&q, &u, &goal), fd(|q| f_a(q, &goal), &q, &u));
             assert!((a - b).abs() < tol(b), "eq. 17: {a} vs {b}");

@@ -5,10 +5,9 @@ mod functions;
 mod qp;
 mod run;
 
-pub use functions::{f_a, f_a_dot, f_b, f_b_dot, f_c, f_c_dot};
 pub use qp::{CbpWorkspace, QpError, Step, cbp_step};
-pub use run::{CbpFailure, CbpRun, CbpStop, run_cbp};
 pub(crate) use run::run_cbp_flat;
+pub use run::{CbpFailure, CbpRun, CbpStop, run_cbp};
 
 use serde::{Deserialize, Serialize};
 
@@ -25,7 +24,10 @@ impl Default for SpeedLimits {
     fn default() -> Self {
         // Chosen by this project's brief (the reference gives none): 0.5 m/s and 0.5 rad/s,
         // a walking pace for ground robots carrying an object together.
-        Self { v_max: 0.5, omega_max: 0.5 }
+        Self {
+            v_max: 0.5,
+            omega_max: 0.5,
+        }
     }
 }
 
@@ -157,3 +159,6 @@ impl CbpConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,6 +1,7 @@
 //! One CBP step: the QP of annex A problem 2.4 (eqs. 11-13) built from eqs. 14-19 and solved
 //! with Clarabel, in a workspace that keeps the solver between steps.
 
+use super::functions::{f_b, f_c};
 use super::{CbpConfig, FormationConstraint};
 use crate::geom::{Pose, rotate_perp, wrap_angle};
 use crate::scene::Scene;
@@ -124,6 +125,10 @@ impl CbpWorkspace {
     }
 }
 
+/// Obstacle rows reserved per robot from the start, chosen: the range rule rarely admits more
+/// than four obstacles per robot at annex A densities, so most workspaces never rebuild.
+const MIN_ROWS: usize = 4;
+
 /// Speed cap of a robot in [`FormationConstraint::Squared`] mode, chosen: the slot's own speed
 /// (v_max + ω_max‖d_i‖) plus v_max to catch up with it.
 fn squared_cap(cfg: &CbpConfig, d_norm: f64) -> f64 {
@@ -151,7 +156,11 @@ pub fn cbp_step<'a>(
     let m = formation.len();
     let n = state_len(m);
     if q.len() != n {
-        return Err(QpError::BadInput(format!("state has {} entries, {} robots need {n}", q.len(), m)));
+        return Err(QpError::BadInput(format!(
+            "state has {} entries, {} robots need {n}",
+            q.len(),
+            m
+        )));
     }
     if q.iter().any(|v| !v.is_finite()) || !target.is_finite() {
         return Err(QpError::BadInput("state or target is not finite".into()));
@@ -177,7 +186,9 @@ pub fn cbp_step<'a>(
             squared_cap(cfg, dn)
         } else {
             // 1 % and 1 µm/s of slack, chosen, cover the solver's equality residual.
-            (cfg.limits.v_max + cfg.limits.omega_max * dn + cfg.k_formation * e[0].hypot(e[1])) * 1.01 + 1e-6
+            (cfg.limits.v_max + cfg.limits.omega_max * dn + cfg.k_formation * e[0].hypot(e[1]))
+                * 1.01
+                + 1e-6
         };
         ws.vbar[i] = vbar;
         let rho_max = scene.r_max() + rho_extra;
@@ -191,7 +202,7 @@ pub fn cbp_step<'a>(
         let (near, seen, epoch) = (&mut ws.near[i], &mut ws.seen, ws.epoch);
         near.clear();
         let obstacles = &world.obstacles;
-        let mut consider = |k: usize| {
+        let consider = |k: usize| {
             if seen[k] == epoch {
                 return;
             }
@@ -214,14 +225,17 @@ pub fn cbp_step<'a>(
     // Keep the solver unless a robot needs more obstacle rows than reserved.
     let mut rebuild = ws.solver.is_none() || ws.layout.robots != m || ws.layout.squared != squared;
     if rebuild {
-        ws.layout = Layout { robots: m, caps: vec![0; m], squared };
+        ws.layout = Layout {
+            robots: m,
+            caps: vec![MIN_ROWS; m],
+            squared,
+        };
     }
     for i in 0..m {
         let need = ws.near[i].len();
         if need > ws.layout.caps[i] {
-            // Chosen: reserve rows in powers of two (at least 4) so the solver is rebuilt only
-            // a few times per workspace.
-            ws.layout.caps[i] = need.next_power_of_two().max(4);
+            // Rows grow in powers of two so the solver is rebuilt only a few times.
+            ws.layout.caps[i] = need.next_power_of_two().max(MIN_ROWS);
             rebuild = true;
         }
     }
@@ -241,14 +255,24 @@ pub fn cbp_step<'a>(
     let status = solver.solution.status;
     let iterations = solver.solution.iterations;
     if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-        return Err(QpError::NotSolved { status: status.to_string(), iterations });
+        return Err(QpError::NotSolved {
+            status: status.to_string(),
+            iterations,
+        });
     }
     ws.u.clear();
     ws.u.extend_from_slice(&solver.solution.x);
     if ws.u.iter().any(|v| !v.is_finite()) {
-        return Err(QpError::NotSolved { status: "non-finite solution".into(), iterations });
+        return Err(QpError::NotSolved {
+            status: "non-finite solution".into(),
+            iterations,
+        });
     }
-    Ok(Step { u: &ws.u, obstacles_in_range: in_range, iterations })
+    Ok(Step {
+        u: &ws.u,
+        obstacles_in_range: in_range,
+        iterations,
+    })
 }
 
 /// Writes P, q, A and b of the step into the workspace and returns the number of rows.
@@ -256,7 +280,13 @@ pub fn cbp_step<'a>(
 /// Rows: formation equalities (2 per robot, or 1 in squared mode), then the nonnegative rows
 /// (ω ≤ ω_max, −ω ≤ ω_max, the obstacle rows of each robot), then the second-order cone
 /// ‖u_vs‖ ≤ v_max (and one per robot in squared mode). Clarabel's form is Au + s = b, s ∈ K.
-fn assemble(ws: &mut CbpWorkspace, scene: &Scene, q: &[f64], target: &Pose, cfg: &CbpConfig) -> usize {
+fn assemble(
+    ws: &mut CbpWorkspace,
+    scene: &Scene,
+    q: &[f64],
+    target: &Pose,
+    cfg: &CbpConfig,
+) -> usize {
     let world = scene.world();
     let formation = &world.formation;
     let m = formation.len();
@@ -278,16 +308,31 @@ fn assemble(ws: &mut CbpWorkspace, scene: &Scene, q: &[f64], target: &Pose, cfg:
     // Objective, annex A eq. 11 with p = ∇f_A (eq. 17); Clarabel minimises ½uᵀPu + qᵀu, P = 2Q.
     let n = state_len(m);
     ws.p_diag.clear();
-    ws.p_diag.extend_from_slice(&[2.0 * cfg.q_vs, 2.0 * cfg.q_vs, 2.0 * cfg.q_theta]);
-    ws.p_diag.extend(std::iter::repeat_n(2.0 * cfg.q_robot, 2 * m));
+    ws.p_diag
+        .extend_from_slice(&[2.0 * cfg.q_vs, 2.0 * cfg.q_vs, 2.0 * cfg.q_theta]);
+    ws.p_diag
+        .extend(std::iter::repeat_n(2.0 * cfg.q_robot, 2 * m));
     ws.q.clear();
     ws.q.resize(n, 0.0);
     ws.q[0] = 2.0 * (q[0] - target.x);
     ws.q[1] = 2.0 * (q[1] - target.y);
     ws.q[2] = 2.0 * wrap_angle(theta - target.theta);
 
-    let CbpWorkspace { colptr, rowval, nzval, errors, near, offsets, layout, .. } = ws;
-    let mut a = Csc { colptr, rowval, nzval };
+    let CbpWorkspace {
+        colptr,
+        rowval,
+        nzval,
+        errors,
+        near,
+        offsets,
+        layout,
+        ..
+    } = ws;
+    let mut a = Csc {
+        colptr,
+        rowval,
+        nzval,
+    };
     a.colptr.clear();
     a.rowval.clear();
     a.nzval.clear();
@@ -330,7 +375,14 @@ fn assemble(ws: &mut CbpWorkspace, scene: &Scene, q: &[f64], target: &Pose, cfg:
             for j in 0..layout.caps[i] {
                 let v = match near[i].get(j) {
                     // eq. 12 row from eq. 19: −2(p_i − p_obs-k)ᵀu_i ≤ k f_Cik
-                    Some(&k) => -2.0 * (p[c] - if c == 0 { obstacles[k].x } else { obstacles[k].y }),
+                    Some(&k) => {
+                        -2.0 * (p[c]
+                            - if c == 0 {
+                                obstacles[k].x
+                            } else {
+                                obstacles[k].y
+                            })
+                    }
                     None => 0.0,
                 };
                 a.push(offsets[i] + j, v);
@@ -348,7 +400,7 @@ fn assemble(ws: &mut CbpWorkspace, scene: &Scene, q: &[f64], target: &Pose, cfg:
     b.resize(rows, 0.0);
     for (i, e) in errors.iter().enumerate() {
         if squared {
-            b[i] = -kb * (e[0] * e[0] + e[1] * e[1]); // eq. 13 from eq. 18: ḟ_Bi = −k f_Bi
+            b[i] = -kb * f_b(q, &formation[i], i); // eq. 13 from eq. 18: ḟ_Bi = −k f_Bi
         } else {
             b[2 * i] = -kb * e[0];
             b[2 * i + 1] = -kb * e[1];
@@ -357,13 +409,11 @@ fn assemble(ws: &mut CbpWorkspace, scene: &Scene, q: &[f64], target: &Pose, cfg:
     b[i0] = cfg.limits.omega_max;
     b[i0 + 1] = cfg.limits.omega_max;
     for i in 0..m {
-        let p = robot_of(q, i);
         for j in 0..layout.caps[i] {
             b[offsets[i] + j] = match near[i].get(j) {
                 Some(&k) => {
                     let o = &obstacles[k];
-                    let rho = o.r + rho_extra;
-                    kc * ((p[0] - o.x).powi(2) + (p[1] - o.y).powi(2) - rho * rho) // k f_Cik, eq. 16
+                    kc * f_c(q, i, [o.x, o.y], o.r + rho_extra) // k f_Cik, eq. 16
                 }
                 None => 1.0, // padding row 0·u ≤ 1
             };
@@ -415,7 +465,13 @@ fn update_solver(ws: &mut CbpWorkspace) -> Result<(), ()> {
 fn build_solver(ws: &mut CbpWorkspace, rows: usize, n: usize) -> Result<(), QpError> {
     ws.rebuilds += 1;
     let p = CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), ws.p_diag.clone());
-    let a = CscMatrix::new(rows, n, ws.colptr.clone(), ws.rowval.clone(), ws.nzval.clone());
+    let a = CscMatrix::new(
+        rows,
+        n,
+        ws.colptr.clone(),
+        ws.rowval.clone(),
+        ws.nzval.clone(),
+    );
     let squared = ws.layout.squared;
     let m = ws.layout.robots;
     let e_rows = if squared { m } else { 2 * m };
@@ -433,6 +489,15 @@ fn build_solver(ws: &mut CbpWorkspace, rows: usize, n: usize) -> Result<(), QpEr
         verbose: false,
         presolve_enable: false,
         input_sparse_dropzeros: false,
+        // Chosen: 1e-6 is three orders below the 1 mm safety margin's effect on the step, and
+        // saves one or two interior-point iterations over the 1e-8 default.
+        tol_gap_abs: 1e-6,
+        tol_gap_rel: 1e-6,
+        tol_feas: 1e-6,
+        // The KKT system has 3 + 2M variables and a few dozen rows and is regularised and
+        // well scaled; iterative refinement cost ~40 % of the solve time here for no gain in
+        // the accuracy that matters (see benches/cbp_step.rs).
+        iterative_refinement_enable: false,
         ..DefaultSettings::default()
     };
     let solver = DefaultSolver::new(&p, &ws.q, &a, &ws.b, &cones, settings)

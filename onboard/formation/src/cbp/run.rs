@@ -1,8 +1,8 @@
 //! CBP over one SELECT_INPUT horizon: repeated steps from a state toward a target for up to
 //! 5 s (annex A §III, §IV), with a collision check of every robot at every step.
 
-use super::qp::{CbpWorkspace, QpError, cbp_step};
 use super::CbpConfig;
+use super::qp::{CbpWorkspace, QpError, cbp_step};
 use crate::geom::{Pose, pose_distance, wrap_angle};
 use crate::scene::Scene;
 use crate::state::{State, THETA, pose_of, state_len};
@@ -64,10 +64,10 @@ pub struct CbpRun {
 }
 
 impl CbpRun {
-    /// The state the run reached (the last of the trajectory).
-    pub fn reached(&self) -> &State {
-        // A run always holds at least its start state.
-        &self.trajectory[self.trajectory.len() - 1]
+    /// The state the run reached (the last of the trajectory; `None` only for a hand-made,
+    /// empty run).
+    pub fn reached(&self) -> Option<&State> {
+        self.trajectory.last()
     }
 }
 
@@ -83,7 +83,10 @@ pub fn run_cbp(
     let mut flat = Vec::new();
     let stop = run_cbp_flat(ws, scene, &start.q, target, cfg, &mut flat)?;
     let n = start.q.len();
-    let trajectory = flat.chunks_exact(n).map(|c| State::from_q(c.to_vec())).collect();
+    let trajectory = flat
+        .chunks_exact(n)
+        .map(|c| State::from_q(c.to_vec()))
+        .collect();
     Ok(CbpRun { trajectory, stop })
 }
 
@@ -99,7 +102,10 @@ pub(crate) fn run_cbp_flat(
     cfg.validate().map_err(CbpFailure::BadInput)?;
     let n = state_len(scene.world().formation.len());
     if start.len() != n {
-        return Err(CbpFailure::BadInput(format!("state has {} entries, need {n}", start.len())));
+        return Err(CbpFailure::BadInput(format!(
+            "state has {} entries, need {n}",
+            start.len()
+        )));
     }
     out.clear();
     out.extend_from_slice(start);
@@ -128,7 +134,11 @@ pub(crate) fn run_cbp_flat(
         }
         next[THETA] = wrap_angle(next[THETA]);
         if let Some((robot, obstacle)) = scene.state_collision(&next) {
-            stop = CbpStop::Interrupted(CbpFailure::Collision { step, robot, obstacle });
+            stop = CbpStop::Interrupted(CbpFailure::Collision {
+                step,
+                robot,
+                obstacle,
+            });
             break;
         }
         out.extend_from_slice(&next);
@@ -145,7 +155,10 @@ pub(crate) fn run_cbp_flat(
     if stop != CbpStop::Reached && moved < cfg.min_progress {
         return Err(match stop {
             CbpStop::Interrupted(f) => f,
-            _ => CbpFailure::NoProgress { moved, min: cfg.min_progress },
+            _ => CbpFailure::NoProgress {
+                moved,
+                min: cfg.min_progress,
+            },
         });
     }
     Ok(stop)

@@ -23,9 +23,10 @@ pub(crate) fn grow(scene: &Scene, cfg: &PlanConfig) -> PlanResult {
     let goal = State::in_formation(world.goal, &world.formation).q;
     let mut trees = [Tree::new(&start, false), Tree::new(&goal, false)];
     let mut steer = Steer::new(scene, cfg.cbp);
-    let mut sampler = Sampler::new(scene, cfg.seed);
+    let mut sampler = Sampler::new(scene, cfg.seed, cfg.sample_margin_m);
     // (node in the start tree, node in the goal tree)
-    let mut meet = (pose_distance(&world.start, &world.goal) <= cfg.goal_tolerance).then_some((0, 0));
+    let mut meet =
+        (pose_distance(&world.start, &world.goal) <= cfg.goal_tolerance).then_some((0, 0));
     let mut iterations = 0;
     let mut a = 0; // index of the tree that extends toward the sample
     while meet.is_none() && iterations < cfg.max_nodes {
@@ -44,13 +45,16 @@ pub(crate) fn grow(scene: &Scene, cfg: &PlanConfig) -> PlanResult {
             let a_new = trees[a].add(&ext.end, near, ext.edge, cost);
             let target = trees[a].poses[a_new as usize];
             let nb = trees[b].nearest(&target);
-            let mut b_node = (pose_distance(&trees[b].poses[nb as usize], &target) <= cfg.goal_tolerance).then_some(nb);
+            let mut b_node = (pose_distance(&trees[b].poses[nb as usize], &target)
+                <= cfg.goal_tolerance)
+                .then_some(nb);
             if b_node.is_none() {
                 let from_b = trees[b].state(nb).to_vec();
                 if let Some(eb) = extend(&mut steer, cfg.method, &from_b, &target) {
                     let cost = trees[b].cost[nb as usize] + edge_cost(scene, &from_b, &eb.edge);
                     let b_new = trees[b].add(&eb.end, nb, eb.edge, cost);
-                    if pose_distance(&trees[b].poses[b_new as usize], &target) <= cfg.goal_tolerance {
+                    if pose_distance(&trees[b].poses[b_new as usize], &target) <= cfg.goal_tolerance
+                    {
                         b_node = Some(b_new);
                     }
                 }
@@ -71,6 +75,11 @@ pub(crate) fn grow(scene: &Scene, cfg: &PlanConfig) -> PlanResult {
         }
         m
     });
-    let search = Search { iterations, time_s, stats: steer.stats, qp_solves: steer.qp_solves() };
+    let search = Search {
+        iterations,
+        time_s,
+        stats: steer.stats,
+        qp_solves: steer.qp_solves(),
+    };
     finish(scene, cfg, search, &[&trees[0], &trees[1]], motion)
 }

@@ -60,6 +60,10 @@ pub struct PlanConfig {
     pub goal_tolerance: f64,
     /// Most samples (iterations) drawn, so also most nodes (annex A §IV: 200 000).
     pub max_nodes: usize,
+    /// Virtual-structure samples are drawn from the box around start, goal and obstacle centres
+    /// grown by this margin, m; `None` grows it by the formation's reach (the largest ‖d_i‖),
+    /// which is the set of virtual-structure positions from which some robot can touch the box.
+    pub sample_margin_m: Option<f64>,
     /// Seed of the sampler (ChaCha8).
     pub seed: u64,
     /// CBP and motion parameters (step, horizon, speed limits).
@@ -80,6 +84,10 @@ impl Default for PlanConfig {
             goal_every: 20,
             goal_tolerance: 0.01,
             max_nodes: 200_000,
+            // Annex A does not say where RANDOM_STATE samples. The start itself puts robots
+            // √2 m outside the obstacle square, so we sample wherever the formation can
+            // overlap the square (see the crate's report for the measured effect of 0 m).
+            sample_margin_m: None,
             seed: 0,
             cbp: CbpConfig::default(),
             // Chosen: 2 in the metric is within what one 5 s horizon covers at 0.5 m/s and
@@ -97,13 +105,24 @@ impl PlanConfig {
     pub fn validate(&self) -> Result<(), String> {
         self.cbp.validate()?;
         if !(self.goal_tolerance.is_finite() && self.goal_tolerance > 0.0) {
-            return Err(format!("goal_tolerance must be finite and > 0, got {}", self.goal_tolerance));
+            return Err(format!(
+                "goal_tolerance must be finite and > 0, got {}",
+                self.goal_tolerance
+            ));
         }
         if self.max_nodes == 0 {
             return Err("max_nodes must be > 0".into());
         }
+        if let Some(m) = self.sample_margin_m
+            && !(m.is_finite() && m >= 0.0)
+        {
+            return Err(format!("sample_margin_m must be finite and >= 0, got {m}"));
+        }
         if !(self.star_radius.is_finite() && self.star_radius >= 0.0) {
-            return Err(format!("star_radius must be finite and >= 0, got {}", self.star_radius));
+            return Err(format!(
+                "star_radius must be finite and >= 0, got {}",
+                self.star_radius
+            ));
         }
         Ok(())
     }
@@ -134,3 +153,6 @@ pub fn plan_scene(scene: &Scene, config: &PlanConfig) -> Result<PlanResult, Plan
         Variant::BiRrt => bidir::grow(scene, config),
     })
 }
+
+#[cfg(test)]
+mod tests;

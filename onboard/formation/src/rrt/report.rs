@@ -85,7 +85,11 @@ pub(super) fn finish(
     let mut length = 0.0;
     let mut formation_error: f64 = 0.0;
     for (k, s) in path.iter().enumerate() {
-        for (i, c) in min_clearance.iter_mut().enumerate().take(robot_count(s.q.len())) {
+        for (i, c) in min_clearance
+            .iter_mut()
+            .enumerate()
+            .take(robot_count(s.q.len()))
+        {
             *c = c.min(scene.grid().surface_distance(robot_of(&s.q, i)));
         }
         formation_error = formation_error.max(max_formation_error(&s.q, &world.formation));

@@ -12,7 +12,12 @@ use crate::state::{State, pose_of};
 use std::time::Instant;
 
 /// SELECT_INPUT and NEW_STATE for the configured method.
-pub(super) fn extend(steer: &mut Steer<'_>, method: Method, from: &[f64], to: &Pose) -> Option<Extension> {
+pub(super) fn extend(
+    steer: &mut Steer<'_>,
+    method: Method,
+    from: &[f64],
+    to: &Pose,
+) -> Option<Extension> {
     match method {
         Method::Li => steer.extend_li(from, to),
         Method::Cbp => steer.extend_cbp(from, to),
@@ -29,13 +34,16 @@ pub(crate) fn grow(scene: &Scene, cfg: &PlanConfig) -> PlanResult {
     let star = cfg.variant == Variant::RrtStar;
     let mut tree = Tree::new(&start, star);
     let mut steer = Steer::new(scene, cfg.cbp);
-    let mut sampler = Sampler::new(scene, cfg.seed);
-    if std::env::var("THETA0").is_ok() { sampler.fixed_heading = Some(goal.theta); }
+    let mut sampler = Sampler::new(scene, cfg.seed, cfg.sample_margin_m);
     let mut found = (pose_distance(&world.start, &goal) <= cfg.goal_tolerance).then_some(0);
     let mut iterations = 0;
     while found.is_none() && iterations < cfg.max_nodes {
         iterations += 1;
-        let x_rand = if cfg.goal_every > 0 && iterations % cfg.goal_every == 0 { goal } else { sampler.sample() };
+        let x_rand = if cfg.goal_every > 0 && iterations % cfg.goal_every == 0 {
+            goal
+        } else {
+            sampler.sample()
+        };
         let near = tree.nearest(&x_rand);
         let from = tree.state(near).to_vec();
         let Some(ext) = extend(&mut steer, cfg.method, &from, &x_rand) else {
@@ -53,21 +61,35 @@ pub(crate) fn grow(scene: &Scene, cfg: &PlanConfig) -> PlanResult {
     }
     let time_s = t0.elapsed().as_secs_f64();
     let motion = found.map(|id| tree.motion_to(scene, id));
-    let search = Search { iterations, time_s, stats: steer.stats, qp_solves: steer.qp_solves() };
+    let search = Search {
+        iterations,
+        time_s,
+        stats: steer.stats,
+        qp_solves: steer.qp_solves(),
+    };
     finish(scene, cfg, search, &[&tree], motion)
 }
 
 /// RRT*: picks the cheapest neighbour that connects exactly to the new state as its parent,
 /// then rewires neighbours through the new node where that is cheaper. Costs are path lengths
 /// in the (x, y, θ) metric.
-fn star_insert(tree: &mut Tree, steer: &mut Steer<'_>, cfg: &PlanConfig, near: u32, ext: Extension) -> u32 {
+fn star_insert(
+    tree: &mut Tree,
+    steer: &mut Steer<'_>,
+    cfg: &PlanConfig,
+    near: u32,
+    ext: Extension,
+) -> u32 {
     let scene = steer.scene;
     let new_pose = pose_of(&ext.end);
     let mut parent = near;
     let mut cost = tree.cost[near as usize] + edge_cost(scene, tree.state(near), &ext.edge);
     let (mut edge, mut end) = (ext.edge, ext.end);
-    let neighbours: Vec<(u32, f64)> =
-        tree.within(&new_pose, cfg.star_radius).into_iter().take(cfg.star_neighbours).collect();
+    let neighbours: Vec<(u32, f64)> = tree
+        .within(&new_pose, cfg.star_radius)
+        .into_iter()
+        .take(cfg.star_neighbours)
+        .collect();
     for &(k, d) in &neighbours {
         if k == near || tree.cost[k as usize] + d >= cost {
             continue;

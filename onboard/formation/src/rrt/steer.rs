@@ -14,7 +14,12 @@ pub(crate) enum Edge {
     Root,
     /// Samples 1..=`j` of an `n`-sample interpolation from the parent toward `to`, scaled by
     /// `s_max` (< 1 when the horizon cut the motion short).
-    Linear { to: Pose, s_max: f64, n: u32, j: u32 },
+    Linear {
+        to: Pose,
+        s_max: f64,
+        n: u32,
+        j: u32,
+    },
     /// The states after the parent's, flat, as CBP integrated them.
     Cbp(Vec<f64>),
 }
@@ -56,13 +61,25 @@ fn li_plan(from: &Pose, to: &Pose, cfg: &CbpConfig) -> Option<(f64, u32)> {
 /// Sample `t` of `n` of the interpolation from state `from` toward `to`: the virtual structure
 /// moves on the straight (x, y, θ) line and the robots sit in their slots, with the parent's
 /// formation error fading out along the segment.
-pub(crate) fn li_sample(from: &[f64], scene: &Scene, to: &Pose, s_max: f64, n: u32, t: u32, out: &mut [f64]) {
+pub(crate) fn li_sample(
+    from: &[f64],
+    scene: &Scene,
+    to: &Pose,
+    s_max: f64,
+    n: u32,
+    t: u32,
+    out: &mut [f64],
+) {
     let formation = &scene.world().formation;
     let p0 = pose_of(from);
     let frac = f64::from(t) / f64::from(n);
     let s = s_max * frac;
     let dth = wrap_angle(to.theta - p0.theta);
-    let pose = Pose::new(p0.x + s * (to.x - p0.x), p0.y + s * (to.y - p0.y), wrap_angle(p0.theta + s * dth));
+    let pose = Pose::new(
+        p0.x + s * (to.x - p0.x),
+        p0.y + s * (to.y - p0.y),
+        wrap_angle(p0.theta + s * dth),
+    );
     write_in_formation(out, pose, formation);
     for i in 0..formation.len() {
         let e = formation_error(from, formation, i);
@@ -84,7 +101,14 @@ pub(crate) struct Steer<'a> {
 
 impl<'a> Steer<'a> {
     pub fn new(scene: &'a Scene, cfg: CbpConfig) -> Self {
-        Self { scene, cfg, ws: CbpWorkspace::new(), buf: Vec::new(), traj: Vec::new(), stats: SteerStats::default() }
+        Self {
+            scene,
+            cfg,
+            ws: CbpWorkspace::new(),
+            buf: Vec::new(),
+            traj: Vec::new(),
+            stats: SteerStats::default(),
+        }
     }
 
     /// QPs solved so far.
@@ -116,7 +140,19 @@ impl<'a> Steer<'a> {
             li_sample(from, self.scene, to, s_max, n, j, &mut self.buf);
         }
         let reached = full && s_max >= 1.0;
-        Some((Extension { end: self.buf.clone(), edge: Edge::Linear { to: *to, s_max, n, j }, reached }, full))
+        Some((
+            Extension {
+                end: self.buf.clone(),
+                edge: Edge::Linear {
+                    to: *to,
+                    s_max,
+                    n,
+                    j,
+                },
+                reached,
+            },
+            full,
+        ))
     }
 
     /// LI-RRT's SELECT_INPUT: the collision-free prefix of the interpolation, if it moves the
@@ -134,7 +170,14 @@ impl<'a> Steer<'a> {
             return Some(ext);
         }
         self.stats.cbp_runs += 1;
-        let stop = match run_cbp_flat(&mut self.ws, self.scene, from, to, &self.cfg, &mut self.traj) {
+        let stop = match run_cbp_flat(
+            &mut self.ws,
+            self.scene,
+            from,
+            to,
+            &self.cfg,
+            &mut self.traj,
+        ) {
             Ok(stop) => stop,
             Err(f) => {
                 let k = match f {
@@ -150,7 +193,11 @@ impl<'a> Steer<'a> {
         let n = from.len();
         let end = self.traj[self.traj.len() - n..].to_vec();
         let reached = matches!(stop, crate::cbp::CbpStop::Reached);
-        Some(Extension { end, edge: Edge::Cbp(self.traj[n..].to_vec()), reached })
+        Some(Extension {
+            end,
+            edge: Edge::Cbp(self.traj[n..].to_vec()),
+            reached,
+        })
     }
 
     /// Exact connection for RRT*: the full linear interpolation to `to`, or nothing.

@@ -71,7 +71,9 @@ impl Tree {
 
     /// The node nearest to `pose` in the (x, y, θ) metric.
     pub fn nearest(&mut self, pose: &Pose) -> u32 {
-        self.kd.nearest(&[pose.x, pose.y, pose.theta]).map_or(0, |(id, _)| id)
+        self.kd
+            .nearest(&[pose.x, pose.y, pose.theta])
+            .map_or(0, |(id, _)| id)
     }
 
     /// Nodes within `radius` of `pose`, nearest first.
@@ -118,7 +120,12 @@ impl Tree {
         let chain = self.chain(i);
         let mut out = self.state(chain[0]).to_vec();
         for w in chain.windows(2) {
-            edge_states(scene, self.state(w[0]), &self.edges[w[1] as usize], &mut out);
+            edge_states(
+                scene,
+                self.state(w[0]),
+                &self.edges[w[1] as usize],
+                &mut out,
+            );
         }
         out
     }

@@ -97,21 +97,51 @@ mod tests {
     #[test]
     fn bad_values_are_rejected_with_a_reason() {
         let cases = [
-            (GOOD.replace("\"clearance\":0.5", "\"clearance\":-0.1"), "clearance"),
+            (
+                GOOD.replace("\"clearance\":0.5", "\"clearance\":-0.1"),
+                "clearance",
+            ),
             (GOOD.replace("\"r\":1.0", "\"r\":-1.0"), "obstacles[0].r"),
             (
                 GOOD.replace("[{\"x\":0.0,\"y\":0.0},{\"x\":1.0,\"y\":1.0}]", "[]"),
                 "at least one robot",
             ),
-            (GOOD.replace("\"x\":-5.0,\"y\":-5.0", "\"x\":0.5,\"y\":0.5"), "start is in collision"),
-            (GOOD.replace("\"x\":5.0,\"y\":5.0", "\"x\":-0.5,\"y\":-1.2"), "goal is in collision"),
-            (GOOD.replace("\"clearance\":0.5", "\"clearance\":\"big\""), "invalid type"),
-            (GOOD.replace(",\"clearance\":0.5", ""), "missing field `clearance`"),
+            (
+                GOOD.replace("\"x\":-5.0,\"y\":-5.0", "\"x\":0.5,\"y\":0.5"),
+                "start is in collision",
+            ),
+            (
+                GOOD.replace("\"x\":5.0,\"y\":5.0", "\"x\":-0.5,\"y\":-1.2"),
+                "goal is in collision",
+            ),
+            (
+                GOOD.replace("\"clearance\":0.5", "\"clearance\":\"big\""),
+                "invalid type",
+            ),
+            (
+                GOOD.replace(",\"clearance\":0.5", ""),
+                "missing field `clearance`",
+            ),
         ];
         for (text, want) in cases {
             let err = parse(&text).expect_err(want).to_string();
-            assert!(err.contains(want) && err.contains("test.json"), "want {want:?} in {err}");
+            assert!(
+                err.contains(want) && err.contains("test.json"),
+                "want {want:?} in {err}"
+            );
         }
+    }
+
+    #[test]
+    fn shipped_example_world_loads_and_is_solved() {
+        let path = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/worlds/single_obstacle.json"
+        ));
+        let w = World::load(path).expect("shipped world");
+        assert_eq!(w.obstacles.len(), 1);
+        let r = crate::rrt::plan(&w, &crate::rrt::PlanConfig::default()).expect("plan");
+        assert!(r.success && r.clearance_ok);
     }
 
     #[test]

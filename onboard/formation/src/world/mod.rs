@@ -45,7 +45,10 @@ impl World {
     /// goal free of collision. The error says what is wrong.
     pub fn validate(&self) -> Result<(), String> {
         if !self.clearance.is_finite() || self.clearance < 0.0 {
-            return Err(format!("clearance must be finite and >= 0, got {}", self.clearance));
+            return Err(format!(
+                "clearance must be finite and >= 0, got {}",
+                self.clearance
+            ));
         }
         if self.formation.is_empty() {
             return Err("formation must hold at least one robot".into());
@@ -57,10 +60,16 @@ impl World {
         }
         for (k, o) in self.obstacles.iter().enumerate() {
             if !(o.x.is_finite() && o.y.is_finite()) {
-                return Err(format!("obstacles[{k}] centre is not finite: ({}, {})", o.x, o.y));
+                return Err(format!(
+                    "obstacles[{k}] centre is not finite: ({}, {})",
+                    o.x, o.y
+                ));
             }
             if !o.r.is_finite() || o.r < 0.0 {
-                return Err(format!("obstacles[{k}].r must be finite and >= 0, got {}", o.r));
+                return Err(format!(
+                    "obstacles[{k}].r must be finite and >= 0, got {}",
+                    o.r
+                ));
             }
         }
         for (name, pose) in [("start", &self.start), ("goal", &self.goal)] {

@@ -25,7 +25,13 @@ impl Default for RandomWorldSpec {
     fn default() -> Self {
         // annex A §IV and Fig. 1: 20 m square, start (-10,-10), goal (10,10), clearance 0.5 m;
         // the 2.5 m keep-out is this project's brief.
-        Self { obstacles: 0, half_size: 10.0, keep_out: 2.5, radius: 0.0, clearance: 0.5 }
+        Self {
+            obstacles: 0,
+            half_size: 10.0,
+            keep_out: 2.5,
+            radius: 0.0,
+            clearance: 0.5,
+        }
     }
 }
 
@@ -50,7 +56,10 @@ impl RandomWorldSpec {
         while obstacles.len() < self.obstacles {
             tries += 1;
             if tries > TRIES_PER_OBSTACLE * self.obstacles {
-                return Err(format!("could not place {} obstacles outside the keep-out", self.obstacles));
+                return Err(format!(
+                    "could not place {} obstacles outside the keep-out",
+                    self.obstacles
+                ));
             }
             let x = rng.random_range(-h..h);
             let y = rng.random_range(-h..h);
@@ -58,9 +67,19 @@ impl RandomWorldSpec {
             if near(&start) || near(&goal) {
                 continue;
             }
-            obstacles.push(Obstacle { x, y, r: self.radius });
+            obstacles.push(Obstacle {
+                x,
+                y,
+                r: self.radius,
+            });
         }
-        let world = World { obstacles, start, goal, formation: World::paper_formation(), clearance: self.clearance };
+        let world = World {
+            obstacles,
+            start,
+            goal,
+            formation: World::paper_formation(),
+            clearance: self.clearance,
+        };
         world.validate()?;
         Ok(world)
     }
@@ -68,7 +87,11 @@ impl RandomWorldSpec {
 
 /// The annex A §IV world with `obstacles` point obstacles for `seed`.
 pub fn random_world(obstacles: usize, seed: u64) -> Result<World, String> {
-    RandomWorldSpec { obstacles, ..RandomWorldSpec::default() }.generate(seed)
+    RandomWorldSpec {
+        obstacles,
+        ..RandomWorldSpec::default()
+    }
+    .generate(seed)
 }
 
 #[cfg(test)]
@@ -94,7 +117,11 @@ mod tests {
 
     #[test]
     fn impossible_spec_is_an_error() {
-        let spec = RandomWorldSpec { obstacles: 3, keep_out: 100.0, ..RandomWorldSpec::default() };
+        let spec = RandomWorldSpec {
+            obstacles: 3,
+            keep_out: 100.0,
+            ..RandomWorldSpec::default()
+        };
         assert!(spec.generate(1).is_err());
     }
 }

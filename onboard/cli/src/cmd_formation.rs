@@ -1,0 +1,164 @@
+//! `onboard formation`: the CBP-RRT formation planner (annex A) on a world file, and the
+//! Table I experiment against the LI-RRT baseline.
+
+use std::io::Write as _;
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use formation::bench::{reference_row, table1};
+use formation::svg::{SvgOptions, render_svg};
+use formation::{Method, PlanConfig, Variant, World};
+use serde_json::json;
+
+use crate::error::CliError;
+
+/// Plans on `world_path` and reports; exit 0 when a plan was found, 1 when not.
+pub fn plan(
+    world_path: &Path,
+    method: Method,
+    variant: Variant,
+    seed: u64,
+    json: bool,
+    svg: Option<&Path>,
+) -> Result<ExitCode, CliError> {
+    let world = World::load(world_path).map_err(|e| CliError::Usage(e.to_string()))?;
+    let cfg = PlanConfig {
+        method,
+        variant,
+        seed,
+        ..PlanConfig::default()
+    };
+    let result = formation::plan(&world, &cfg)
+        .map_err(|e| CliError::Usage(format!("{}: {e}", world_path.display())))?;
+    eprintln!(
+        "{} {:?} on {}: {} — {} nodes, {} samples, {:.3} s, path {:.1} m, min clearance {:.3} m (required {:.2} m)",
+        method.name(),
+        variant,
+        world_path.display(),
+        if result.success { "found" } else { "NOT found" },
+        result.nodes,
+        result.iterations,
+        result.time_s,
+        result.path_length_m,
+        result
+            .min_clearance
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min),
+        world.clearance,
+    );
+    if let Some(p) = svg {
+        std::fs::write(p, render_svg(&world, Some(&result), &SvgOptions::default())).map_err(
+            |e| CliError::Runtime(format!("{}: cannot write picture: {e}", p.display())),
+        )?;
+        eprintln!("picture written to {}", p.display());
+    }
+    if json {
+        let path: Vec<[f64; 3]> = result
+            .path
+            .iter()
+            .map(|s| [s.q[0], s.q[1], s.q[2]])
+            .collect();
+        let robots: Vec<_> = result
+            .min_clearance
+            .iter()
+            .enumerate()
+            .map(|(i, c)| json!({ "robot": i, "min_clearance_m": c }))
+            .collect();
+        let v = json!({
+            "success": result.success,
+            "method": method.name(),
+            "variant": result.variant,
+            "nodes": result.nodes,
+            "iterations": result.iterations,
+            "time_s": result.time_s,
+            "path_length_m": result.path_length_m,
+            "max_formation_error_m": result.max_formation_error_m,
+            "clearance_ok": result.clearance_ok,
+            "robots": robots,
+            "path": path,
+        });
+        println!("{v}");
+    }
+    Ok(if result.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+/// The Table I experiment: both methods on the same generated worlds.
+pub fn bench(counts: &[usize], runs: usize, json: bool) -> Result<ExitCode, CliError> {
+    if runs == 0 || counts.is_empty() {
+        return Err(CliError::Usage(
+            "--runs must be at least 1 and --obstacles must list at least one count".into(),
+        ));
+    }
+    let start = Instant::now();
+    let rows = table1(counts, runs, &PlanConfig::default(), |done, total| {
+        let width = 40;
+        let filled = done * width / total.max(1);
+        eprint!(
+            "\r[{}{}] {done}/{total} plans, {:.0} s",
+            "#".repeat(filled),
+            " ".repeat(width - filled),
+            start.elapsed().as_secs_f64()
+        );
+        let _ = std::io::stderr().flush();
+    });
+    eprintln!();
+    let fmt = |v: Option<f64>, p: usize| v.map_or_else(|| "-".to_string(), |x| format!("{x:.p$}"));
+    eprintln!(
+        "{:<8} {:>9} {:>9} {:>11} {:>10} | {:>9} {:>11} {:>10}",
+        "method",
+        "obstacles",
+        "ok/runs",
+        "mean nodes",
+        "mean time",
+        "ref ok",
+        "ref nodes",
+        "ref time"
+    );
+    for r in &rows {
+        let reference = reference_row(r.method, r.obstacles);
+        eprintln!(
+            "{:<8} {:>9} {:>9} {:>11} {:>9}s | {:>9} {:>11} {:>9}s",
+            if r.method == Method::Cbp {
+                "CBP-RRT"
+            } else {
+                "LI-RRT"
+            },
+            r.obstacles,
+            format!("{}/{}", r.successes, r.runs),
+            fmt(r.mean_nodes, 1),
+            fmt(r.mean_time_s, 3),
+            reference.map_or_else(|| "-".into(), |x| format!("{}/{}", x.successes, x.runs)),
+            fmt(reference.map(|x| x.nodes), 1),
+            fmt(reference.map(|x| x.time_s), 2),
+        );
+    }
+    eprintln!("total {:.1} s", start.elapsed().as_secs_f64());
+    if json {
+        let rows: Vec<_> = rows
+            .iter()
+            .map(|r| {
+                json!({
+                    "method": r.method.name(),
+                    "obstacles": r.obstacles,
+                    "runs": r.runs,
+                    "successes": r.successes,
+                    "mean_nodes": r.mean_nodes,
+                    "mean_time_s": r.mean_time_s,
+                    "min_clearance_m": r.min_clearance_m,
+                    "clearance_violations": r.clearance_violations,
+                    "reference": reference_row(r.method, r.obstacles).map(|x| json!({
+                        "successes": x.successes, "runs": x.runs, "mean_nodes": x.nodes, "mean_time_s": x.time_s
+                    })),
+                })
+            })
+            .collect();
+        println!("{}", json!({ "rows": rows }));
+    }
+    Ok(ExitCode::SUCCESS)
+}
