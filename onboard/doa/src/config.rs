@@ -12,22 +12,30 @@ use crate::output::EstimatorKind;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct WorldFitConfig {
-    /// Travel the fit looks back over, m. Our choice: 1.5 m, half the shadowing decorrelation
-    /// distance, so that the local field is close to linear over the window.
+    /// Travel the fit looks back over at most, m (our choice: 2 m, past which the weights are < 4 %).
     pub window_m: f64,
-    /// Samples older than this are dropped even when the robot has not moved, s.
+    /// Samples weigh `exp(-travel since / decay_m)`. Our choice: 0.6 m, chosen on the
+    /// evaluation of `sim_radio::eval`: the gradient of shadowing decorrelating over 3 m changes
+    /// noticeably within a metre, while fading needs a few decimetres of samples to average.
+    pub decay_m: f64,
+    /// Samples older than this are dropped even when the robot has not moved, s (our choice:
+    /// 60 s; the field is static, only the window's travel normally retires a sample).
     pub max_age_s: f64,
     /// Travel the window must span before the fit is trusted, m. Our choice: 0.3 m, a few
     /// fading decorrelation lengths, so the fit no longer rests on one static fading pattern.
     pub min_travel_m: f64,
+    /// Near the AP the decay is at most this fraction of the distance the RSS level gives (the
+    /// path-loss gradient turns within a fraction of the distance); 0 turns it off. Our choice: 0.15,
+    /// chosen on the evaluation.
+    pub near_field_decay_fraction: f64,
     /// Samples of one adapter closer than this (and turned less than `merge_rotation_rad`) are
     /// averaged into one, m. Our choice: lambda / 4, where fading is still strongly correlated.
     pub merge_spacing_m: f64,
     /// Rotation below which samples are merged, rad (our choice: 5 degrees).
     pub merge_rotation_rad: f64,
     /// Prior spread of the gradient across the arrival bearing, dB/m: shadowing bends the
-    /// gradient off the bearing to the AP. Our choice: 1 dB/m, about sigma sqrt(2) / d_c for
-    /// 2 dB shadowing decorrelating over 3 m.
+    /// gradient off the bearing to the AP. Our choice: near sigma sqrt(2) / d_c = 0.94 dB/m for
+    /// 2 dB shadowing decorrelating over 3 m, reduced to 0.7 dB/m on the evaluation.
     pub cross_gradient_std_db_per_m: f64,
     /// Whether the fit holds the gradient's magnitude along the bearing near the path-loss value
     /// `10 eta / (d ln 10)`, with `d` read from the RSS level (annex B eqs. 1 and 5).
@@ -36,35 +44,42 @@ pub struct WorldFitConfig {
     pub prior_path_loss_exponent: f64,
     /// RSS at 1 m of that prior for a 0 dBi receiver, dBm. Our choice: -40 dBm, a 20 dBm AP.
     pub prior_rss_1m_dbm: f64,
-    /// Relative spread of the prior magnitude. Our choice: 0.5, which covers a 6 dB error in the
-    /// RSS at 1 m or a wall (a factor 10^(6 / 30) = 1.6 in distance).
+    /// Relative spread of the prior magnitude. Our choice: 0.3 (chosen on the evaluation; a wall or
+    /// a 4 dB error in the RSS at 1 m moves the distance by that much).
     pub magnitude_rel_std: f64,
     /// Per-sample RSS spread assumed before the first fit has measured it, dB (our choice:
     /// 5.6 dB, Rayleigh fading in dB).
     pub initial_noise_std_db: f64,
-    /// Huber threshold in residual standard deviations for the robust re-weighting; 0 turns it off.
-    pub huber_k: f64,
+    /// IRLS steps of the Gamma GLM against fading (our choice: 3; 0 keeps plain least squares in dB).
+    pub glm_iterations: u8,
+    /// Whether an adapter that heard nothing (`Failed(Timeout)`) counts as a sample below
+    /// `sensitivity_dbm` rather than as no sample.
+    pub censor_unheard: bool,
     /// Angular standard deviation at which the confidence is 1/2, rad (our choice: 0.35 rad).
     pub confidence_angle_rad: f64,
-    /// Smallest spread of the sample positions across their weakest axis, m.
+    /// Smallest spread of the sample positions across their weakest axis, m (our choice: 0.05 m;
+    /// the corners alone spread 0.18 m).
     pub min_spread_m: f64,
 }
 
 impl Default for WorldFitConfig {
     fn default() -> Self {
         Self {
-            window_m: 1.5,
+            window_m: 2.0,
+            decay_m: 0.6,
+            near_field_decay_fraction: 0.15,
             max_age_s: 60.0,
             min_travel_m: 0.3,
             merge_spacing_m: 0.03,
             merge_rotation_rad: 5.0_f64.to_radians(),
-            cross_gradient_std_db_per_m: 1.0,
+            cross_gradient_std_db_per_m: 0.7,
             magnitude_prior: true,
             prior_path_loss_exponent: 3.0,
             prior_rss_1m_dbm: -40.0,
-            magnitude_rel_std: 0.5,
+            magnitude_rel_std: 0.3,
             initial_noise_std_db: 5.6,
-            huber_k: 0.0,
+            glm_iterations: 3,
+            censor_unheard: true,
             confidence_angle_rad: 0.35,
             min_spread_m: 0.05,
         }
@@ -93,6 +108,9 @@ pub struct DoaConfig {
     pub max_input_age_s: f64,
     /// Samples per adapter before its filter output is used (our choice: 5, one second).
     pub min_samples: u16,
+    /// Weakest RSS the adapters report, dBm (their datasheet sensitivity; -95 dBm for 802.11b/g
+    /// at 1 Mbit/s). With `fit.censor_unheard` an adapter that heard nothing was below it.
+    pub sensitivity_dbm: f64,
     /// Gradient magnitude below which no direction is given, dB/m (our choice: 0.05 dB/m).
     pub min_gradient_db_per_m: f64,
     /// Tuning of the world-frame fit.
@@ -112,6 +130,7 @@ impl Default for DoaConfig {
             maf_wavelengths: 10.0,
             max_input_age_s: 1.0,
             min_samples: 5,
+            sensitivity_dbm: -95.0,
             min_gradient_db_per_m: 0.05,
             fit: WorldFitConfig::default(),
             adapters: ugv_default_adapters(),
@@ -137,52 +156,94 @@ impl fmt::Display for ConfigError {
 impl core::error::Error for ConfigError {}
 
 fn positive(key: &'static str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(ConfigError { key, reason: "must be finite and > 0" }) }
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError {
+            key,
+            reason: "must be finite and > 0",
+        })
+    }
 }
 
 fn non_negative(key: &'static str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(ConfigError { key, reason: "must be finite and >= 0" }) }
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError {
+            key,
+            reason: "must be finite and >= 0",
+        })
+    }
 }
 
 impl DoaConfig {
     /// Checks every value's range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         if !self.camera_yaw_rad.is_finite() {
-            return Err(ConfigError { key: "camera_yaw_rad", reason: "must be finite" });
+            return Err(ConfigError {
+                key: "camera_yaw_rad",
+                reason: "must be finite",
+            });
         }
         positive("wavelength_m", self.wavelength_m)?;
         positive("sample_rate_hz", self.sample_rate_hz)?;
         if !(self.ewma_alpha > 0.0 && self.ewma_alpha <= 1.0) {
-            return Err(ConfigError { key: "ewma_alpha", reason: "must be in (0, 1]" });
+            return Err(ConfigError {
+                key: "ewma_alpha",
+                reason: "must be in (0, 1]",
+            });
         }
         positive("maf_wavelengths", self.maf_wavelengths)?;
         positive("max_input_age_s", self.max_input_age_s)?;
         non_negative("min_gradient_db_per_m", self.min_gradient_db_per_m)?;
+        if !self.sensitivity_dbm.is_finite() {
+            return Err(ConfigError {
+                key: "sensitivity_dbm",
+                reason: "must be finite",
+            });
+        }
         let f = &self.fit;
         positive("fit.window_m", f.window_m)?;
         positive("fit.max_age_s", f.max_age_s)?;
         non_negative("fit.min_travel_m", f.min_travel_m)?;
         if f.min_travel_m > f.window_m {
-            return Err(ConfigError { key: "fit.min_travel_m", reason: "must not exceed fit.window_m" });
+            return Err(ConfigError {
+                key: "fit.min_travel_m",
+                reason: "must not exceed fit.window_m",
+            });
         }
         non_negative("fit.merge_spacing_m", f.merge_spacing_m)?;
         non_negative("fit.merge_rotation_rad", f.merge_rotation_rad)?;
-        positive("fit.cross_gradient_std_db_per_m", f.cross_gradient_std_db_per_m)?;
+        positive(
+            "fit.cross_gradient_std_db_per_m",
+            f.cross_gradient_std_db_per_m,
+        )?;
         positive("fit.initial_noise_std_db", f.initial_noise_std_db)?;
         positive("fit.prior_path_loss_exponent", f.prior_path_loss_exponent)?;
         if !f.prior_rss_1m_dbm.is_finite() {
-            return Err(ConfigError { key: "fit.prior_rss_1m_dbm", reason: "must be finite" });
+            return Err(ConfigError {
+                key: "fit.prior_rss_1m_dbm",
+                reason: "must be finite",
+            });
         }
         non_negative("fit.magnitude_rel_std", f.magnitude_rel_std)?;
-        non_negative("fit.huber_k", f.huber_k)?;
+        positive("fit.decay_m", f.decay_m)?;
+        non_negative("fit.near_field_decay_fraction", f.near_field_decay_fraction)?;
         positive("fit.confidence_angle_rad", f.confidence_angle_rad)?;
         non_negative("fit.min_spread_m", f.min_spread_m)?;
         if self.adapters.is_empty() {
-            return Err(ConfigError { key: "adapters", reason: "must list at least one adapter" });
+            return Err(ConfigError {
+                key: "adapters",
+                reason: "must list at least one adapter",
+            });
         }
         for a in &self.adapters {
             if !(a.x_m.is_finite() && a.y_m.is_finite() && a.boresight_rad.is_finite()) {
-                return Err(ConfigError { key: "adapters.x_m", reason: "offsets and boresight must be finite" });
+                return Err(ConfigError {
+                    key: "adapters.x_m",
+                    reason: "offsets and boresight must be finite",
+                });
             }
             if !a.antenna.is_valid() {
                 return Err(ConfigError {
@@ -200,7 +261,10 @@ impl DoaConfig {
             AdapterPlacement::Centre,
         ] {
             if count(p) > 1 {
-                return Err(ConfigError { key: "adapters.placement", reason: "each placement may appear once" });
+                return Err(ConfigError {
+                    key: "adapters.placement",
+                    reason: "each placement may appear once",
+                });
             }
         }
         Ok(())
@@ -214,8 +278,10 @@ mod tests {
     #[test]
     fn defaults_are_valid_and_ranges_are_checked() {
         assert_eq!(DoaConfig::default().validate(), Ok(()));
-        let mut c = DoaConfig::default();
-        c.ewma_alpha = 0.0;
+        let c = DoaConfig {
+            ewma_alpha: 0.0,
+            ..DoaConfig::default()
+        };
         assert_eq!(c.validate().map_err(|e| e.key), Err("ewma_alpha"));
         let mut c = DoaConfig::default();
         c.fit.window_m = f64::NAN;

@@ -17,7 +17,7 @@ pub struct Estimate {
 /// zero gradient.
 pub fn angle_std(g: [f64; 2], c: [[f64; 2]; 2]) -> f64 {
     let norm = libm::hypot(g[0], g[1]);
-    if !(norm > 0.0) {
+    if norm.is_nan() || norm <= 0.0 {
         return f64::INFINITY;
     }
     let p = [-g[1] / norm, g[0] / norm];
@@ -32,5 +32,9 @@ pub fn angle_std(g: [f64; 2], c: [[f64; 2]; 2]) -> f64 {
 pub fn confidence(angle_std_rad: f64, reference_rad: f64) -> f64 {
     let r = angle_std_rad / reference_rad;
     let c = 1.0 / (1.0 + r * r);
-    if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 }
+    if c.is_finite() {
+        c.clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
 }

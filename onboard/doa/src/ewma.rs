@@ -11,7 +11,11 @@ pub struct Ewma {
 impl Ewma {
     /// A filter with smoothing parameter `alpha` in (0, 1] (1 passes the input through).
     pub const fn new(alpha: f64) -> Self {
-        Self { alpha, value: 0.0, initialised: false }
+        Self {
+            alpha,
+            value: 0.0,
+            initialised: false,
+        }
     }
 
     /// Feeds one measurement and returns the filtered value; a non-finite input is ignored.

@@ -37,7 +37,11 @@ impl FiniteDifference {
             dx_m = (fr.0 + fl.0 - br.0 - bl.0) / 2.0;
             dy_m = (fl.1 + bl.1 - fr.1 - br.1) / 2.0;
         }
-        Self { corners, dx_m, dy_m }
+        Self {
+            corners,
+            dx_m,
+            dy_m,
+        }
     }
 
     /// Eq. 2 on the current filtered corner values; the reason when it cannot be formed.
@@ -48,8 +52,12 @@ impl FiniteDifference {
         let mut r = [0.0; 4];
         let mut v = [0.0; 4];
         for (c, slot) in self.corners.iter().enumerate() {
-            let Some(i) = *slot else { return Err(DoaStatus::TooFewAdapters) };
-            let Some((mean, var)) = front.filtered(i, now) else { return Err(DoaStatus::TooFewAdapters) };
+            let Some(i) = *slot else {
+                return Err(DoaStatus::TooFewAdapters);
+            };
+            let Some((mean, var)) = front.filtered(i, now) else {
+                return Err(DoaStatus::TooFewAdapters);
+            };
             if !front.is_ready(i, now) {
                 return Err(DoaStatus::WarmingUp);
             }
@@ -66,6 +74,10 @@ impl FiniteDifference {
             [sum_var / (4.0 * self.dx_m * self.dx_m), cross],
             [cross, sum_var / (4.0 * self.dy_m * self.dy_m)],
         ];
-        Ok(Estimate { gradient_robot: [gx, gy], angle_std_rad: angle_std([gx, gy], cov), adapters_used: 4 })
+        Ok(Estimate {
+            gradient_robot: [gx, gy],
+            angle_std_rad: angle_std([gx, gy], cov),
+            adapters_used: 4,
+        })
     }
 }

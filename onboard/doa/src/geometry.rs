@@ -98,7 +98,10 @@ pub mod placement_serde {
 
     /// Writes the placement's name.
     pub fn serialize<S: Serializer>(p: &AdapterPlacement, s: S) -> Result<S::Ok, S::Error> {
-        let name = NAMES.iter().find(|(_, q)| q == p).map_or("centre", |(n, _)| *n);
+        let name = NAMES
+            .iter()
+            .find(|(_, q)| q == p)
+            .map_or("centre", |(n, _)| *n);
         s.serialize_str(name)
     }
 
@@ -121,7 +124,18 @@ pub mod placement_serde {
                 .iter()
                 .find(|(n, _)| *n == name)
                 .map(|(_, p)| *p)
-                .ok_or_else(|| E::unknown_variant(name, &["front_right", "front_left", "back_right", "back_left", "centre"]))
+                .ok_or_else(|| {
+                    E::unknown_variant(
+                        name,
+                        &[
+                            "front_right",
+                            "front_left",
+                            "back_right",
+                            "back_left",
+                            "centre",
+                        ],
+                    )
+                })
         }
     }
 }

@@ -23,6 +23,7 @@ pub const RSS_MAX_DBM: f64 = 10.0;
 #[derive(Debug, Clone, Copy)]
 struct Channel {
     last_stamp: Option<Nanos>,
+    last_unheard: Option<Nanos>,
     ewma: Ewma,
     maf: MovingAverage<MAF_CAPACITY>,
     samples: u32,
@@ -33,6 +34,8 @@ struct Channel {
 pub struct Ingested {
     /// Each adapter's new raw sample this cycle, dBm; NaN where there is none.
     pub raw: [f64; MAX_ADAPTERS],
+    /// Adapters that reported hearing nothing (`Failed(Timeout)`) in an epoch the others sampled.
+    pub censored: [bool; MAX_ADAPTERS],
     /// True when at least one adapter gave a new sample.
     pub any: bool,
     /// True when the reference access point changed and the filters restarted.
@@ -61,6 +64,7 @@ impl FrontEnd {
     pub fn new(cfg: &DoaConfig) -> Self {
         let ch = Channel {
             last_stamp: None,
+            last_unheard: None,
             ewma: Ewma::new(cfg.ewma_alpha),
             maf: MovingAverage::default(),
             samples: 0,
@@ -68,7 +72,10 @@ impl FrontEnd {
         Self {
             ch: [ch; MAX_ADAPTERS],
             n: cfg.adapters.len().min(MAX_ADAPTERS),
-            link: cfg.adapters.iter().position(|a| a.placement == AdapterPlacement::Centre),
+            link: cfg
+                .adapters
+                .iter()
+                .position(|a| a.placement == AdapterPlacement::Centre),
             bssid: None,
             newest_ns: None,
             window: MAF_CAPACITY,
@@ -90,6 +97,7 @@ impl FrontEnd {
     fn restart_filters(&mut self) {
         for c in &mut self.ch {
             c.last_stamp = None;
+            c.last_unheard = None;
             c.ewma.reset();
             c.maf.clear();
             c.samples = 0;
@@ -99,8 +107,19 @@ impl FrontEnd {
 
     /// Takes this cycle's readings; `speed_mps` sets the moving-average window (footnote 3).
     pub fn ingest(&mut self, speed_mps: f64, readings: &WifiReadings) -> Ingested {
-        let mut out = Ingested { raw: [f64::NAN; MAX_ADAPTERS], any: false, ap_changed: false };
-        self.window = window_samples(speed_mps, self.rate_hz, self.wavelength_m, self.wavelengths, MAF_CAPACITY);
+        let mut out = Ingested {
+            raw: [f64::NAN; MAX_ADAPTERS],
+            censored: [false; MAX_ADAPTERS],
+            any: false,
+            ap_changed: false,
+        };
+        self.window = window_samples(
+            speed_mps,
+            self.rate_hz,
+            self.wavelength_m,
+            self.wavelengths,
+            MAF_CAPACITY,
+        );
         let slice = readings.as_slice();
         let n = self.n.min(slice.len());
         let plausible = |i: usize| {
@@ -111,7 +130,9 @@ impl FrontEnd {
         // The link adapter names the AP; without it, keep the last one, or take the first heard.
         let candidate = match self.link {
             Some(l) if l < n && plausible(l) => Some(slice[l].value.bssid),
-            _ => self.bssid.or_else(|| (0..n).find(|&i| plausible(i)).map(|i| slice[i].value.bssid)),
+            _ => self
+                .bssid
+                .or_else(|| (0..n).find(|&i| plausible(i)).map(|i| slice[i].value.bssid)),
         };
         if candidate.is_some() && candidate != self.bssid {
             if self.bssid.is_some() {
@@ -120,9 +141,11 @@ impl FrontEnd {
             }
             self.bssid = candidate;
         }
-        for i in 0..n {
-            let r = &slice[i];
-            if !plausible(i) || Some(r.value.bssid) != self.bssid || self.ch[i].last_stamp == Some(r.stamp_ns) {
+        for (i, r) in slice.iter().enumerate().take(n) {
+            if !plausible(i)
+                || Some(r.value.bssid) != self.bssid
+                || self.ch[i].last_stamp == Some(r.stamp_ns)
+            {
                 continue;
             }
             let v = f64::from(r.value.rss_dbm);
@@ -135,12 +158,29 @@ impl FrontEnd {
             out.any = true;
             self.newest_ns = Some(self.newest_ns.map_or(r.stamp_ns, |t| t.max(r.stamp_ns)));
         }
+        if out.any {
+            let pairs = slice
+                .iter()
+                .zip(self.ch.iter_mut())
+                .zip(out.censored.iter_mut());
+            for ((r, c), censored) in pairs.take(n) {
+                if r.status == Status::Failed(hal::ErrorKind::Timeout)
+                    && c.last_unheard != Some(r.stamp_ns)
+                {
+                    c.last_unheard = Some(r.stamp_ns);
+                    *censored = true;
+                }
+            }
+        }
         out
     }
 
     /// True when adapter `i` gave a sample within the freshness limit.
     pub fn is_current(&self, i: usize, now: Nanos) -> bool {
-        i < self.n && self.ch[i].last_stamp.is_some_and(|t| now.saturating_sub(t) <= self.max_age_ns)
+        i < self.n
+            && self.ch[i]
+                .last_stamp
+                .is_some_and(|t| now.saturating_sub(t) <= self.max_age_ns)
     }
 
     /// True when adapter `i` is current and has at least `min_samples` samples since the restart.
@@ -167,7 +207,11 @@ impl FrontEnd {
 
     /// The EWMA value of adapter `i` (no moving average), if current.
     pub fn ewma(&self, i: usize, now: Nanos) -> Option<f64> {
-        if self.is_current(i, now) { self.ch[i].ewma.value() } else { None }
+        if self.is_current(i, now) {
+            self.ch[i].ewma.value()
+        } else {
+            None
+        }
     }
 
     /// The moving-average window in use, samples.
@@ -187,6 +231,7 @@ impl FrontEnd {
 
     /// True when the newest sample is within the freshness limit.
     pub fn has_current_input(&self, now: Nanos) -> bool {
-        self.newest_ns.is_some_and(|t| now.saturating_sub(t) <= self.max_age_ns)
+        self.newest_ns
+            .is_some_and(|t| now.saturating_sub(t) <= self.max_age_ns)
     }
 }

@@ -27,6 +27,7 @@ pub mod input;
 pub mod maf;
 pub mod output;
 pub mod pattern;
+pub mod plane_fit;
 pub mod task;
 pub mod window;
 pub mod world_fit;

@@ -11,7 +11,13 @@ pub const MAF_CAPACITY: usize = 64;
 /// `n = wavelengths * wavelength / speed * rate`: 0.2 m/s, 5 Hz and 10 x 0.125 m give 31 samples
 /// (the footnote's "about 30"). Clamped to [1, `capacity`]; a non-finite or non-positive speed
 /// gives `capacity`.
-pub fn window_samples(speed_mps: f64, rate_hz: f64, wavelength_m: f64, wavelengths: f64, capacity: usize) -> usize {
+pub fn window_samples(
+    speed_mps: f64,
+    rate_hz: f64,
+    wavelength_m: f64,
+    wavelengths: f64,
+    capacity: usize,
+) -> usize {
     let span_m = wavelengths * wavelength_m;
     let speed = libm::fabs(speed_mps);
     if !(speed.is_finite() && speed > 0.0 && rate_hz.is_finite() && span_m.is_finite()) {
@@ -37,7 +43,11 @@ pub struct MovingAverage<const N: usize> {
 
 impl<const N: usize> Default for MovingAverage<N> {
     fn default() -> Self {
-        Self { buf: [0.0; N], head: 0, len: 0 }
+        Self {
+            buf: [0.0; N],
+            head: 0,
+            len: 0,
+        }
     }
 }
 
@@ -76,7 +86,11 @@ impl<const N: usize> MovingAverage<N> {
             sum2 += x * x;
         }
         let mean = sum / k as f64;
-        let var = if k > 1 { ((sum2 - sum * mean) / (k - 1) as f64).max(0.0) } else { 0.0 };
+        let var = if k > 1 {
+            ((sum2 - sum * mean) / (k - 1) as f64).max(0.0)
+        } else {
+            0.0
+        };
         Some((mean, var))
     }
 

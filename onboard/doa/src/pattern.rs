@@ -11,7 +11,10 @@ use core::f64::consts::{PI, TAU};
 /// three numbers a datasheet gives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields))]
+#[cfg_attr(
+    feature = "serde",
+    serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)
+)]
 pub enum AntennaPattern {
     /// The same gain in every direction.
     Omni {
@@ -34,7 +37,11 @@ impl AntennaPattern {
     pub fn is_valid(&self) -> bool {
         match *self {
             Self::Omni { gain_dbi } => gain_dbi.is_finite(),
-            Self::Directional { peak_gain_dbi, front_to_back_db, half_power_beamwidth_rad } => {
+            Self::Directional {
+                peak_gain_dbi,
+                front_to_back_db,
+                half_power_beamwidth_rad,
+            } => {
                 peak_gain_dbi.is_finite()
                     && front_to_back_db.is_finite()
                     && front_to_back_db > 3.0
@@ -53,7 +60,11 @@ impl AntennaPattern {
     pub fn gain_db(&self, off_boresight_rad: f64) -> f64 {
         match *self {
             Self::Omni { gain_dbi } => gain_dbi,
-            Self::Directional { peak_gain_dbi, front_to_back_db, half_power_beamwidth_rad } => {
+            Self::Directional {
+                peak_gain_dbi,
+                front_to_back_db,
+                half_power_beamwidth_rad,
+            } => {
                 let b = libm::pow(10.0, -front_to_back_db / 10.0);
                 let c3 = (1.0 + libm::cos(half_power_beamwidth_rad / 2.0)) / 2.0;
                 // 3 dB down at the beam edge: b + (1 - b) c3^n = 1/2.
@@ -84,7 +95,10 @@ impl GainTable {
             let a = -PI + TAU * i as f64 / GAIN_TABLE_BINS as f64;
             *g = pattern.gain_db(a) as f32;
         }
-        Self { gains, constant: !pattern.is_directional() }
+        Self {
+            gains,
+            constant: !pattern.is_directional(),
+        }
     }
 
     /// Gain in dBi `off_boresight_rad` off boresight (any angle; wrapped).

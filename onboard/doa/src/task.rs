@@ -100,14 +100,21 @@ impl Doa {
         self.output(now_ns, result)
     }
 
-    fn world_fit(&mut self, now: Nanos, odom: &Odometry, new_data: bool) -> Result<Estimate, DoaStatus> {
+    fn world_fit(
+        &mut self,
+        now: Nanos,
+        odom: &Odometry,
+        new_data: bool,
+    ) -> Result<Estimate, DoaStatus> {
         let warm = (0..MAX_ADAPTERS).any(|i| self.front.is_ready(i, now));
         if !warm {
-            return Err(if (0..MAX_ADAPTERS).any(|i| self.front.is_current(i, now)) {
-                DoaStatus::WarmingUp
-            } else {
-                DoaStatus::TooFewAdapters
-            });
+            return Err(
+                if (0..MAX_ADAPTERS).any(|i| self.front.is_current(i, now)) {
+                    DoaStatus::WarmingUp
+                } else {
+                    DoaStatus::TooFewAdapters
+                },
+            );
         }
         self.fit.estimate(now, odom, new_data)
     }
@@ -138,7 +145,8 @@ impl Doa {
         };
         for (c, slot) in self.corners.iter().enumerate() {
             if let Some(i) = *slot {
-                out.corner_rss_dbm[c] = self.front.filtered(i, now).map_or(f32::NAN, |v| v.0 as f32);
+                out.corner_rss_dbm[c] =
+                    self.front.filtered(i, now).map_or(f32::NAN, |v| v.0 as f32);
             }
         }
         if let Some(i) = self.centre {

@@ -25,12 +25,16 @@ pub struct FitSample {
     pub boresight_rad: f64,
     /// RSS, dBm (mean of the merged samples).
     pub rss_dbm: f64,
-    /// The robot's travel counter when the sample was taken, m.
+    /// The robot centre's path length when the sample was taken, m.
     pub travel_m: f64,
+    /// The path the adapters had swept (centre path plus corner arcs) when it was taken, m.
+    pub sweep_m: f64,
     /// Stamp of the newest merged sample, ns.
     pub stamp_ns: Nanos,
     /// Which adapter (index into the config's adapters).
     pub adapter: u8,
+    /// True when the adapter heard nothing: the RSS was below `rss_dbm` (its sensitivity).
+    pub censored: bool,
     /// How many samples are merged into this one.
     pub merged: u16,
 }
@@ -41,8 +45,10 @@ const EMPTY: FitSample = FitSample {
     boresight_rad: 0.0,
     rss_dbm: 0.0,
     travel_m: 0.0,
+    sweep_m: 0.0,
     stamp_ns: 0,
     adapter: 0,
+    censored: false,
     merged: 0,
 };
 
@@ -58,7 +64,11 @@ pub struct SampleWindow {
 
 impl Default for SampleWindow {
     fn default() -> Self {
-        Self { buf: [EMPTY; WINDOW_CAPACITY], next: 0, newest_of: [None; hal::wifi::MAX_ADAPTERS] }
+        Self {
+            buf: [EMPTY; WINDOW_CAPACITY],
+            next: 0,
+            newest_of: [None; hal::wifi::MAX_ADAPTERS],
+        }
     }
 }
 
@@ -70,7 +80,8 @@ impl SampleWindow {
         if let Some(seq) = self.newest_of.get(a).copied().flatten() {
             let live = self.next - seq <= WINDOW_CAPACITY as u64;
             let e = &mut self.buf[(seq % WINDOW_CAPACITY as u64) as usize];
-            let near = libm::hypot(s.x_m - e.x_m, s.y_m - e.y_m) < spacing_m
+            let near = s.censored == e.censored
+                && libm::hypot(s.x_m - e.x_m, s.y_m - e.y_m) < spacing_m
                 && crate::angle::angle_between(s.boresight_rad, e.boresight_rad) < rotation_rad;
             if live && near {
                 let n = f64::from(e.merged);
@@ -116,7 +127,12 @@ mod tests {
     use super::*;
 
     fn at(x: f64, rss: f64) -> FitSample {
-        FitSample { x_m: x, rss_dbm: rss, adapter: 1, ..EMPTY }
+        FitSample {
+            x_m: x,
+            rss_dbm: rss,
+            adapter: 1,
+            ..EMPTY
+        }
     }
 
     #[test]
@@ -132,7 +148,11 @@ mod tests {
         }
         assert_eq!(w.len(), WINDOW_CAPACITY);
         let first = w.iter().next().copied().expect("entries");
-        assert!((first.x_m - 0.1 * 11.0).abs() < 1e-9, "oldest kept is the 11th push: {}", first.x_m);
+        assert!(
+            (first.x_m - 0.1 * 11.0).abs() < 1e-9,
+            "oldest kept is the 11th push: {}",
+            first.x_m
+        );
         w.clear();
         assert!(w.is_empty() && w.iter().next().is_none());
     }

@@ -36,7 +36,8 @@ impl Synth {
             self.state ^= self.state >> 12;
             self.state ^= self.state << 25;
             self.state ^= self.state >> 27;
-            ((self.state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+            ((self.state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5)
+                / (1u64 << 53) as f64
         };
         let (a, b) = (u(), u());
         (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
@@ -44,15 +45,27 @@ impl Synth {
 
     /// One set of readings at `pose` (x, y, yaw), taken at `stamp`; adapters in `failed` fail.
     pub fn readings(&mut self, pose: [f64; 3], stamp: Nanos, failed: &[usize]) -> WifiReadings {
-        let mut out = WifiReadings { count: self.adapters.len() as u8, ..WifiReadings::default() };
+        let mut out = WifiReadings {
+            count: self.adapters.len() as u8,
+            ..WifiReadings::default()
+        };
         let (s, c) = pose[2].sin_cos();
         for i in 0..self.adapters.len().min(MAX_ADAPTERS) {
             let a = self.adapters[i];
-            let p = [pose[0] + c * a.x_m - s * a.y_m, pose[1] + s * a.x_m + c * a.y_m];
-            let gain = a.antenna.gain_db(self.ap_bearing_rad - pose[2] - a.boresight_rad);
+            let p = [
+                pose[0] + c * a.x_m - s * a.y_m,
+                pose[1] + s * a.x_m + c * a.y_m,
+            ];
+            let gain = a
+                .antenna
+                .gain_db(self.ap_bearing_rad - pose[2] - a.boresight_rad);
             let noise = self.noise_db * self.gauss();
             let rss = self.c_dbm + self.g[0] * p[0] + self.g[1] * p[1] + gain + noise;
-            let value = RssSample { rss_dbm: rss as f32, link: LinkState::Connected, bssid: self.bssid };
+            let value = RssSample {
+                rss_dbm: rss as f32,
+                link: LinkState::Connected,
+                bssid: self.bssid,
+            };
             out.adapters[i] = if failed.contains(&i) {
                 Reading::failed(value, ErrorKind::Disconnected, stamp)
             } else {
@@ -65,7 +78,13 @@ impl Synth {
 
 /// Odometry of pose `p` moving at `v` m/s.
 pub fn odom(p: [f64; 3], v: f64) -> Odometry {
-    Odometry { x_m: p[0], y_m: p[1], yaw_rad: p[2], linear_mps: v, angular_radps: 0.0 }
+    Odometry {
+        x_m: p[0],
+        y_m: p[1],
+        yaw_rad: p[2],
+        linear_mps: v,
+        angular_radps: 0.0,
+    }
 }
 
 /// A teleoperation-like test path: forward at 0.3 m/s with a slow weave, pose at time `t` s.
