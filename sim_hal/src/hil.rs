@@ -201,6 +201,7 @@ impl DriveBase for HilBase {
             linear_mps: cmd.linear_mps,
             angular_radps: cmd.angular_radps,
         });
+        self.cmd_out.flush();
         if sent { Ok(()) } else { Err(ErrorKind::Busy) }
     }
 }

@@ -95,6 +95,24 @@ impl Drop for ChildProcess {
     }
 }
 
+/// Wall time a planner gets to come up and answer its first ping.
+pub const PLANNER_START_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(20);
+
+/// Starts the planner process for `mission` and waits until it answers on `ports`.
+pub fn start_planner(
+    mission: &Path,
+    ns: &str,
+    ports: &mut controller::ports::ControllerPorts,
+) -> Result<ChildProcess, CliError> {
+    let planner = ChildProcess::spawn("planner", mission, ns)?;
+    if !ports.handshake(PLANNER_START_TIMEOUT) {
+        return Err(CliError::Runtime(format!(
+            "the planner did not answer within {PLANNER_START_TIMEOUT:?}"
+        )));
+    }
+    Ok(planner)
+}
+
 /// `onboard planner`: serves plans until SIGTERM.
 pub fn planner_main(mission_path: &Path, ns: &str) -> Result<ExitCode, CliError> {
     signals::install();

@@ -89,14 +89,25 @@ pub fn plan(
 }
 
 /// The Table I experiment: both methods on the same generated worlds.
-pub fn bench(counts: &[usize], runs: usize, json: bool) -> Result<ExitCode, CliError> {
+pub fn bench(
+    counts: &[usize],
+    runs: usize,
+    sample_margin_m: Option<f64>,
+    json: bool,
+) -> Result<ExitCode, CliError> {
     if runs == 0 || counts.is_empty() {
         return Err(CliError::Usage(
             "--runs must be at least 1 and --obstacles must list at least one count".into(),
         ));
     }
+    let base = PlanConfig {
+        sample_margin_m,
+        ..PlanConfig::default()
+    };
+    base.validate()
+        .map_err(|e| CliError::Usage(format!("--sample-margin: {e}")))?;
     let start = Instant::now();
-    let rows = table1(counts, runs, &PlanConfig::default(), |done, total| {
+    let rows = table1(counts, runs, &base, |done, total| {
         let width = 40;
         let filled = done * width / total.max(1);
         eprint!(

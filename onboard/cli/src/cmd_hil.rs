@@ -7,16 +7,17 @@ use std::time::{Duration, Instant};
 
 use controller::events::log_event;
 use controller::ports::ControllerPorts;
-use controller::record::{RecordHeader, RecordSink};
 use controller::ugv::{TASK_NAMES, UgvTaskConfig};
 use controller::ugv_loop::UgvLoop;
 use drivers::MonotonicClock;
 use hal::clock::{nanos_to_secs, secs_to_nanos};
 use sim_hal::hil::{HilBase, HilTruthReader, wait_for_world};
 
-use crate::child::ChildProcess;
+use crate::child::{ChildProcess, start_planner};
 use crate::error::CliError;
-use crate::report::{FinalTruth, MissionReport, RunFacts, SafeStateLog, finish_record};
+use crate::report::{
+    FinalTruth, MissionReport, RunFacts, SafeStateLog, create_record, finish_record,
+};
 use crate::{paths, signals};
 
 /// Runs the mission in real time; exit 0 on success, 1 on failure.
@@ -40,28 +41,13 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<Exi
     )?;
     let mut truth = HilTruthReader::connect(&node, &ns, &robot.name)?;
     let mut world = ChildProcess::spawn("world", mission_path, &ns)?;
-    let mut planner = ChildProcess::spawn("planner", mission_path, &ns)?;
     if !wait_for_world(&mut base, Duration::from_secs(20)) {
         return Err(CliError::Runtime(
             "the world process sent no odometry within 20 s".into(),
         ));
     }
-    if !ports.handshake(Duration::from_secs(20)) {
-        return Err(CliError::Runtime(
-            "the planner did not answer within 20 s".into(),
-        ));
-    }
-    let mut sink = match record {
-        Some(p) => Some(RecordSink::create(
-            p,
-            &RecordHeader {
-                mission: mission.name.clone(),
-                seed: mission.seed,
-                tasks: config.clone(),
-            },
-        )?),
-        None => None,
-    };
+    let mut planner = start_planner(mission_path, &ns, &mut ports)?;
+    let mut sink = create_record(record, &mission, &config)?;
     let rt = controller::rt::apply(&robot.realtime);
     for r in &rt.refused {
         log::warn!("real-time option refused: {r}");

@@ -7,21 +7,19 @@ use std::time::{Duration, Instant};
 
 use controller::events::log_event;
 use controller::ports::ControllerPorts;
-use controller::record::{RecordHeader, RecordSink};
 use controller::ugv::{TASK_NAMES, UgvTaskConfig};
 use controller::ugv_loop::UgvLoop;
 use hal::clock::{nanos_to_secs, secs_to_nanos};
 use ipc::{MapUpdate, services};
 use sim_hal::{LockstepWorld, UgvWorld};
 
-use crate::child::ChildProcess;
+use crate::child::{PLANNER_START_TIMEOUT, start_planner};
 use crate::error::CliError;
-use crate::report::{FinalTruth, MissionReport, RunFacts, SafeStateLog, finish_record};
+use crate::report::{
+    FinalTruth, MissionReport, RunFacts, SafeStateLog, create_record, finish_record,
+};
 use crate::svg::{MissionTrace, write_mission_svg};
 use crate::{paths, signals};
-
-/// Wall time the planner gets to come up.
-const PLANNER_START_TIMEOUT: Duration = Duration::from_secs(20);
 
 /// Mission time between progress lines.
 const PROGRESS_EVERY_NS: u64 = 10_000_000_000;
@@ -67,25 +65,10 @@ pub fn run_mission(
     let mut ports = ControllerPorts::open(&node, iox_cfg.as_deref(), &ns, &robot.name)?;
     let map_pub =
         ipc::node::publisher::<MapUpdate>(&node, &ns, &robot.name, services::MAP_UPDATE, 8)?;
-    let mut planner = ChildProcess::spawn("planner", mission_path, &ns)?;
-    if !ports.handshake(PLANNER_START_TIMEOUT) {
-        return Err(CliError::Runtime(format!(
-            "the planner did not answer within {PLANNER_START_TIMEOUT:?}"
-        )));
-    }
+    let mut planner = start_planner(mission_path, &ns, &mut ports)?;
 
     let config = UgvTaskConfig::new(&robot, &mission.goals);
-    let mut sink = match record {
-        Some(p) => Some(RecordSink::create(
-            p,
-            &RecordHeader {
-                mission: mission.name.clone(),
-                seed: mission.seed,
-                tasks: config.clone(),
-            },
-        )?),
-        None => None,
-    };
+    let mut sink = create_record(record, &mission, &config)?;
     let world = LockstepWorld::new(UgvWorld::new(&mission, &robot));
     let mut lp = UgvLoop::new(world.clock(), world.base(), &config, sink.is_some(), false);
     let reply_wait = Duration::from_millis(mission.sim.planner_reply_wait_ms);

@@ -3,7 +3,6 @@
 
 use std::path::Path;
 use std::process::ExitCode;
-use std::time::Duration;
 
 use controller::events::log_event;
 use controller::ports::ControllerPorts;
@@ -13,7 +12,7 @@ use serde::Serialize;
 use sim_hal::paced::PacedClock;
 use sim_hal::{LockstepWorld, UgvWorld};
 
-use crate::child::ChildProcess;
+use crate::child::start_planner;
 use crate::error::CliError;
 use crate::{paths, signals};
 
@@ -50,12 +49,7 @@ pub fn run(rate: f64, seconds: f64, mission_path: &Path, json: bool) -> Result<E
         iox_cfg.as_deref(),
     )?;
     let mut ports = ControllerPorts::open(&node, iox_cfg.as_deref(), &ns, &robot.name)?;
-    let mut planner = ChildProcess::spawn("planner", mission_path, &ns)?;
-    if !ports.handshake(Duration::from_secs(20)) {
-        return Err(CliError::Runtime(
-            "the planner did not answer within 20 s".into(),
-        ));
-    }
+    let mut planner = start_planner(mission_path, &ns, &mut ports)?;
     let mut config = UgvTaskConfig::new(&robot, &mission.goals);
     config.period_ns = (1e9 / rate).round() as u64;
     let rt = controller::rt::apply(&robot.realtime);

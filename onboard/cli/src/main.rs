@@ -170,6 +170,10 @@ enum FormationCommand {
         /// Runs per obstacle count.
         #[arg(long, default_value_t = 100)]
         runs: usize,
+        /// Where RRT samples the formation's centre: the obstacle square grown by this much, m
+        /// (annex A does not say; default: the formation's reach, so the start is inside).
+        #[arg(long, value_name = "M")]
+        sample_margin: Option<f64>,
         /// Print one JSON object (`{"rows": [...]}`) as the last line of stdout.
         #[arg(long)]
         json: bool,
@@ -231,8 +235,9 @@ fn main() -> ExitCode {
         Command::Formation(FormationCommand::Bench {
             obstacles,
             runs,
+            sample_margin,
             json,
-        }) => cmd_formation::bench(&obstacles, runs, json),
+        }) => cmd_formation::bench(&obstacles, runs, sample_margin, json),
         Command::Wmg {
             log,
             predict,

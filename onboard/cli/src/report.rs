@@ -2,8 +2,9 @@
 
 use std::path::Path;
 
-use controller::record::RecordSink;
+use controller::record::{RecordHeader, RecordSink};
 use controller::runtime::StatsSummary;
+use controller::ugv::UgvTaskConfig;
 use serde::Serialize;
 
 use crate::error::CliError;
@@ -223,4 +224,19 @@ pub fn finish_record(
         }
         _ => Ok(None),
     }
+}
+
+/// Starts a record of the run at `path`, if one was asked for.
+pub fn create_record(
+    path: Option<&Path>,
+    mission: &settings::MissionConfig,
+    tasks: &UgvTaskConfig,
+) -> Result<Option<RecordSink>, CliError> {
+    let Some(p) = path else { return Ok(None) };
+    let header = RecordHeader {
+        mission: mission.name.clone(),
+        seed: mission.seed,
+        tasks: tasks.clone(),
+    };
+    Ok(Some(RecordSink::create(p, &header)?))
 }

@@ -153,6 +153,7 @@ impl ControllerPorts {
                 seq: 0,
                 stamp_ns: 0,
             }));
+            self.outbox.flush();
             let until = Instant::now() + Duration::from_millis(20);
             while Instant::now() < until {
                 self.poll();
@@ -198,9 +199,11 @@ impl MessagePorts for ControllerPorts {
             self.outbox.send(ControllerMessage::Ping(p));
         }
         self.outbox.send(ControllerMessage::State(o.state));
+        self.outbox.flush();
     }
 
     fn publish_telemetry(&mut self, t: &Telemetry) {
         self.outbox.send(ControllerMessage::Telemetry(*t));
+        self.outbox.flush();
     }
 }

@@ -99,14 +99,19 @@ impl<M: Send + 'static> Outbox<M> {
         })
     }
 
-    /// Queues `m` for publishing and wakes the thread; a full queue drops it (counted).
+    /// Queues `m` for publishing; a full queue drops it (counted). Call [`Self::flush`] once
+    /// the cycle's messages are queued.
     pub fn send(&mut self, m: M) -> bool {
         let ok = self.producer.enqueue(m).is_ok();
         if !ok {
             self.dropped += 1;
         }
-        self.thread.unpark();
         ok
+    }
+
+    /// Wakes the publisher thread (one futex wake per cycle rather than per message).
+    pub fn flush(&self) {
+        self.thread.unpark();
     }
 
     /// Messages dropped because the queue was full.

@@ -64,7 +64,7 @@ impl OccupancyGrid {
         for j in j0..=j1 {
             for i in i0..=i1 {
                 let (x, y) = self.center(i, j);
-                if distance(o, x, y) <= self.inflation {
+                if o.signed_distance(x, y) <= self.inflation {
                     self.occupied[j * self.width + i] = true;
                 }
             }
@@ -124,33 +124,6 @@ impl OccupancyGrid {
                 None => false,
             }
         })
-    }
-}
-
-fn distance(o: &Obstacle, x: f64, y: f64) -> f64 {
-    match o {
-        Obstacle::Circle(c) => (x - c.x).hypot(y - c.y) - c.r,
-        Obstacle::Polygon(p) => {
-            let n = p.points.len();
-            let mut d = f64::INFINITY;
-            let mut inside = false;
-            for k in 0..n {
-                let [ax, ay] = p.points[k];
-                let [bx, by] = p.points[(k + 1) % n];
-                let (dx, dy) = (bx - ax, by - ay);
-                let len2 = dx * dx + dy * dy;
-                let t = if len2 > 0.0 {
-                    (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                d = d.min((x - ax - t * dx).hypot(y - ay - t * dy));
-                if (ay > y) != (by > y) && x < ax + (y - ay) * dx / dy {
-                    inside = !inside;
-                }
-            }
-            if inside { -d } else { d }
-        }
     }
 }
 

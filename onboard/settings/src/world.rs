@@ -54,6 +54,49 @@ pub enum Obstacle {
     Polygon(Polygon),
 }
 
+impl Obstacle {
+    /// Distance from (x, y) to the obstacle's boundary, m; negative inside.
+    pub fn signed_distance(&self, x: f64, y: f64) -> f64 {
+        match self {
+            Self::Circle(c) => (x - c.x).hypot(y - c.y) - c.r,
+            Self::Polygon(p) => p.signed_distance(x, y),
+        }
+    }
+}
+
+impl Polygon {
+    /// Distance from (x, y) to the boundary, m; negative inside (even-odd rule).
+    pub fn signed_distance(&self, x: f64, y: f64) -> f64 {
+        let n = self.points.len();
+        if n == 0 {
+            return f64::INFINITY;
+        }
+        let mut d = f64::INFINITY;
+        let mut inside = false;
+        for i in 0..n {
+            let [ax, ay] = self.points[i];
+            let [bx, by] = self.points[(i + 1) % n];
+            d = d.min(segment_distance([ax, ay], [bx, by], x, y));
+            if (ay > y) != (by > y) && x < ax + (y - ay) * (bx - ax) / (by - ay) {
+                inside = !inside;
+            }
+        }
+        if inside { -d } else { d }
+    }
+}
+
+/// Distance from (x, y) to the segment a-b, m.
+pub fn segment_distance(a: [f64; 2], b: [f64; 2], x: f64, y: f64) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((x - a[0]) * dx + (y - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (x - (a[0] + t * dx)).hypot(y - (a[1] + t * dy))
+}
+
 /// A change of the world at a scripted time (for example debris falling across a corridor),
 /// reported to the planner as a map update.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
