@@ -5,6 +5,7 @@
 //! p99 over many iterations); the numbers go into the notes, nothing is asserted.
 
 use std::io::{Read, Write};
+
 use std::os::unix::net::UnixStream;
 use std::time::{Duration, Instant};
 
@@ -124,16 +125,43 @@ fn as_bytes<T: Copy>(v: &T) -> &[u8] {
     unsafe { std::slice::from_raw_parts((v as *const T).cast::<u8>(), std::mem::size_of::<T>()) }
 }
 
-fn bench_uds(n: usize) -> Vec<f64> {
+/// Reads exactly `buf.len()` bytes; on a non-blocking socket it spins on `WouldBlock`, as the
+/// iceoryx2 side spins on an empty subscriber, so both transports are polled alike.
+fn read_all(s: &mut UnixStream, buf: &mut [u8]) {
+    let mut at = 0;
+    while at < buf.len() {
+        match s.read(&mut buf[at..]) {
+            Ok(0) => panic!("peer closed"),
+            Ok(k) => at += k,
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::hint::spin_loop(),
+            Err(e) => panic!("read: {e}"),
+        }
+    }
+}
+
+fn write_all(s: &mut UnixStream, buf: &[u8]) {
+    let mut at = 0;
+    while at < buf.len() {
+        match s.write(&buf[at..]) {
+            Ok(k) => at += k,
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::hint::spin_loop(),
+            Err(e) => panic!("write: {e}"),
+        }
+    }
+}
+
+fn bench_uds(n: usize, polled: bool) -> Vec<f64> {
     let (mut client, mut server) = UnixStream::pair().expect("socket pair");
+    client.set_nonblocking(polled).expect("mode");
+    server.set_nonblocking(polled).expect("mode");
     let handle = std::thread::spawn(move || {
         let mut buf = vec![0u8; std::mem::size_of::<PlanRequest>()];
         for _ in 0..n + 100 {
-            server.read_exact(&mut buf).expect("read");
+            read_all(&mut server, &mut buf);
             // SAFETY: buf holds exactly the bytes of a PlanRequest written by the client.
             let req: PlanRequest = unsafe { std::ptr::read_unaligned(buf.as_ptr().cast()) };
             let plan = plan_reply(&req);
-            server.write_all(as_bytes(&plan)).expect("write");
+            write_all(&mut server, as_bytes(&plan));
         }
     });
     let mut reply = vec![0u8; std::mem::size_of::<Plan>()];
@@ -144,8 +172,8 @@ fn bench_uds(n: usize) -> Vec<f64> {
             ..PlanRequest::default()
         };
         let t0 = Instant::now();
-        client.write_all(as_bytes(&req)).expect("write");
-        client.read_exact(&mut reply).expect("read");
+        write_all(&mut client, as_bytes(&req));
+        read_all(&mut client, &mut reply);
         if i >= 100 {
             samples.push(t0.elapsed().as_nanos() as f64);
         }
@@ -167,7 +195,11 @@ fn main() {
         bench_iceoryx2(n),
     );
     report(
+        "plan round trip, Unix-domain socket (polled)",
+        bench_uds(n, true),
+    );
+    report(
         "plan round trip, Unix-domain socket (blocking)",
-        bench_uds(n),
+        bench_uds(n, false),
     );
 }
