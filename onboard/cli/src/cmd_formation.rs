@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use formation::bench::{reference_row, table1};
+use formation::bench::{Table1Row, compare, reference_row, table1};
 use formation::svg::{SvgOptions, render_svg};
 use formation::{Method, PlanConfig, Variant, World};
 use serde_json::json;
@@ -88,6 +88,83 @@ pub fn plan(
     })
 }
 
+fn progress_bar(start: Instant) -> impl FnMut(usize, usize) {
+    move |done, total| {
+        let width = 40;
+        let filled = done * width / total.max(1);
+        eprint!(
+            "\r[{}{}] {done}/{total} plans, {:.0} s",
+            "#".repeat(filled),
+            " ".repeat(width - filled),
+            start.elapsed().as_secs_f64()
+        );
+        let _ = std::io::stderr().flush();
+    }
+}
+
+fn variant_name(v: Variant) -> &'static str {
+    match v {
+        Variant::Rrt => "rrt",
+        Variant::BiRrt => "birrt",
+        Variant::RrtStar => "rrtstar",
+    }
+}
+
+/// The variants of remark 3.1 for both methods on the same generated worlds.
+pub fn variants(counts: &[usize], runs: usize, json: bool) -> Result<ExitCode, CliError> {
+    if runs == 0 || counts.is_empty() {
+        return Err(CliError::Usage(
+            "--runs must be at least 1 and --obstacles must list at least one count".into(),
+        ));
+    }
+    let combos: Vec<(Method, Variant)> = [Method::Li, Method::Cbp]
+        .into_iter()
+        .flat_map(|m| [Variant::Rrt, Variant::BiRrt, Variant::RrtStar].map(|v| (m, v)))
+        .collect();
+    let start = Instant::now();
+    let rows: Vec<Table1Row> = compare(
+        counts,
+        runs,
+        &combos,
+        &PlanConfig::default(),
+        progress_bar(start),
+    );
+    eprintln!();
+    let fmt = |v: Option<f64>, p: usize| v.map_or_else(|| "-".to_string(), |x| format!("{x:.p$}"));
+    eprintln!(
+        "{:<8} {:<8} {:>9} {:>9} {:>11} {:>10} {:>12}",
+        "method", "variant", "obstacles", "ok/runs", "mean nodes", "mean time", "path length"
+    );
+    for r in &rows {
+        eprintln!(
+            "{:<8} {:<8} {:>9} {:>9} {:>11} {:>9}s {:>11}m",
+            r.method.name(),
+            variant_name(r.variant),
+            r.obstacles,
+            format!("{}/{}", r.successes, r.runs),
+            fmt(r.mean_nodes, 1),
+            fmt(r.mean_time_s, 3),
+            fmt(r.mean_path_length_m, 1)
+        );
+    }
+    eprintln!("total {:.1} s", start.elapsed().as_secs_f64());
+    if json {
+        let rows: Vec<_> = rows
+            .iter()
+            .map(|r| {
+                json!({
+                    "method": r.method.name(), "variant": variant_name(r.variant), "obstacles": r.obstacles,
+                    "runs": r.runs, "successes": r.successes, "mean_nodes": r.mean_nodes,
+                    "mean_time_s": r.mean_time_s, "mean_path_length_m": r.mean_path_length_m,
+                    "min_clearance_m": r.min_clearance_m, "clearance_violations": r.clearance_violations,
+                })
+            })
+            .collect();
+        println!("{}", json!({ "rows": rows }));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// The Table I experiment: both methods on the same generated worlds.
 pub fn bench(
     counts: &[usize],
@@ -107,17 +184,7 @@ pub fn bench(
     base.validate()
         .map_err(|e| CliError::Usage(format!("--sample-margin: {e}")))?;
     let start = Instant::now();
-    let rows = table1(counts, runs, &base, |done, total| {
-        let width = 40;
-        let filled = done * width / total.max(1);
-        eprint!(
-            "\r[{}{}] {done}/{total} plans, {:.0} s",
-            "#".repeat(filled),
-            " ".repeat(width - filled),
-            start.elapsed().as_secs_f64()
-        );
-        let _ = std::io::stderr().flush();
-    });
+    let rows = table1(counts, runs, &base, progress_bar(start));
     eprintln!();
     let fmt = |v: Option<f64>, p: usize| v.map_or_else(|| "-".to_string(), |x| format!("{x:.p$}"));
     eprintln!(

@@ -162,6 +162,18 @@ enum FormationCommand {
         #[arg(long, value_name = "OUT.svg")]
         svg: Option<PathBuf>,
     },
+    /// The variants of remark 3.1 (RRT, BiRRT, RRT*) for both methods on the same random worlds.
+    Variants {
+        /// Obstacle counts, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "50,150,250")]
+        obstacles: Vec<usize>,
+        /// Runs per obstacle count.
+        #[arg(long, default_value_t = 20)]
+        runs: usize,
+        /// Print one JSON object (`{"rows": [...]}`) as the last line of stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// The Table I experiment: both methods on the same random worlds.
     Bench {
         /// Obstacle counts, comma-separated.
@@ -232,6 +244,11 @@ fn main() -> ExitCode {
             json,
             svg,
         }) => cmd_formation::plan(&world, method, variant, seed, json, svg.as_deref()),
+        Command::Formation(FormationCommand::Variants {
+            obstacles,
+            runs,
+            json,
+        }) => cmd_formation::variants(&obstacles, runs, json),
         Command::Formation(FormationCommand::Bench {
             obstacles,
             runs,

@@ -2,7 +2,7 @@
 //! solved by CBP-RRT and LI-RRT and the successes, nodes and times are averaged; also the
 //! reference's own Table I for comparison.
 
-use crate::rrt::{Method, PlanConfig, plan};
+use crate::rrt::{Method, PlanConfig, Variant, plan};
 use crate::world::random_world;
 use serde::Serialize;
 
@@ -11,6 +11,8 @@ use serde::Serialize;
 pub struct Table1Row {
     /// SELECT_INPUT method ("cbp" or "li" when serialised).
     pub method: Method,
+    /// Tree variant (remark 3.1).
+    pub variant: Variant,
     /// Number of obstacles.
     pub obstacles: usize,
     /// Runs made.
@@ -23,6 +25,8 @@ pub struct Table1Row {
     pub mean_iterations: Option<f64>,
     /// Mean planning wall time over successful runs, s.
     pub mean_time_s: Option<f64>,
+    /// Mean length of the virtual structure's path over successful runs, m.
+    pub mean_path_length_m: Option<f64>,
     /// Least robot-to-obstacle-surface distance over all successful paths, m.
     pub min_clearance_m: Option<f64>,
     /// Successful runs whose path came closer than the clearance (should be 0).
@@ -104,9 +108,22 @@ pub fn table1(
     counts: &[usize],
     runs: usize,
     base: &PlanConfig,
+    progress: impl FnMut(usize, usize),
+) -> Vec<Table1Row> {
+    let combos = [(Method::Li, base.variant), (Method::Cbp, base.variant)];
+    compare(counts, runs, &combos, base, progress)
+}
+
+/// The same experiment for any (method, variant) pairs, e.g. to compare the variants of remark
+/// 3.1 on the same worlds. Rows come count by count, in the order of `combos`.
+pub fn compare(
+    counts: &[usize],
+    runs: usize,
+    combos: &[(Method, Variant)],
+    base: &PlanConfig,
     mut progress: impl FnMut(usize, usize),
 ) -> Vec<Table1Row> {
-    let methods = [Method::Li, Method::Cbp];
+    let methods = combos;
     let total = counts.len() * runs * methods.len();
     let mut done = 0;
     let mut rows = Vec::new();
@@ -115,9 +132,10 @@ pub fn table1(
         for run in 0..runs {
             let seed = seed_for(obstacles, run);
             let world = random_world(obstacles, seed);
-            for (m, method) in methods.iter().enumerate() {
+            for (m, (method, variant)) in methods.iter().enumerate() {
                 let cfg = PlanConfig {
                     method: *method,
+                    variant: *variant,
                     seed,
                     keep_tree: false,
                     ..*base
@@ -133,6 +151,7 @@ pub fn table1(
                         a.nodes += r.nodes as f64;
                         a.iterations += r.iterations as f64;
                         a.time += r.time_s;
+                        a.length += r.path_length_m;
                         let c = r
                             .min_clearance
                             .iter()
@@ -148,17 +167,19 @@ pub fn table1(
                 progress(done, total);
             }
         }
-        for (m, method) in methods.iter().enumerate() {
+        for (m, (method, variant)) in methods.iter().enumerate() {
             let a = &acc[m];
             let mean = |v: f64| (a.successes > 0).then(|| v / a.successes as f64);
             rows.push(Table1Row {
                 method: *method,
+                variant: *variant,
                 obstacles,
                 runs,
                 successes: a.successes,
                 mean_nodes: mean(a.nodes),
                 mean_iterations: mean(a.iterations),
                 mean_time_s: mean(a.time),
+                mean_path_length_m: mean(a.length),
                 min_clearance_m: (a.successes > 0 && a.min_clearance.is_finite())
                     .then_some(a.min_clearance),
                 clearance_violations: a.violations,
@@ -175,6 +196,7 @@ struct Acc {
     nodes: f64,
     iterations: f64,
     time: f64,
+    length: f64,
     min_clearance: f64,
     violations: usize,
 }
@@ -186,6 +208,7 @@ impl Default for Acc {
             nodes: 0.0,
             iterations: 0.0,
             time: 0.0,
+            length: 0.0,
             min_clearance: f64::INFINITY,
             violations: 0,
         }
