@@ -203,7 +203,10 @@ fn goals_are_visited_in_order_and_a_blocked_goal_holds_the_base() {
     let v = last_json(&out);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert_eq!(num(&v, "goals_reached"), 2.0, "{v}");
-    assert!(num(&v, "plans_received") >= 2.0, "one plan per goal at least: {v}");
+    assert!(
+        num(&v, "plans_received") >= 2.0,
+        "one plan per goal at least: {v}"
+    );
 
     // A goal inside an inflated obstacle: the planner says so, the base never moves, the
     // mission fails (exit 1) rather than hanging or crashing.
@@ -213,5 +216,9 @@ fn goals_are_visited_in_order_and_a_blocked_goal_holds_the_base() {
     assert_eq!(v["success"], false);
     assert!(num(&v, "path_length_m") < 0.05, "{v}");
     let no_path = 1 << 3; // ipc::safe_reason::NO_PATH
-    assert_ne!(v["safe_state"]["reasons_seen"].as_u64().unwrap_or(0) & no_path, 0, "{v}");
+    assert_ne!(
+        v["safe_state"]["reasons_seen"].as_u64().unwrap_or(0) & no_path,
+        0,
+        "{v}"
+    );
 }
