@@ -8,7 +8,9 @@
 pub mod messages;
 pub mod node;
 pub mod outbox;
+pub mod radio_messages;
 pub mod services;
 
 pub use messages::*;
 pub use node::{IpcError, IpcNode, Transport, open_node};
+pub use radio_messages::*;

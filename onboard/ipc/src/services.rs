@@ -26,6 +26,10 @@ pub const HIL_BASE_COMMAND: &str = "hil/base_command/v1";
 pub const HIL_ODOMETRY: &str = "hil/odometry/v1";
 /// Ground truth, remote world -> mission metrics: [`crate::HilTruth`].
 pub const HIL_TRUTH: &str = "hil/truth/v1";
+/// WiFi samples with poses, controller -> radio planner and operator station: [`crate::RadioSample`].
+pub const RADIO_SAMPLE: &str = "radio/sample/v1";
+/// Direction of arrival and per-corner RSS, controller -> operator station: [`crate::DoaReport`].
+pub const DOA: &str = "radio/doa/v1";
 
 /// The full name of `topic` for `robot` in `namespace`.
 pub fn service_name(namespace: &str, robot: &str, topic: &str) -> Result<ServiceName, IpcError> {
@@ -53,6 +57,8 @@ mod tests {
             HIL_BASE_COMMAND,
             HIL_ODOMETRY,
             HIL_TRUTH,
+            RADIO_SAMPLE,
+            DOA,
         ];
         let mut names: Vec<String> = topics
             .iter()
