@@ -30,6 +30,14 @@ pub const HIL_TRUTH: &str = "hil/truth/v1";
 pub const RADIO_SAMPLE: &str = "radio/sample/v1";
 /// Direction of arrival and per-corner RSS, controller -> operator station: [`crate::DoaReport`].
 pub const DOA: &str = "radio/doa/v1";
+/// Formation plan requests, controller -> formation planner: [`crate::FormationPlanRequest`].
+pub const FORMATION_PLAN_REQUEST: &str = "formation/plan_request/v1";
+/// Timed formation plans, formation planner -> controller: [`crate::FormationPlan`].
+pub const FORMATION_PLAN: &str = "formation/plan/v1";
+/// Liveness probes, controller -> formation planner: [`crate::Ping`].
+pub const FORMATION_PING: &str = "formation/ping/v1";
+/// Liveness answers, formation planner -> controller: [`crate::Pong`].
+pub const FORMATION_PONG: &str = "formation/pong/v1";
 
 /// The full name of `topic` for `robot` in `namespace`.
 pub fn service_name(namespace: &str, robot: &str, topic: &str) -> Result<ServiceName, IpcError> {
@@ -59,6 +67,10 @@ mod tests {
             HIL_TRUTH,
             RADIO_SAMPLE,
             DOA,
+            FORMATION_PLAN_REQUEST,
+            FORMATION_PLAN,
+            FORMATION_PING,
+            FORMATION_PONG,
         ];
         let mut names: Vec<String> = topics
             .iter()

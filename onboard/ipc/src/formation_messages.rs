@@ -1,0 +1,171 @@
+//! Messages of formation carrying: a request for a timed virtual-structure path, and the path.
+//!
+//! The planner (CBP-RRT, annex A) answers with the virtual structure's pose (x, y, θ) at equally
+//! spaced time stamps, so the controller knows p_vs(t) and θ_vs(t) and each robot can track its
+//! slot p_vs(t) + R(θ_vs(t)) d_i. Fixed capacity, `#[repr(C)]`, versioned by service name.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::messages::Pose2;
+
+/// The most robots one formation request names.
+pub const MAX_FORMATION_ROBOTS: usize = 8;
+
+/// The most time-stamped states one formation plan carries (at 0.2 s steps: 409.6 s of motion).
+pub const MAX_FORMATION_STATES: usize = 2048;
+
+/// Outcome of a formation plan request.
+pub mod formation_status {
+    /// A timed path from start to goal.
+    pub const OK: u32 = 0;
+    /// The planner found no path within its node budget.
+    pub const NO_PATH: u32 = 1;
+    /// The request is unusable (no robots, too many, non-finite numbers, bad limits).
+    pub const BAD_REQUEST: u32 = 2;
+    /// Start or goal puts a robot within the clearance of an obstacle.
+    pub const BLOCKED: u32 = 3;
+    /// The timed path did not fit in [`super::MAX_FORMATION_STATES`].
+    pub const TOO_LONG: u32 = 4;
+}
+
+/// A request for a formation motion from `start` to `goal` (controller -> formation planner).
+///
+/// The planner takes the obstacles from the mission it was started with; the request says
+/// where, with which formation, and how fast.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+pub struct FormationPlanRequest {
+    /// Request number, increasing (0 is never used).
+    pub seq: u64,
+    /// Controller time of the request, ns.
+    pub stamp_ns: u64,
+    /// Virtual-structure start pose.
+    pub start: Pose2,
+    /// Virtual-structure goal pose.
+    pub goal: Pose2,
+    /// Largest speed of any robot's slot along the timed path, m/s.
+    pub max_slot_speed_mps: f64,
+    /// Acceleration of the path's speed profile at start and goal, m/s².
+    pub max_slot_accel_mps2: f64,
+    /// How many entries of `offsets` are in use.
+    pub robots: u32,
+    /// Padding.
+    pub reserved: u32,
+    /// Formation offsets d_i of the robots in the virtual structure's frame, m (x, y).
+    pub offsets: [[f64; 2]; MAX_FORMATION_ROBOTS],
+}
+
+impl Default for FormationPlanRequest {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            stamp_ns: 0,
+            start: Pose2::default(),
+            goal: Pose2::default(),
+            max_slot_speed_mps: 0.0,
+            max_slot_accel_mps2: 0.0,
+            robots: 0,
+            reserved: 0,
+            offsets: [[0.0; 2]; MAX_FORMATION_ROBOTS],
+        }
+    }
+}
+
+impl FormationPlanRequest {
+    /// The offsets in use.
+    pub fn formation(&self) -> &[[f64; 2]] {
+        &self.offsets[..(self.robots as usize).min(MAX_FORMATION_ROBOTS)]
+    }
+}
+
+/// One state of the timed virtual-structure path.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+pub struct FormationState {
+    /// Time from the start of the motion, s.
+    pub t_s: f64,
+    /// Virtual-structure x, m.
+    pub x: f64,
+    /// Virtual-structure y, m.
+    pub y: f64,
+    /// Virtual-structure heading θ_vs, rad (continuous: not wrapped between states).
+    pub theta: f64,
+}
+
+/// The timed path answering a [`FormationPlanRequest`] (formation planner -> controller).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+pub struct FormationPlan {
+    /// The request this answers.
+    pub request_seq: u64,
+    /// Plan number from the planner, increasing.
+    pub plan_seq: u64,
+    /// Time between consecutive states, s (the CBP step, 0.2 s).
+    pub dt_s: f64,
+    /// Wall time the planner spent, s (information only).
+    pub planning_time_s: f64,
+    /// [`formation_status`] code.
+    pub status: u32,
+    /// How many entries of `states` are in use.
+    pub len: u32,
+    /// The states, from the start (t = 0) to the goal.
+    pub states: [FormationState; MAX_FORMATION_STATES],
+}
+
+impl Default for FormationPlan {
+    fn default() -> Self {
+        Self {
+            request_seq: 0,
+            plan_seq: 0,
+            dt_s: 0.0,
+            planning_time_s: 0.0,
+            status: formation_status::NO_PATH,
+            len: 0,
+            states: [FormationState::default(); MAX_FORMATION_STATES],
+        }
+    }
+}
+
+impl FormationPlan {
+    /// The states in use.
+    pub fn path(&self) -> &[FormationState] {
+        &self.states[..(self.len as usize).min(MAX_FORMATION_STATES)]
+    }
+
+    /// Duration of the motion, s (0 when empty).
+    pub fn duration_s(&self) -> f64 {
+        self.path().last().map_or(0.0, |s| s.t_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lengths_are_clamped_to_capacity() {
+        let mut p = FormationPlan {
+            len: u32::MAX,
+            ..FormationPlan::default()
+        };
+        assert_eq!(p.path().len(), MAX_FORMATION_STATES);
+        p.len = 2;
+        p.states[1].t_s = 0.2;
+        assert_eq!(p.duration_s(), 0.2);
+        let r = FormationPlanRequest {
+            robots: 99,
+            ..FormationPlanRequest::default()
+        };
+        assert_eq!(r.formation().len(), MAX_FORMATION_ROBOTS);
+    }
+
+    #[test]
+    fn layouts_are_multiples_of_eight_bytes() {
+        assert_eq!(std::mem::size_of::<FormationState>(), 32);
+        assert_eq!(std::mem::size_of::<FormationPlanRequest>() % 8, 0);
+        assert_eq!(
+            std::mem::size_of::<FormationPlan>(),
+            40 + 32 * MAX_FORMATION_STATES
+        );
+    }
+}
