@@ -6,6 +6,7 @@
 mod error;
 mod load;
 pub mod mission;
+pub mod radio;
 pub mod robot;
 pub mod world;
 

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::radio::MissionRadio;
 use crate::robot::RobotConfig;
 use crate::world::WorldSpec;
 use crate::{Validator, finite, non_negative, positive, within};
@@ -35,6 +36,9 @@ pub struct MissionConfig {
     /// Fault injection.
     #[serde(default)]
     pub faults: Faults,
+    /// The simulated radio world and WiFi adapters; without it the robot has no WiFi.
+    #[serde(default)]
+    pub radio: Option<MissionRadio>,
 }
 
 /// Names of the controller's task sets.
@@ -43,6 +47,9 @@ pub struct MissionConfig {
 pub enum TaskName {
     /// UGV navigation: state estimation, plan client, path following, safety.
     UgvNavigation,
+    /// DoA evaluation (annex C §3.4): the mission runs once per estimator and the DoA reports
+    /// are scored against the radio world's ground truth; needs `[radio]`.
+    DoaEvaluation,
 }
 
 /// A planar pose.
@@ -229,6 +236,17 @@ impl MissionConfig {
                 Err("needs faults.planner_kill_at_s".into()),
             );
         }
+        if let Some(r) = &self.radio
+            && let Err((key, reason)) = r.validate()
+        {
+            v.check(key, Err(reason));
+        }
+        if self.tasks.contains(&TaskName::DoaEvaluation) && self.radio.is_none() {
+            v.check(
+                "radio",
+                Err("the doa_evaluation task set needs a [radio] section".into()),
+            );
+        }
         v.finish()
     }
 
@@ -243,6 +261,11 @@ impl MissionConfig {
                     Err(format!("the robot's body overlaps world.circles[{i}]")),
                 );
             }
+        }
+        if let Some(r) = &self.radio
+            && let Err((key, reason)) = r.validate_against(&robot.radio_or_default())
+        {
+            v.check(key, Err(reason));
         }
         v.finish()
     }

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::radio::RobotRadio;
 use crate::{Validator, non_negative, positive, within};
 
 /// Which hardware backend the robot runs on.
@@ -46,6 +47,9 @@ pub struct RobotConfig {
     /// Real devices, for the real backend.
     #[serde(default)]
     pub devices: Devices,
+    /// WiFi adapters and the DoA task; without it the controller runs no radio task.
+    #[serde(default)]
+    pub radio: Option<RobotRadio>,
 }
 
 /// Body geometry of a ground vehicle.
@@ -104,6 +108,15 @@ pub struct Budgets {
     pub path_follower: f64,
     /// Safety supervision.
     pub safety: f64,
+    /// Radio (RSS samples and DoA); optional, so older robot files still load.
+    #[serde(default = "default_radio_budget")]
+    pub radio: f64,
+}
+
+fn default_radio_budget() -> f64 {
+    // The world-fit DoA solves a small weighted least-squares problem on each new RSS sample
+    // (5 Hz); the cycles in between only filter. Generous for the 2-core CI machine.
+    300.0
 }
 
 /// Real-time options; each falls back with a warning when the OS refuses it.
@@ -155,6 +168,12 @@ impl RobotConfig {
     /// The control period, ns.
     pub fn period_ns(&self) -> u64 {
         (1e9 / self.control.rate_hz).round() as u64
+    }
+
+    /// The radio section, or the defaults (annex C's five adapters, the world-fit DoA) when the
+    /// file has none.
+    pub fn radio_or_default(&self) -> RobotRadio {
+        self.radio.clone().unwrap_or_default()
     }
 
     /// Checks every value's range; `Err((key, reason))` for the first that is out.
@@ -232,6 +251,12 @@ impl RobotConfig {
             non_negative(b.path_follower),
         );
         v.check("control.budgets_us.safety", non_negative(b.safety));
+        v.check("control.budgets_us.radio", non_negative(b.radio));
+        if let Some(r) = &self.radio
+            && let Err((key, reason)) = r.validate()
+        {
+            v.check(key, Err(reason));
+        }
         v.check(
             "realtime.priority",
             within(self.realtime.priority as f64, 1.0, 99.0),

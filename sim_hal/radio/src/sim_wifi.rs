@@ -320,3 +320,47 @@ impl WifiAdapters for SimWifi {
         }
     }
 }
+
+/// Sub-seed stream of a mission's radio world (from the mission seed).
+pub const WORLD_SEED_STREAM: u64 = 0x7261_6469_6f00;
+/// Sub-seed stream of a mission's adapter noise (from the mission seed).
+pub const WIFI_SEED_STREAM: u64 = 0x7261_6469_6f01;
+
+impl SimWifi {
+    /// The simulated adapters of `robot` in the radio world of `mission`, or `None` when the
+    /// mission has no `[radio]` section. The world and the noise are seeded from the mission
+    /// seed (sub-seeds [`WORLD_SEED_STREAM`], [`WIFI_SEED_STREAM`]); the adapters are the robot
+    /// file's `[radio]` adapters (annex C's five when it has none).
+    pub fn from_mission(
+        mission: &settings::MissionConfig,
+        robot: &settings::RobotConfig,
+    ) -> Result<Option<Self>, ConfigError> {
+        let Some(radio) = &mission.radio else {
+            return Ok(None);
+        };
+        let world_cfg = crate::config::WorldConfig::from_mission(
+            radio,
+            crate::rng::sub_seed(mission.seed, WORLD_SEED_STREAM),
+        );
+        let world = RadioWorld::new(&world_cfg).map_err(|e| ConfigError {
+            key: format!("radio.{}", e.key.replacen("radio.", "channel.", 1)),
+            reason: e.reason,
+        })?;
+        let adapters = robot.radio_or_default().adapters;
+        let wifi_cfg = SimWifiConfig::from_settings(
+            &radio.wifi,
+            &adapters,
+            crate::rng::sub_seed(mission.seed, WIFI_SEED_STREAM),
+        );
+        Self::new(world, &wifi_cfg)
+            .map(Some)
+            .map_err(|e| ConfigError {
+                key: if e.key.starts_with("adapters") {
+                    format!("robot radio.{}", e.key)
+                } else {
+                    format!("radio.wifi.{}", e.key)
+                },
+                reason: e.reason,
+            })
+    }
+}

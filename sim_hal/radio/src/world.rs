@@ -68,7 +68,10 @@ impl RadioWorld {
     /// Builds every field from `cfg` (allocates here, never afterwards).
     pub fn new(cfg: &WorldConfig) -> Result<Self, ConfigError> {
         let r = &cfg.radio;
-        r.validate()?;
+        r.validate().map_err(|(key, reason)| ConfigError {
+            key: format!("radio.{key}"),
+            reason,
+        })?;
         let wavelength_m = r.wavelength_m();
         let components = components_for(r.nakagami_m_los).max(components_for(r.nakagami_m_nlos));
         let mut aps = Vec::with_capacity(cfg.aps.len());
