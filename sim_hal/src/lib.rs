@@ -11,6 +11,7 @@ pub mod hil;
 pub mod lockstep;
 mod noise;
 pub mod paced;
+pub mod points;
 pub mod ugv;
 
 pub use lockstep::{LockstepClock, LockstepWorld, SimBase};
