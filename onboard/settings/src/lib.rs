@@ -8,6 +8,7 @@ mod load;
 pub mod mission;
 pub mod radio;
 pub mod robot;
+pub mod wifi_devices;
 pub mod world;
 
 pub use error::ConfigError;

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::radio::RobotRadio;
+use crate::wifi_devices::{WifiAdapter, WifiReader};
 use crate::{Validator, non_negative, positive, within};
 
 /// Which hardware backend the robot runs on.
@@ -150,9 +151,13 @@ pub struct Devices {
     /// Drive base driver name.
     #[serde(default)]
     pub drive_base: Option<String>,
-    /// WiFi interfaces (Linux interface names), in adapter order.
+    /// WiFi adapters in adapter order: each a Linux interface and its placement
+    /// ([`crate::wifi_devices`]; a bare interface name is placed by its position).
     #[serde(default)]
-    pub wifi: Vec<String>,
+    pub wifi: Vec<WifiAdapter>,
+    /// How the real WiFi driver samples the adapters.
+    #[serde(default)]
+    pub wifi_reader: WifiReader,
     /// CAN interface of the arm and force sensor (for example `can0`).
     #[serde(default)]
     pub can: Option<String>,
@@ -261,6 +266,9 @@ impl RobotConfig {
             "realtime.priority",
             within(self.realtime.priority as f64, 1.0, 99.0),
         );
+        let d = &self.devices;
+        let radio = self.radio_or_default();
+        crate::wifi_devices::validate(&d.wifi, &d.wifi_reader, &radio.adapters, &mut v);
         v.finish()
     }
 }
