@@ -2,11 +2,13 @@
 //!
 //! It builds an occupancy grid from the mission's obstacles inflated by the robot's radius
 //! ([`grid`]), answers plan requests with A* ([`astar`]), and replans when the map changes
-//! ([`service`]). Later planners (RCAMP, CBP-RRT) plug in beside it behind the same services.
+//! ([`service`]). The radio planner ([`radio_service`]: WMG + RCAMP) serves the same plan protocol
+//! and learns the radio map from the controller's WiFi samples.
 #![warn(missing_docs)]
 
 pub mod astar;
 pub mod grid;
+pub mod radio_service;
 pub mod service;
 
 pub use astar::{PlanOutcome, plan_path};

@@ -1,0 +1,589 @@
+//! The radio planner process (annex B, §1.3.3): learns the radio map (WMG) from the controller's
+//! WiFi samples and answers the controller's plan requests with RCAMP paths, replans as the
+//! radio map changes, and repairs a lost link by driving to where the map predicts coverage.
+//!
+//! It speaks the same plan protocol as the A* planner ([`crate::service`]): `PlanRequest` in,
+//! `Plan` out, pings answered. Replans reach the controller as `plan_status::MAP_CHANGED`
+//! notices, after which it asks again from where it is, so that a lock-step run stays exact.
+//! Every radio sample is acknowledged with a `Pong { seq: 0, map_epoch: sample seq }`, sent
+//! after any notice it caused: a lock-step runner waits for it before the next cycle.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use ipc::node::{IpcError, publisher, subscriber};
+use ipc::{
+    IpcNode, MAX_WAYPOINTS, Ping, Plan, PlanRequest, Point2, Pong, RadioSample, plan_status,
+    services,
+};
+use radio::Point;
+use radio::rcamp::{Objective, PlanError, Rcamp, RcampConfig, RepairConfig, self_repair};
+use radio::terrain::{CellClass, Primitive, Terrain, TerrainSpec};
+use radio::wmg::{MaxOverLayers, Measurement, Prediction, RssField, Wmg, WmgConfig};
+use settings::MissionConfig;
+use settings::rcamp::{PatchClass, RcampMission, RcampObjective};
+use settings::world::Obstacle;
+
+/// Idle poll period (as the A* planner's).
+const IDLE_SLEEP: Duration = Duration::from_micros(50);
+
+/// Which planner this process is: the communication-aware one or the baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RadioPlannerKind {
+    /// RCAMP (or its hierarchical variant), with replanning and self-repair.
+    Rcamp,
+    /// The same search without the radio term, no replanning, no repair ("PP" of annex B §V).
+    ShortestPath,
+}
+
+/// Everything the radio planner is configured with.
+#[derive(Debug, Clone)]
+pub struct RadioPlannerConfig {
+    /// Which planner.
+    pub kind: RadioPlannerKind,
+    /// Objective of goal requests for [`RadioPlannerKind::Rcamp`].
+    pub objective: Objective,
+    /// Self-repair on link loss.
+    pub self_repair: bool,
+    /// Repair targets.
+    pub repair: RepairConfig,
+    /// Survey waypoints: requests to these are teleoperation-style shortest paths.
+    pub survey: Vec<Point>,
+    /// Samples between global replans (0: never).
+    pub replan_every_samples: u64,
+    /// The mission start (a known-good place for repair).
+    pub start: Point,
+    /// RSS the WMG is told where the link is lost, dBm (the adapters' sensitivity floor).
+    pub floor_dbm: f64,
+    /// The radio map.
+    pub wmg: WmgConfig,
+    /// The search.
+    pub rcamp: RcampConfig,
+}
+
+/// What a plan was made for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlanPurpose {
+    /// A survey (teleoperated-style) leg.
+    Survey,
+    /// A leg to a mission goal.
+    Goal,
+    /// A repair: to a place predicted connected, then on to the goal.
+    Repair,
+}
+
+/// A plan handed out, for the mission report and pictures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IssuedPlan {
+    /// The radio sample count when it was made.
+    pub at_sample: u64,
+    /// Why.
+    pub purpose: PlanPurpose,
+    /// The path.
+    pub waypoints: Vec<Point>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Current {
+    req: PlanRequest,
+    purpose: PlanPurpose,
+    at_sample: u64,
+}
+
+/// The radio planner's state between messages.
+pub struct RadioPlanner {
+    cfg: RadioPlannerConfig,
+    rcamp: Rcamp,
+    wmg: Wmg,
+    samples: u64,
+    connected: bool,
+    link_bssid: Option<[u8; 8]>,
+    last_bssid: Option<[u8; 8]>,
+    current: Option<Current>,
+    plan_seq: u64,
+    log: Vec<Measurement>,
+    issued: Vec<IssuedPlan>,
+    wmg_errors: u64,
+}
+
+/// A field that knows nothing (before the WMG is ready): the search degenerates to the
+/// shortest path.
+struct NoRadioMap;
+
+impl RssField for NoRadioMap {
+    fn predict(&self, _: Point) -> Prediction {
+        Prediction {
+            mean_dbm: 0.0,
+            var_db2: 0.0,
+        }
+    }
+    fn prior_var(&self) -> f64 {
+        1.0
+    }
+}
+
+/// Builds the planner's traversability map from the mission's obstacles and `[rcamp]` patches.
+pub fn terrain_for(
+    mission: &MissionConfig,
+    rc: &RcampMission,
+    robot_radius_m: f64,
+) -> Result<Terrain, String> {
+    let b = &mission.world.bounds;
+    let mut primitives = Vec::new();
+    for o in mission.world.initial_obstacles() {
+        match o {
+            Obstacle::Circle(c) => primitives.push(Primitive::Circle {
+                center_m: [c.x, c.y],
+                radius_m: c.r,
+                class: CellClass::Obstacle,
+                height_m: None,
+                roughness_m: None,
+            }),
+            Obstacle::Polygon(p) => {
+                let xs = p.points.iter().map(|q| q[0]);
+                let ys = p.points.iter().map(|q| q[1]);
+                let (x0, x1) = (
+                    xs.clone().fold(f64::MAX, f64::min),
+                    xs.fold(f64::MIN, f64::max),
+                );
+                let (y0, y1) = (
+                    ys.clone().fold(f64::MAX, f64::min),
+                    ys.fold(f64::MIN, f64::max),
+                );
+                let axis_aligned = p.points.len() == 4
+                    && p.points
+                        .iter()
+                        .all(|q| (q[0] == x0 || q[0] == x1) && (q[1] == y0 || q[1] == y1));
+                if !axis_aligned {
+                    return Err(
+                        "the radio planner's terrain takes circles and axis-aligned rectangles; \
+                         a world polygon is neither"
+                            .into(),
+                    );
+                }
+                primitives.push(Primitive::Rect {
+                    min_m: [x0, y0],
+                    max_m: [x1, y1],
+                    class: CellClass::Obstacle,
+                    height_m: None,
+                    roughness_m: None,
+                });
+            }
+        }
+    }
+    for patch in &rc.terrain {
+        primitives.push(Primitive::Circle {
+            center_m: [patch.x, patch.y],
+            radius_m: patch.r,
+            class: match patch.class {
+                PatchClass::Grass => CellClass::Grass,
+                PatchClass::Rubble => CellClass::Rubble,
+            },
+            height_m: None,
+            roughness_m: None,
+        });
+    }
+    let spec = TerrainSpec {
+        origin_m: [b.min_x, b.min_y],
+        size_m: [b.max_x - b.min_x, b.max_y - b.min_y],
+        resolution_m: rc.terrain_resolution_m,
+        base: Default::default(),
+        robot: radio::terrain::RobotSpec {
+            radius_m: robot_radius_m,
+            ..Default::default()
+        },
+        weights: Default::default(),
+        primitives,
+    };
+    Terrain::from_spec(&spec).map_err(|e| format!("rcamp terrain: {e}"))
+}
+
+impl RadioPlannerConfig {
+    /// The configuration for `mission` (which must have an `[rcamp]` section).
+    pub fn for_mission(
+        mission: &MissionConfig,
+        kind: RadioPlannerKind,
+        floor_dbm: f64,
+    ) -> Result<Self, String> {
+        let rc = mission
+            .rcamp
+            .as_ref()
+            .ok_or("the mission has no [rcamp] section")?;
+        let objective = match (kind, rc.objective) {
+            (RadioPlannerKind::ShortestPath, _) => Objective::ShortestPath,
+            (RadioPlannerKind::Rcamp, RcampObjective::Rcamp) => Objective::Rcamp,
+            (RadioPlannerKind::Rcamp, RcampObjective::Hierarchical) => Objective::Hierarchical {
+                rss_min_dbm: rc.rss_min_dbm,
+            },
+        };
+        Ok(Self {
+            kind,
+            objective,
+            self_repair: rc.self_repair && kind == RadioPlannerKind::Rcamp,
+            repair: RepairConfig {
+                rss_min_dbm: rc.rss_min_dbm,
+                ..RepairConfig::default()
+            },
+            survey: rc.survey.iter().map(|g| [g.x, g.y]).collect(),
+            replan_every_samples: match kind {
+                RadioPlannerKind::Rcamp => rc.replan_every_samples,
+                RadioPlannerKind::ShortestPath => 0,
+            },
+            start: [mission.start.x, mission.start.y],
+            floor_dbm,
+            wmg: WmgConfig::default(),
+            rcamp: RcampConfig {
+                seed: rc.planner_seed.unwrap_or(mission.seed),
+                ..RcampConfig::default()
+            },
+        })
+    }
+}
+
+impl RadioPlanner {
+    /// A planner over `terrain`.
+    pub fn new(cfg: RadioPlannerConfig, terrain: Terrain) -> Result<Self, String> {
+        let wmg = Wmg::new(cfg.wmg).map_err(|e| e.to_string())?;
+        Ok(Self {
+            rcamp: Rcamp::new(terrain, cfg.rcamp),
+            cfg,
+            wmg,
+            samples: 0,
+            connected: false,
+            link_bssid: None,
+            last_bssid: None,
+            current: None,
+            plan_seq: 0,
+            log: Vec::new(),
+            issued: Vec::new(),
+            wmg_errors: 0,
+        })
+    }
+
+    /// Takes one radio sample in; returns a replan notice when the controller should ask again.
+    pub fn on_sample(&mut self, s: &RadioSample) -> Option<Plan> {
+        let was_connected = self.connected || self.samples == 0;
+        self.samples = self.samples.max(s.seq);
+        let old_bssid = self.link_bssid;
+        self.connected = s.connected();
+        self.link_bssid = self.connected.then_some(s.link_bssid);
+        if self.connected {
+            self.last_bssid = self.link_bssid;
+        }
+        // The link adapter's RSS goes to the layer of the AP it refers to; a lost link teaches
+        // the last AP's layer where its coverage ended (at the sensitivity floor).
+        let reading = match (self.connected, s.link_rss_dbm()) {
+            (true, Some(r)) => Some((f64::from(r), self.link_bssid)),
+            (false, _) => self.last_bssid.map(|b| (self.cfg.floor_dbm, Some(b))),
+            (true, None) => None,
+        };
+        if let Some((rss, bssid)) = reading
+            && s.pose.x.is_finite()
+            && s.pose.y.is_finite()
+        {
+            let m = Measurement {
+                t_s: s.stamp_ns as f64 * 1e-9,
+                position: [s.pose.x, s.pose.y],
+                rss_dbm: rss,
+                bssid: bssid.map(bssid_text),
+            };
+            if let Err(e) = self.wmg.ingest(&m) {
+                self.wmg_errors += 1;
+                if self.wmg_errors == 1 {
+                    log::warn!("radio map refused a sample: {e}");
+                }
+            }
+            self.log.push(m);
+        }
+
+        let cur = self.current?;
+        if self.cfg.kind != RadioPlannerKind::Rcamp || cur.purpose == PlanPurpose::Survey {
+            return None;
+        }
+        let lost = was_connected && !self.connected;
+        let regained = !was_connected && self.connected;
+        let roamed = old_bssid.is_some() && self.connected && old_bssid != self.link_bssid;
+        let due = self.cfg.replan_every_samples > 0
+            && self.samples.saturating_sub(cur.at_sample) >= self.cfg.replan_every_samples;
+        let why = if lost && self.cfg.self_repair {
+            "link lost: self-repair"
+        } else if regained && cur.purpose == PlanPurpose::Repair {
+            "link regained"
+        } else if roamed {
+            "roamed to another AP"
+        } else if due && self.wmg_ready() {
+            "radio map changed"
+        } else {
+            return None;
+        };
+        log::info!("sample {}: {why}; asking for a new request", self.samples);
+        self.current = None;
+        self.plan_seq += 1;
+        Some(Plan {
+            request_seq: cur.req.seq,
+            plan_seq: self.plan_seq,
+            map_epoch: self.samples,
+            status: plan_status::MAP_CHANGED,
+            ..Plan::default()
+        })
+    }
+
+    fn wmg_ready(&self) -> bool {
+        self.wmg.layers().any(|(_, l)| l.ready())
+    }
+
+    fn is_survey_goal(&self, goal: Point) -> bool {
+        self.cfg
+            .survey
+            .iter()
+            .any(|s| (s[0] - goal[0]).hypot(s[1] - goal[1]) < 1e-6)
+    }
+
+    /// Answers a request.
+    pub fn answer(&mut self, req: &PlanRequest) -> Plan {
+        let started = Instant::now();
+        let start = [req.start.x, req.start.y];
+        let goal = [req.goal.x, req.goal.y];
+        let survey = self.is_survey_goal(goal);
+        // Before the first sample the link state is unknown: no repair on a guess.
+        let repair = !survey && self.cfg.self_repair && self.samples > 0 && !self.connected;
+        let (purpose, result) = if survey {
+            (
+                PlanPurpose::Survey,
+                self.rcamp.shortest_path(start, goal).map(|p| p.waypoints),
+            )
+        } else if repair {
+            (PlanPurpose::Repair, self.repair_path(start, goal))
+        } else {
+            (PlanPurpose::Goal, self.goal_path(start, goal))
+        };
+        self.plan_seq += 1;
+        let mut plan = Plan {
+            request_seq: req.seq,
+            plan_seq: self.plan_seq,
+            map_epoch: self.samples,
+            ..Plan::default()
+        };
+        match result {
+            Ok(waypoints) => {
+                let waypoints = fit_waypoints(&waypoints);
+                for (slot, p) in plan.waypoints.iter_mut().zip(&waypoints) {
+                    *slot = Point2 { x: p[0], y: p[1] };
+                }
+                plan.len = waypoints.len() as u32;
+                plan.status = plan_status::OK;
+                self.current = Some(Current {
+                    req: *req,
+                    purpose,
+                    at_sample: self.samples,
+                });
+                self.issued.push(IssuedPlan {
+                    at_sample: self.samples,
+                    purpose,
+                    waypoints,
+                });
+            }
+            Err(e) => {
+                log::warn!("request {}: {e}", req.seq);
+                plan.status = match e {
+                    PlanError::StartBlocked(_) => plan_status::START_BLOCKED,
+                    PlanError::GoalBlocked(_) => plan_status::GOAL_BLOCKED,
+                    _ => plan_status::NO_PATH,
+                };
+                self.current = None;
+            }
+        }
+        log::info!(
+            "request {} -> plan {} ({:?}, {} waypoints, status {}) in {:.1} ms",
+            req.seq,
+            plan.plan_seq,
+            purpose,
+            plan.len,
+            plan.status,
+            started.elapsed().as_secs_f64() * 1e3
+        );
+        plan
+    }
+
+    /// The field to plan on: the associated AP's layer when it is ready (the robot roams only
+    /// within its network, and stays with its AP), else the best ready layer at each point.
+    fn with_field<R>(&self, f: impl FnOnce(&dyn RssField) -> R) -> R {
+        let version = self.wmg.version();
+        if let Some(layer) = self
+            .link_bssid
+            .map(bssid_text)
+            .and_then(|b| self.wmg.layer(&b))
+            .filter(|l| l.ready())
+        {
+            let layers = [layer];
+            return f(&MaxOverLayers::new(&layers, version));
+        }
+        let layers: Vec<_> = self
+            .wmg
+            .layer_refs()
+            .into_iter()
+            .filter(|l| l.ready())
+            .collect();
+        if layers.is_empty() {
+            f(&NoRadioMap)
+        } else {
+            f(&MaxOverLayers::new(&layers, version))
+        }
+    }
+
+    fn goal_path(&self, start: Point, goal: Point) -> Result<Vec<Point>, PlanError> {
+        let objective = match self.cfg.kind {
+            RadioPlannerKind::ShortestPath => Objective::ShortestPath,
+            RadioPlannerKind::Rcamp if !self.wmg_ready() => Objective::ShortestPath,
+            RadioPlannerKind::Rcamp => self.cfg.objective,
+        };
+        self.with_field(|field| {
+            match self.rcamp.plan(start, goal, field, objective) {
+                Err(PlanError::GoalBelowRssMin { .. }) | Err(PlanError::NoPath { .. })
+                    if objective != Objective::Rcamp && objective != Objective::ShortestPath =>
+                {
+                    // No path keeps RSS_min all the way: the best RCAMP compromise instead.
+                    log::warn!("no path keeps RSS_min to the goal: planning with eq. 12 alone");
+                    self.rcamp.plan(start, goal, field, Objective::Rcamp)
+                }
+                r => r,
+            }
+            .map(|p| p.waypoints)
+        })
+    }
+
+    fn repair_path(&self, start: Point, goal: Point) -> Result<Vec<Point>, PlanError> {
+        self.with_field(|field| {
+            let r = self_repair(
+                &self.rcamp,
+                start,
+                Some(goal),
+                self.cfg.start,
+                &[],
+                field,
+                &self.cfg.repair,
+            )?;
+            log::info!(
+                "self-repair: to ({:.1}, {:.1}) ({:?}), then to the goal",
+                r.target[0],
+                r.target[1],
+                r.kind
+            );
+            let mut path = r.to_target.waypoints;
+            if let Some(Ok(on)) = r.to_goal {
+                path.extend(on.waypoints.into_iter().skip(1));
+            }
+            Ok(path)
+        })
+    }
+
+    /// Samples processed (the acknowledgement the runner waits for).
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// Every reading given to the WMG, in order (the mission's RSS log).
+    pub fn log(&self) -> &[Measurement] {
+        &self.log
+    }
+
+    /// Every plan handed out.
+    pub fn issued(&self) -> &[IssuedPlan] {
+        &self.issued
+    }
+
+    /// The radio map.
+    pub fn wmg(&self) -> &Wmg {
+        &self.wmg
+    }
+
+    /// The traversability map.
+    pub fn terrain(&self) -> &Terrain {
+        self.rcamp.terrain()
+    }
+}
+
+/// A BSSID as the WMG names its layers ("02:00:00:00:00:01").
+pub fn bssid_text(b: [u8; 8]) -> String {
+    b[..6]
+        .iter()
+        .map(|x| format!("{x:02x}"))
+        .collect::<Vec<_>>()
+        .join(":")
+}
+
+/// Thins a path to at most [`MAX_WAYPOINTS`] points, keeping both ends.
+fn fit_waypoints(path: &[Point]) -> Vec<Point> {
+    if path.len() <= MAX_WAYPOINTS {
+        return path.to_vec();
+    }
+    let n = MAX_WAYPOINTS - 1;
+    let step = (path.len() - 1) as f64 / n as f64;
+    (0..=n)
+        .map(|i| path[((i as f64 * step).round() as usize).min(path.len() - 1)])
+        .collect()
+}
+
+/// Serves `robot`'s planning services in `namespace` until `stop` is set; returns the state so
+/// that the caller can write its logs.
+pub fn serve_radio(
+    node: &IpcNode,
+    namespace: &str,
+    robot: &str,
+    mut state: RadioPlanner,
+    stop: &AtomicBool,
+) -> Result<RadioPlanner, IpcError> {
+    let requests = subscriber::<PlanRequest>(node, namespace, robot, services::PLAN_REQUEST, 8)?;
+    let pings = subscriber::<Ping>(node, namespace, robot, services::PING, 8)?;
+    let samples = subscriber::<RadioSample>(node, namespace, robot, services::RADIO_SAMPLE, 64)?;
+    let plans = publisher::<Plan>(node, namespace, robot, services::PLAN, 8)?;
+    let pongs = publisher::<Pong>(node, namespace, robot, services::PONG, 8)?;
+    let send_plan = |p: Plan| {
+        if let Err(e) = plans.send_copy(p) {
+            log::warn!("plan {} not sent: {e:?}", p.plan_seq);
+        }
+    };
+    let send_pong = |p: Pong| {
+        if let Err(e) = pongs.send_copy(p) {
+            log::warn!("pong not sent: {e:?}");
+        }
+    };
+    log::info!("radio planner serving {namespace}/{robot}");
+    while !stop.load(Ordering::Relaxed) {
+        let mut busy = false;
+        // Samples before requests: the controller publishes a cycle's sample before its
+        // request, so whichever of them has arrived, they are taken in the same order and a
+        // lock-step run stays exact.
+        while let Ok(Some(s)) = samples.receive() {
+            busy = true;
+            if let Some(notice) = state.on_sample(&s) {
+                send_plan(notice);
+            }
+            send_pong(Pong {
+                seq: 0,
+                stamp_ns: 0,
+                map_epoch: state.samples(),
+            });
+        }
+        let mut latest = None;
+        while let Ok(Some(r)) = requests.receive() {
+            latest = Some(*r);
+        }
+        if let Some(req) = latest {
+            busy = true;
+            send_plan(state.answer(&req));
+        }
+        while let Ok(Some(p)) = pings.receive() {
+            busy = true;
+            send_pong(Pong {
+                seq: p.seq,
+                stamp_ns: p.stamp_ns,
+                map_epoch: state.samples(),
+            });
+        }
+        if !busy {
+            std::thread::sleep(IDLE_SLEEP);
+        }
+    }
+    Ok(state)
+}

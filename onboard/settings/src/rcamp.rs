@@ -1,0 +1,121 @@
+//! The `[rcamp]` mission section: communication-aware navigation with the radio planner
+//! (annex B, §1.3.3). Obstacles come from the mission's `world`; the radio world from `[radio]`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::mission::Goal;
+use crate::{Validator, finite, positive, within};
+
+/// What the radio planner minimises on the way to the mission's goals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RcampObjective {
+    /// Annex B eq. 12: traversability and predicted RSS.
+    Rcamp,
+    /// §1.3.3: every point of the path predicted at least `rss_min_dbm`.
+    Hierarchical,
+}
+
+/// A terrain patch that is traversable at a cost (annex B eq. 10 stand-in).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TerrainPatch {
+    /// Centre x, m.
+    pub x: f64,
+    /// Centre y, m.
+    pub y: f64,
+    /// Radius, m.
+    pub r: f64,
+    /// Surface class.
+    pub class: PatchClass,
+}
+
+/// Surface classes of [`TerrainPatch`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PatchClass {
+    /// Grass: slower, slightly rough.
+    Grass,
+    /// Rubble: rough, costly.
+    Rubble,
+}
+
+/// The `[rcamp]` section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RcampMission {
+    /// Objective of the communication-aware run (the baseline is always the shortest path).
+    #[serde(default = "default_objective")]
+    pub objective: RcampObjective,
+    /// RSS_min of the hierarchical objective and of self-repair targets, dBm.
+    #[serde(default = "default_rss_min")]
+    pub rss_min_dbm: f64,
+    /// Whether the communication-aware run repairs a lost link itself (annex B "self-recovery").
+    #[serde(default = "default_true")]
+    pub self_repair: bool,
+    /// Waypoints the operator drives first, before the goals (the "brief exploration step" of
+    /// annex B §V, teleoperated-style: shortest paths, the same in both runs).
+    #[serde(default)]
+    pub survey: Vec<Goal>,
+    /// Whether losing the link ends the survey (teleoperation needs the link; annex B
+    /// scenario 3). Otherwise the survey is an earlier exploration sortie driven to its end.
+    #[serde(default)]
+    pub survey_ends_on_link_loss: bool,
+    /// Terrain cell size of the planner's traversability map, m.
+    #[serde(default = "default_resolution")]
+    pub terrain_resolution_m: f64,
+    /// Costly but traversable patches.
+    #[serde(default)]
+    pub terrain: Vec<TerrainPatch>,
+    /// Radio samples between two global replans of the communication-aware run (0: never).
+    #[serde(default = "default_replan_every")]
+    pub replan_every_samples: u64,
+    /// Seed of the randomized A*; the mission seed when absent.
+    #[serde(default)]
+    pub planner_seed: Option<u64>,
+}
+
+fn default_objective() -> RcampObjective {
+    RcampObjective::Rcamp
+}
+
+fn default_rss_min() -> f64 {
+    // 5 dB above the default -85 dBm connection threshold: our margin for fading.
+    -80.0
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_resolution() -> f64 {
+    0.25
+}
+
+fn default_replan_every() -> u64 {
+    // 5 s of samples at 5 Hz: the map changes noticeably over ~4 m of travel.
+    25
+}
+
+impl RcampMission {
+    pub(crate) fn validate(&self, v: &mut Validator) {
+        v.check("rcamp.rss_min_dbm", within(self.rss_min_dbm, -120.0, 0.0));
+        v.check(
+            "rcamp.terrain_resolution_m",
+            within(self.terrain_resolution_m, 0.05, 2.0),
+        );
+        for (i, g) in self.survey.iter().enumerate() {
+            v.check(format!("rcamp.survey[{i}].x"), finite(g.x));
+            v.check(format!("rcamp.survey[{i}].y"), finite(g.y));
+            v.check(
+                format!("rcamp.survey[{i}].tolerance_m"),
+                positive(g.tolerance_m),
+            );
+        }
+        for (i, p) in self.terrain.iter().enumerate() {
+            v.check(format!("rcamp.terrain[{i}].x"), finite(p.x));
+            v.check(format!("rcamp.terrain[{i}].y"), finite(p.y));
+            v.check(format!("rcamp.terrain[{i}].r"), positive(p.r));
+        }
+    }
+}
