@@ -92,3 +92,21 @@ pub trait WifiAdapters {
     /// Fills `out` with every adapter's latest reading; never blocks.
     fn read_all(&mut self, now: Nanos, out: &mut WifiReadings);
 }
+
+/// A robot without WiFi: zero adapters (missions without a radio world).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct NoWifi;
+
+impl WifiAdapters for NoWifi {
+    fn adapter_count(&self) -> usize {
+        0
+    }
+
+    fn placement(&self, _index: usize) -> AdapterPlacement {
+        AdapterPlacement::Centre
+    }
+
+    fn read_all(&mut self, _now: Nanos, out: &mut WifiReadings) {
+        out.count = 0;
+    }
+}

@@ -14,5 +14,5 @@ pub mod paced;
 pub mod points;
 pub mod ugv;
 
-pub use lockstep::{LockstepClock, LockstepWorld, SimBase};
+pub use lockstep::{LockstepClock, LockstepWifi, LockstepWorld, SimBase};
 pub use ugv::{Truth, UgvWorld};

@@ -5,7 +5,9 @@ use std::cell::RefCell;
 use std::rc::Rc;
 
 use hal::base::{DriveBase, Odometry, VelocityCommand};
+use hal::wifi::{AdapterPlacement, WifiAdapters, WifiReadings};
 use hal::{Clock, ErrorKind, Nanos, Reading};
+use sim_radio::SimWifi;
 
 use crate::ugv::UgvWorld;
 
@@ -36,6 +38,58 @@ impl LockstepWorld {
     /// The drive base of this world.
     pub fn base(&self) -> SimBase {
         SimBase(self.clone())
+    }
+
+    /// The WiFi adapters of this world: `wifi` (from `SimWifi::from_mission`) carried by the
+    /// simulated robot, or none at all when the mission has no radio world.
+    pub fn wifi(&self, wifi: Option<SimWifi>) -> LockstepWifi {
+        LockstepWifi {
+            world: self.clone(),
+            wifi,
+        }
+    }
+}
+
+/// Simulated WiFi adapters in lock-step: before every read they take the robot's true pose
+/// from the world, so each sample is taken where the robot really is. Without a radio world
+/// the set has no adapters.
+pub struct LockstepWifi {
+    world: LockstepWorld,
+    wifi: Option<SimWifi>,
+}
+
+impl LockstepWifi {
+    /// The simulated adapters and their radio world (ground truth for metrics), if any.
+    pub fn sim(&self) -> Option<&SimWifi> {
+        self.wifi.as_ref()
+    }
+
+    /// The same, to inject faults between cycles.
+    pub fn sim_mut(&mut self) -> Option<&mut SimWifi> {
+        self.wifi.as_mut()
+    }
+}
+
+impl WifiAdapters for LockstepWifi {
+    fn adapter_count(&self) -> usize {
+        self.wifi.as_ref().map_or(0, |w| w.adapter_count())
+    }
+
+    fn placement(&self, index: usize) -> AdapterPlacement {
+        self.wifi
+            .as_ref()
+            .map_or(AdapterPlacement::Centre, |w| w.placement(index))
+    }
+
+    fn read_all(&mut self, now: Nanos, out: &mut WifiReadings) {
+        let Some(wifi) = self.wifi.as_mut() else {
+            out.count = 0;
+            return;
+        };
+        if let Some(t) = self.world.with(None, |w| Some(w.truth())) {
+            wifi.set_pose(t.x_m, t.y_m, t.yaw_rad, now);
+        }
+        wifi.read_all(now, out);
     }
 }
 

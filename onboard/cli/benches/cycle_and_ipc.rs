@@ -38,7 +38,14 @@ fn bench_cycle() {
         settings::load_mission(&root.join("config/missions/demo.toml")).expect("demo mission");
     let config = UgvTaskConfig::new(&robot, &mission.goals);
     let world = sim_hal::LockstepWorld::new(sim_hal::UgvWorld::new(&mission, &robot));
-    let mut lp = UgvLoop::new(world.clock(), world.base(), &config, true, false);
+    let mut lp = UgvLoop::new(
+        world.clock(),
+        world.base(),
+        hal::wifi::NoWifi,
+        &config,
+        true,
+        false,
+    );
     let mut ports = NoPorts;
     let mut samples = Vec::with_capacity(20_000);
     for i in 0..22_000 {

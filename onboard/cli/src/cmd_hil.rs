@@ -52,7 +52,15 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<Exi
     for r in &rt.refused {
         log::warn!("real-time option refused: {r}");
     }
-    let mut lp = UgvLoop::new(MonotonicClock, base, &config, sink.is_some(), true);
+    // The remote world carries no radio yet: the controller runs without WiFi in HIL.
+    let mut lp = UgvLoop::new(
+        MonotonicClock,
+        base,
+        hal::wifi::NoWifi,
+        &config,
+        sink.is_some(),
+        true,
+    );
     let duration_ns = secs_to_nanos(mission.duration_s);
     let period_s = nanos_to_secs(config.period_ns);
     let mut safe = SafeStateLog::default();

@@ -70,7 +70,19 @@ pub fn run_mission(
     let config = UgvTaskConfig::new(&robot, &mission.goals);
     let mut sink = create_record(record, &mission, &config)?;
     let world = LockstepWorld::new(UgvWorld::new(&mission, &robot));
-    let mut lp = UgvLoop::new(world.clock(), world.base(), &config, sink.is_some(), false);
+    let wifi = world.wifi(crate::cmd_doa_eval::mission_wifi(
+        mission_path,
+        &mission,
+        &robot,
+    )?);
+    let mut lp = UgvLoop::new(
+        world.clock(),
+        world.base(),
+        wifi,
+        &config,
+        sink.is_some(),
+        false,
+    );
     let reply_wait = Duration::from_millis(mission.sim.planner_reply_wait_ms);
     let duration_ns = secs_to_nanos(mission.duration_s);
     let kill_at = mission.faults.planner_kill_at_s.map(secs_to_nanos);

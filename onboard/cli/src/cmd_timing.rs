@@ -54,9 +54,15 @@ pub fn run(rate: f64, seconds: f64, mission_path: &Path, json: bool) -> Result<E
     config.period_ns = (1e9 / rate).round() as u64;
     let rt = controller::rt::apply(&robot.realtime);
     let world = LockstepWorld::new(UgvWorld::new(&mission, &robot));
+    let wifi = world.wifi(crate::cmd_doa_eval::mission_wifi(
+        mission_path,
+        &mission,
+        &robot,
+    )?);
     let mut lp = UgvLoop::new(
         PacedClock::new(world.clone()),
         world.base(),
+        wifi,
         &config,
         false,
         true,

@@ -5,6 +5,7 @@
 //! file, a record, a missing driver).
 
 mod child;
+mod cmd_doa_eval;
 mod cmd_formation;
 mod cmd_hil;
 mod cmd_replay;

@@ -7,7 +7,10 @@ use std::path::Path;
 use iceoryx2::port::subscriber::Subscriber;
 use ipc::node::{IpcError, publisher, subscriber};
 use ipc::outbox::Outbox;
-use ipc::{IpcNode, Ping, Plan, PlanRequest, Pong, RobotState, Telemetry, Transport, services};
+use ipc::{
+    DoaReport, IpcNode, Ping, Plan, PlanRequest, Pong, RadioSample, RobotState, Telemetry,
+    Transport, services,
+};
 
 use crate::ugv::{UgvInputs, UgvOutputs};
 
@@ -60,7 +63,14 @@ pub enum ControllerMessage {
     Ping(Ping),
     /// Loop statistics.
     Telemetry(Telemetry),
+    /// A WiFi sample with its pose.
+    Radio(RadioSample),
+    /// A direction-of-arrival report.
+    Doa(DoaReport),
 }
+
+/// Buffer of the radio services (every endpoint of a service asks for the same size).
+pub const RADIO_BUFFER: usize = 64;
 
 /// The controller's iceoryx2 endpoints: subscribers on the control thread, publishers on the
 /// outbox thread (see [`ipc::outbox`] for why).
@@ -92,11 +102,16 @@ impl ControllerPorts {
                 let request = publisher::<PlanRequest>(node, &ns, &rb, services::PLAN_REQUEST, 8)?;
                 let ping = publisher::<Ping>(node, &ns, &rb, services::PING, 8)?;
                 let telemetry = publisher::<Telemetry>(node, &ns, &rb, services::TELEMETRY, 4)?;
+                let radio =
+                    publisher::<RadioSample>(node, &ns, &rb, services::RADIO_SAMPLE, RADIO_BUFFER)?;
+                let doa = publisher::<DoaReport>(node, &ns, &rb, services::DOA, RADIO_BUFFER)?;
                 Ok(move |m: ControllerMessage| match m {
                     ControllerMessage::State(v) => state.send_copy(v).is_ok(),
                     ControllerMessage::Request(v) => request.send_copy(v).is_ok(),
                     ControllerMessage::Ping(v) => ping.send_copy(v).is_ok(),
                     ControllerMessage::Telemetry(v) => telemetry.send_copy(v).is_ok(),
+                    ControllerMessage::Radio(v) => radio.send_copy(v).is_ok(),
+                    ControllerMessage::Doa(v) => doa.send_copy(v).is_ok(),
                 })
             },
         )?;
@@ -191,7 +206,12 @@ impl MessagePorts for ControllerPorts {
     }
 
     fn publish(&mut self, o: &UgvOutputs) {
-        // Requests and pings first: a lock-step runner waits for their answers.
+        // The radio sample before the request: the radio planner, seeing a request, has then
+        // seen the sample taken in the same cycle too, and takes them in that order.
+        if let Some(r) = o.radio_sample {
+            self.outbox.send(ControllerMessage::Radio(r));
+        }
+        // Requests and pings next: a lock-step runner waits for their answers.
         if let Some(r) = o.plan_request {
             self.outbox.send(ControllerMessage::Request(r));
         }
@@ -199,6 +219,9 @@ impl MessagePorts for ControllerPorts {
             self.outbox.send(ControllerMessage::Ping(p));
         }
         self.outbox.send(ControllerMessage::State(o.state));
+        if let Some(d) = o.doa {
+            self.outbox.send(ControllerMessage::Doa(d));
+        }
         self.outbox.flush();
     }
 

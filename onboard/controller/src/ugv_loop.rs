@@ -2,6 +2,7 @@
 //! the ports, and measures itself; then it sleeps to the next absolute deadline.
 
 use hal::base::DriveBase;
+use hal::wifi::WifiAdapters;
 use hal::{Clock, Error, ErrorKind, Nanos};
 use ipc::Telemetry;
 
@@ -16,10 +17,12 @@ use crate::ugv::{UgvInputs, UgvOutputs, UgvTaskConfig, UgvTasks};
 /// Telemetry goes out about once a second (ours: operators read it, nothing closes a loop on it).
 const TELEMETRY_PERIOD_NS: Nanos = 1_000_000_000;
 
-/// The loop over a clock `C` and a drive base `B`.
-pub struct UgvLoop<C: Clock, B: DriveBase> {
+/// The loop over a clock `C`, a drive base `B` and a set of WiFi adapters `W`
+/// (`hal::wifi::NoWifi` for a robot without WiFi).
+pub struct UgvLoop<C: Clock, B: DriveBase, W: WifiAdapters> {
     clock: C,
     base: B,
+    wifi: W,
     tasks: UgvTasks,
     stats: LoopStats,
     events: EventBuffer,
@@ -37,14 +40,22 @@ pub struct UgvLoop<C: Clock, B: DriveBase> {
     last_telemetry: Option<Nanos>,
 }
 
-impl<C: Clock, B: DriveBase> UgvLoop<C, B> {
+impl<C: Clock, B: DriveBase, W: WifiAdapters> UgvLoop<C, B, W> {
     /// Builds the loop (start-up: allocates). `realtime` says whether the clock is real: only
     /// then do deadline misses count toward the overrun safe state (in lock-step a slow cycle
     /// costs the simulated robot nothing, and wall time must not leak into the outputs).
-    pub fn new(clock: C, base: B, config: &UgvTaskConfig, record: bool, realtime: bool) -> Self {
+    pub fn new(
+        clock: C,
+        base: B,
+        wifi: W,
+        config: &UgvTaskConfig,
+        record: bool,
+        realtime: bool,
+    ) -> Self {
         Self {
             clock,
             base,
+            wifi,
             tasks: UgvTasks::new(config),
             stats: LoopStats::default(),
             events: EventBuffer::default(),
@@ -77,6 +88,7 @@ impl<C: Clock, B: DriveBase> UgvLoop<C, B> {
         // Read.
         self.inputs.now_ns = wake;
         self.inputs.odometry = self.base.read_odometry(wake);
+        self.wifi.read_all(wake, &mut self.inputs.wifi);
         ports.receive(&mut self.inputs);
         self.inputs.overrun_streak = if self.realtime {
             self.stats.overrun_streak
@@ -187,6 +199,22 @@ impl<C: Clock, B: DriveBase> UgvLoop<C, B> {
     /// The clock.
     pub fn clock(&self) -> &C {
         &self.clock
+    }
+
+    /// The WiFi adapters.
+    pub fn wifi(&self) -> &W {
+        &self.wifi
+    }
+
+    /// The WiFi adapters, to change them between cycles (a simulator's fault injection).
+    pub fn wifi_mut(&mut self) -> &mut W {
+        &mut self.wifi
+    }
+
+    /// Ends the loop and hands its WiFi adapters back (a mission that changes task sets
+    /// between phases keeps the same adapters, their filters and their link state).
+    pub fn into_wifi(self) -> W {
+        self.wifi
     }
 
     /// Commands a stop directly (shut-down path, outside the cycle).

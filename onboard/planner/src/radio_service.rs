@@ -551,9 +551,13 @@ pub fn serve_radio(
     log::info!("radio planner serving {namespace}/{robot}");
     while !stop.load(Ordering::Relaxed) {
         let mut busy = false;
-        // Samples before requests: the controller publishes a cycle's sample before its
-        // request, so whichever of them has arrived, they are taken in the same order and a
-        // lock-step run stays exact.
+        // A request is answered only after every sample published before it: the controller
+        // publishes a cycle's sample before its request, so once the request is visible the
+        // sample is too, and a lock-step run takes them in the same order every time.
+        let mut latest = None;
+        while let Ok(Some(r)) = requests.receive() {
+            latest = Some(*r);
+        }
         while let Ok(Some(s)) = samples.receive() {
             busy = true;
             if let Some(notice) = state.on_sample(&s) {
@@ -564,10 +568,6 @@ pub fn serve_radio(
                 stamp_ns: 0,
                 map_epoch: state.samples(),
             });
-        }
-        let mut latest = None;
-        while let Ok(Some(r)) = requests.receive() {
-            latest = Some(*r);
         }
         if let Some(req) = latest {
             busy = true;

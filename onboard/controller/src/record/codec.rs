@@ -2,13 +2,18 @@
 //! any bytes; fuzzed).
 
 use hal::base::{Odometry, VelocityCommand};
+use hal::wifi::{Bssid, LinkState, MAX_ADAPTERS, RssSample, WifiReadings};
 use hal::{ErrorKind, Reading, Status};
-use ipc::{MAX_WAYPOINTS, Ping, Plan, PlanRequest, Point2, Pong, Pose2, RobotState};
+use ipc::{
+    DoaReport, MAX_WAYPOINTS, Ping, Plan, PlanRequest, Point2, Pong, Pose2, RADIO_MAX_ADAPTERS,
+    RadioSample, RobotState,
+};
 
 use crate::ugv::{UgvInputs, UgvOutputs};
 
-/// The largest encoded frame: a full plan plus everything else.
-pub const MAX_FRAME: usize = 512 + MAX_WAYPOINTS * 16;
+/// The largest encoded frame: a full plan, every WiFi adapter, a radio sample and a DoA report,
+/// plus everything else.
+pub const MAX_FRAME: usize = 1024 + MAX_WAYPOINTS * 16;
 
 /// An encoded frame.
 pub type Frame = heapless::Vec<u8, MAX_FRAME>;
@@ -46,6 +51,9 @@ impl Writer<'_> {
     }
     fn f64(&mut self, v: f64) {
         self.u64(v.to_bits());
+    }
+    fn f32(&mut self, v: f32) {
+        self.u32(v.to_bits());
     }
     fn pose(&mut self, p: &Pose2) {
         self.f64(p.x);
@@ -89,6 +97,9 @@ impl Reader<'_> {
     }
     fn f64(&mut self) -> Result<f64, DecodeError> {
         Ok(f64::from_bits(self.u64()?))
+    }
+    fn f32(&mut self) -> Result<f32, DecodeError> {
+        Ok(f32::from_bits(self.u32()?))
     }
     fn flag(&mut self) -> Result<bool, DecodeError> {
         match self.u8()? {
@@ -164,6 +175,130 @@ fn encode_inputs(w: &mut Writer<'_>, i: &UgvInputs) {
     }
     w.u32(i.overrun_streak);
     w.u8(i.base_fault.map_or(0, |k| k as u8));
+    encode_wifi(w, &i.wifi);
+}
+
+fn encode_wifi(w: &mut Writer<'_>, wifi: &WifiReadings) {
+    let r = wifi.as_slice();
+    w.u8(r.len() as u8);
+    for a in r {
+        w.f32(a.value.rss_dbm);
+        w.u8(match a.value.link {
+            LinkState::Disconnected => 0,
+            LinkState::Connected => 1,
+        });
+        w.bytes(&a.value.bssid.0);
+        w.u8(a.status.to_u8());
+        w.u64(a.stamp_ns);
+    }
+}
+
+fn decode_wifi(r: &mut Reader<'_>) -> Result<WifiReadings, DecodeError> {
+    let mut wifi = WifiReadings::default();
+    let count_at = r.at;
+    let count = r.u8()?;
+    if count as usize > MAX_ADAPTERS {
+        return Err(DecodeError::Invalid(count_at));
+    }
+    wifi.count = count;
+    for slot in wifi.adapters.iter_mut().take(count as usize) {
+        let rss_dbm = r.f32()?;
+        let link_at = r.at;
+        let link = match r.u8()? {
+            0 => LinkState::Disconnected,
+            1 => LinkState::Connected,
+            _ => return Err(DecodeError::Invalid(link_at)),
+        };
+        let bssid = Bssid(r.take::<6>()?);
+        let status_at = r.at;
+        let status = Status::from_u8(r.u8()?).ok_or(DecodeError::Invalid(status_at))?;
+        *slot = Reading {
+            value: RssSample {
+                rss_dbm,
+                link,
+                bssid,
+            },
+            status,
+            stamp_ns: r.u64()?,
+        };
+    }
+    Ok(wifi)
+}
+
+fn encode_radio_sample(w: &mut Writer<'_>, s: &RadioSample) {
+    w.u64(s.seq);
+    w.u64(s.stamp_ns);
+    w.pose(&s.pose);
+    w.u32(s.count);
+    w.u32(s.link_adapter);
+    w.u32(s.link_state);
+    w.bytes(&s.link_bssid);
+    for v in s.rss_dbm {
+        w.f32(v);
+    }
+    w.bytes(&s.status);
+    for b in &s.bssid {
+        w.bytes(b);
+    }
+}
+
+fn decode_radio_sample(r: &mut Reader<'_>) -> Result<RadioSample, DecodeError> {
+    let mut s = RadioSample {
+        seq: r.u64()?,
+        stamp_ns: r.u64()?,
+        pose: r.pose()?,
+        count: r.u32()?,
+        link_adapter: r.u32()?,
+        link_state: r.u32()?,
+        link_bssid: r.take()?,
+        ..RadioSample::default()
+    };
+    for v in s.rss_dbm.iter_mut() {
+        *v = r.f32()?;
+    }
+    s.status = r.take::<RADIO_MAX_ADAPTERS>()?;
+    for b in s.bssid.iter_mut() {
+        *b = r.take()?;
+    }
+    Ok(s)
+}
+
+fn encode_doa(w: &mut Writer<'_>, d: &DoaReport) {
+    w.u64(d.seq);
+    w.u64(d.stamp_ns);
+    w.u32(d.status);
+    w.u32(d.estimator);
+    w.f64(d.doa_robot_rad);
+    w.f64(d.doa_camera_rad);
+    w.f64(d.confidence);
+    w.point(&d.gradient_robot);
+    for v in d.corner_rss_dbm {
+        w.f32(v);
+    }
+    w.f32(d.centre_rss_dbm);
+    w.u32(d.adapters_used);
+    w.bytes(&d.bssid);
+}
+
+fn decode_doa(r: &mut Reader<'_>) -> Result<DoaReport, DecodeError> {
+    let mut d = DoaReport {
+        seq: r.u64()?,
+        stamp_ns: r.u64()?,
+        status: r.u32()?,
+        estimator: r.u32()?,
+        doa_robot_rad: r.f64()?,
+        doa_camera_rad: r.f64()?,
+        confidence: r.f64()?,
+        gradient_robot: r.point()?,
+        ..DoaReport::default()
+    };
+    for v in d.corner_rss_dbm.iter_mut() {
+        *v = r.f32()?;
+    }
+    d.centre_rss_dbm = r.f32()?;
+    d.adapters_used = r.u32()?;
+    d.bssid = r.take()?;
+    Ok(d)
 }
 
 fn encode_outputs(w: &mut Writer<'_>, o: &UgvOutputs) {
@@ -195,6 +330,20 @@ fn encode_outputs(w: &mut Writer<'_>, o: &UgvOutputs) {
             w.u8(1);
             w.u64(p.seq);
             w.u64(p.stamp_ns);
+        }
+        None => w.u8(0),
+    }
+    match &o.radio_sample {
+        Some(s) => {
+            w.u8(1);
+            encode_radio_sample(w, s);
+        }
+        None => w.u8(0),
+    }
+    match &o.doa {
+        Some(d) => {
+            w.u8(1);
+            encode_doa(w, d);
         }
         None => w.u8(0),
     }
@@ -261,6 +410,7 @@ pub fn decode_frame(bytes: &[u8]) -> Result<(UgvInputs, usize), DecodeError> {
         0 => None,
         k => Some(ErrorKind::from_u8(k).ok_or(DecodeError::Invalid(fault_at))?),
     };
+    let wifi = decode_wifi(&mut r)?;
     let inputs = UgvInputs {
         now_ns,
         odometry: Reading {
@@ -272,6 +422,7 @@ pub fn decode_frame(bytes: &[u8]) -> Result<(UgvInputs, usize), DecodeError> {
         pong,
         overrun_streak,
         base_fault,
+        wifi,
     };
     // Check the outputs part decodes too, so a frame is whole or rejected.
     let outputs_at = r.at;
@@ -320,6 +471,16 @@ pub fn decode_outputs(bytes: &[u8]) -> Result<UgvOutputs, DecodeError> {
     } else {
         None
     };
+    let radio_sample = if r.flag()? {
+        Some(decode_radio_sample(&mut r)?)
+    } else {
+        None
+    };
+    let doa = if r.flag()? {
+        Some(decode_doa(&mut r)?)
+    } else {
+        None
+    };
     if r.at != bytes.len() {
         return Err(DecodeError::Invalid(r.at));
     }
@@ -328,6 +489,8 @@ pub fn decode_outputs(bytes: &[u8]) -> Result<UgvOutputs, DecodeError> {
         state,
         plan_request,
         ping,
+        radio_sample,
+        doa,
     })
 }
 
@@ -369,6 +532,23 @@ mod tests {
             }),
             overrun_streak: 2,
             base_fault: Some(ErrorKind::Busy),
+            wifi: {
+                let mut w = WifiReadings {
+                    count: 3,
+                    ..WifiReadings::default()
+                };
+                w.adapters[0] = Reading::fresh(
+                    RssSample {
+                        rss_dbm: -61.0,
+                        link: LinkState::Connected,
+                        bssid: Bssid([2, 0, 0, 0, 0, 1]),
+                    },
+                    77,
+                );
+                w.adapters[1].value.rss_dbm = f32::NAN;
+                w.adapters[2].status = Status::Stale;
+                w
+            },
         };
         let outputs = UgvOutputs {
             command: VelocityCommand {
@@ -386,6 +566,17 @@ mod tests {
                 ..PlanRequest::default()
             }),
             ping: None,
+            radio_sample: Some(RadioSample {
+                seq: 4,
+                count: 3,
+                link_state: 1,
+                ..RadioSample::default()
+            }),
+            doa: Some(DoaReport {
+                seq: 2,
+                doa_robot_rad: 0.5,
+                ..DoaReport::default()
+            }),
         };
         (inputs, outputs)
     }
@@ -407,6 +598,12 @@ mod tests {
         assert_eq!(a, b);
         assert_eq!(di.odometry.status, Status::Failed(ErrorKind::Timeout));
         assert_eq!(di.plan.map(|p| p.len), Some(3));
+        assert_eq!(di.wifi.count, 3);
+        assert_eq!(di.wifi.adapters[0], i.wifi.adapters[0]);
+        assert!(di.wifi.adapters[1].value.rss_dbm.is_nan());
+        let o2 = decode_outputs(&buf[at..]).expect("outputs");
+        assert_eq!(o2.radio_sample.map(|s| s.seq), Some(4));
+        assert_eq!(o2.doa.map(|d| d.doa_robot_rad), Some(0.5));
     }
 
     #[test]
@@ -447,7 +644,7 @@ mod tests {
                 ));
                 assert_eq!(again.as_slice(), bytes.as_slice());
             }
-            let len = (next() % 600) as usize;
+            let len = (next() % 1200) as usize;
             let noise: Vec<u8> = (0..len).map(|_| next() as u8).collect();
             let _ = decode_frame(&noise);
         }
@@ -459,6 +656,7 @@ mod tests {
         if let Some(p) = i.plan.as_mut() {
             p.len = MAX_WAYPOINTS as u32;
         }
+        i.wifi.count = MAX_ADAPTERS as u8;
         let mut buf = Frame::new();
         assert!(encode_frame(&i, &o, &mut buf));
     }

@@ -10,7 +10,8 @@ use super::codec::MAX_FRAME;
 use crate::ugv::UgvTaskConfig;
 
 const MAGIC: &[u8; 6] = b"ONBREC";
-const VERSION: u16 = 1;
+/// 2: frames carry the WiFi readings, the radio samples and the DoA reports.
+const VERSION: u16 = 2;
 /// Headers beyond this are not ours (a config with 16 goals is a few kB).
 const MAX_HEADER: usize = 1 << 20;
 

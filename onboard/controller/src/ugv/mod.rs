@@ -1,4 +1,4 @@
-//! The UGV task set: state estimation, plan client, path following, safety — in that order.
+//! The UGV task set: state estimation, plan client, path following, safety, radio — in that order.
 //!
 //! Tasks are pure steps over typed inputs and outputs with the clock passed in (after Copper):
 //! [`UgvInputs`] holds everything a cycle takes in, [`UgvOutputs`] everything it gives out, so
@@ -7,11 +7,13 @@
 pub mod estimator;
 pub mod follower;
 pub mod plan_client;
+pub mod radio;
 pub mod safety;
 
 use hal::base::{Odometry, VelocityCommand};
+use hal::wifi::WifiReadings;
 use hal::{Nanos, Reading};
-use ipc::{Ping, Plan, PlanRequest, Pong, RobotState};
+use ipc::{DoaReport, Ping, Plan, PlanRequest, Pong, RadioSample, RobotState};
 use serde::{Deserialize, Serialize};
 
 use crate::events::{EventBuffer, LoopEvent};
@@ -20,6 +22,7 @@ use crate::runtime::{LoopStats, Stopwatch, TaskSlot};
 pub use estimator::{EstimatedState, StateEstimator};
 pub use follower::PathFollower;
 pub use plan_client::PlanClient;
+pub use radio::{RadioTask, RadioTaskConfig};
 pub use safety::Safety;
 
 /// The most goals a mission gives the controller.
@@ -60,10 +63,13 @@ pub struct UgvTaskConfig {
     pub ping_period_ns: Nanos,
     /// Consecutive deadline misses before the safe state.
     pub overrun_limit: u32,
-    /// Budgets of the four tasks, ns.
-    pub budgets_ns: [Nanos; 4],
+    /// Budgets of the five tasks, ns.
+    pub budgets_ns: [Nanos; 5],
     /// Goals in order.
     pub goals: Vec<GoalSpec>,
+    /// The radio task (WiFi samples and DoA); `None`: the robot file has no `[radio]` section.
+    #[serde(default)]
+    pub radio: Option<RadioTaskConfig>,
 }
 
 impl UgvTaskConfig {
@@ -83,8 +89,14 @@ impl UgvTaskConfig {
             planner_timeout_ns: ns(c.planner_timeout_s),
             ping_period_ns: ns(c.planner_ping_period_s),
             overrun_limit: c.overrun_limit,
-            budgets_ns: [b.state_estimator, b.plan_client, b.path_follower, b.safety]
-                .map(|us| (us * 1e3).round() as Nanos),
+            budgets_ns: [
+                b.state_estimator,
+                b.plan_client,
+                b.path_follower,
+                b.safety,
+                b.radio,
+            ]
+            .map(|us| (us * 1e3).round() as Nanos),
             goals: goals
                 .iter()
                 .take(MAX_GOALS)
@@ -94,6 +106,7 @@ impl UgvTaskConfig {
                     tolerance_m: g.tolerance_m,
                 })
                 .collect(),
+            radio: robot.radio.as_ref().map(RadioTaskConfig::new),
         }
     }
 }
@@ -113,6 +126,8 @@ pub struct UgvInputs {
     pub overrun_streak: u32,
     /// The base rejected the previous cycle's command.
     pub base_fault: Option<hal::ErrorKind>,
+    /// Every WiFi adapter's reading (none on a robot without WiFi).
+    pub wifi: WifiReadings,
 }
 
 impl Default for UgvInputs {
@@ -124,6 +139,7 @@ impl Default for UgvInputs {
             pong: None,
             overrun_streak: 0,
             base_fault: None,
+            wifi: WifiReadings::default(),
         }
     }
 }
@@ -139,18 +155,29 @@ pub struct UgvOutputs {
     pub plan_request: Option<PlanRequest>,
     /// A ping to send.
     pub ping: Option<Ping>,
+    /// A new WiFi sample with the pose it was taken at (radio planner, operator station).
+    pub radio_sample: Option<RadioSample>,
+    /// A new direction-of-arrival report (operator station).
+    pub doa: Option<DoaReport>,
 }
 
 /// Names of the tasks, in run order.
-pub const TASK_NAMES: [&str; 4] = ["state_estimator", "plan_client", "path_follower", "safety"];
+pub const TASK_NAMES: [&str; 5] = [
+    "state_estimator",
+    "plan_client",
+    "path_follower",
+    "safety",
+    "radio",
+];
 
 /// The UGV task list.
 pub struct UgvTasks {
-    slots: [TaskSlot; 4],
+    slots: [TaskSlot; 5],
     estimator: StateEstimator,
     plan_client: PlanClient,
     follower: PathFollower,
     safety: Safety,
+    radio: RadioTask,
     cycle: u64,
 }
 
@@ -163,11 +190,12 @@ impl UgvTasks {
             budget_ns: config.budgets_ns[i],
         };
         Self {
-            slots: [slot(0), slot(1), slot(2), slot(3)],
+            slots: [slot(0), slot(1), slot(2), slot(3), slot(4)],
             estimator: StateEstimator::new(config),
             plan_client: PlanClient::new(config),
             follower: PathFollower::new(config),
             safety: Safety::new(config),
+            radio: RadioTask::new(config.radio.as_ref()),
             cycle: 0,
         }
     }
@@ -206,9 +234,10 @@ impl UgvTasks {
                 0 => est = self.estimator.process(input),
                 1 => self.plan_client.process(input, &est, out, events),
                 2 => out.command = self.follower.process(now, &est, &self.plan_client),
-                _ => self
+                3 => self
                     .safety
                     .process(input, &est, &self.plan_client, out, events),
+                _ => self.radio.process(input, &est, out),
             }
             let dt = watch.now_ns().saturating_sub(t0);
             let ts = &mut stats.tasks[i];

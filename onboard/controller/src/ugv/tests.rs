@@ -27,12 +27,13 @@ fn config() -> UgvTaskConfig {
         planner_timeout_ns: 500_000_000,
         ping_period_ns: 100_000_000,
         overrun_limit: 3,
-        budgets_ns: [0; 4],
+        budgets_ns: [0; 5],
         goals: vec![GoalSpec {
             x: 5.0,
             y: 0.0,
             tolerance_m: 0.3,
         }],
+        radio: None,
     }
 }
 
