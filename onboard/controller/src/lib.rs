@@ -14,6 +14,7 @@
 
 pub mod alloc_count;
 pub mod events;
+pub mod formation;
 pub mod ports;
 pub mod record;
 pub mod rt;
