@@ -4,6 +4,7 @@
 //! the reason in one line ([`ConfigError`]); nothing here panics on bad input.
 
 mod error;
+pub mod formation;
 mod load;
 pub mod mission;
 pub mod radio;

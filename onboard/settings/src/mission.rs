@@ -39,6 +39,9 @@ pub struct MissionConfig {
     /// The simulated radio world and WiFi adapters; without it the robot has no WiFi.
     #[serde(default)]
     pub radio: Option<MissionRadio>,
+    /// Formation carrying (annex A), for the `formation_carry` task set.
+    #[serde(default)]
+    pub formation: Option<crate::formation::FormationMission>,
 }
 
 /// Names of the controller's task sets.
@@ -50,6 +53,8 @@ pub enum TaskName {
     /// DoA evaluation (annex C §3.4): the mission runs once per estimator and the DoA reports
     /// are scored against the radio world's ground truth; needs `[radio]`.
     DoaEvaluation,
+    /// Formation carrying: point robots track their slots on a CBP-RRT plan; needs `[formation]`.
+    FormationCarry,
 }
 
 /// A planar pose.
@@ -247,6 +252,31 @@ impl MissionConfig {
                 Err("the doa_evaluation task set needs a [radio] section".into()),
             );
         }
+        if let Some(f) = &self.formation {
+            f.validate(&mut v);
+            if f.world_file.is_some()
+                && !(self.world.circles.is_empty() && self.world.polygons.is_empty())
+            {
+                v.check(
+                    "formation.world_file",
+                    Err("the obstacles come from the world file: \
+                         world.circles and world.polygons must be empty"
+                        .into()),
+                );
+            }
+            if !self.world.polygons.is_empty() {
+                v.check(
+                    "world.polygons",
+                    Err("the formation planner handles circles only".into()),
+                );
+            }
+        }
+        if self.tasks.contains(&TaskName::FormationCarry) && self.formation.is_none() {
+            v.check(
+                "formation",
+                Err("the formation_carry task set needs a [formation] section".into()),
+            );
+        }
         v.finish()
     }
 
@@ -266,6 +296,9 @@ impl MissionConfig {
             && let Err((key, reason)) = r.validate_against(&robot.radio_or_default())
         {
             v.check(key, Err(reason));
+        }
+        if let Some(f) = &self.formation {
+            f.validate_against(&robot.limits, &mut v);
         }
         v.finish()
     }
