@@ -63,10 +63,8 @@ pub fn missing_drivers(robot: &settings::RobotConfig) -> Vec<String> {
         need("drive_base", d.drive_base.as_ref(), &mut out);
     }
     if !d.wifi.is_empty() {
-        out.push(format!(
-            "devices.wifi = {:?}: no real driver for the WiFi adapters yet",
-            d.wifi
-        ));
+        let source = d.wifi_reader.source.as_str().to_string();
+        need("wifi", Some(&source), &mut out);
     }
     if let Some(a) = &d.arm {
         need("arm", Some(a), &mut out);

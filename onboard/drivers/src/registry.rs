@@ -22,7 +22,8 @@ pub const ROLES: &[Role] = &[
     Role {
         key: "wifi",
         what: "WiFi adapters",
-        drivers: &[],
+        // `devices.wifi_reader.source`: the Linux wireless stack (`crate::wifi`).
+        drivers: &["auto", "nl80211", "proc_net_wireless"],
     },
     Role {
         key: "can",
