@@ -67,7 +67,9 @@ pub struct UgvTaskConfig {
     pub budgets_ns: [Nanos; 5],
     /// Goals in order.
     pub goals: Vec<GoalSpec>,
-    /// The radio task (WiFi samples and DoA); `None`: the robot file has no `[radio]` section.
+    /// The radio task (WiFi samples and DoA): the robot file's `[radio]` section, or its defaults
+    /// (annex C's five adapters, the world-fit DoA). `None` only in hand-built configurations:
+    /// samples are then forwarded with adapter 0 as the link adapter, and no DoA runs.
     #[serde(default)]
     pub radio: Option<RadioTaskConfig>,
 }
@@ -106,7 +108,7 @@ impl UgvTaskConfig {
                     tolerance_m: g.tolerance_m,
                 })
                 .collect(),
-            radio: robot.radio.as_ref().map(RadioTaskConfig::new),
+            radio: Some(RadioTaskConfig::new(&robot.radio_or_default())),
         }
     }
 }
