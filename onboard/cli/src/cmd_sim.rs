@@ -31,6 +31,9 @@ pub fn run(
     record: Option<&Path>,
     svg: Option<&Path>,
 ) -> Result<ExitCode, CliError> {
+    if crate::cmd_formation_carry::is_formation_carry(mission_path)? {
+        return crate::cmd_formation_carry::run(mission_path, json, svg);
+    }
     let mut trace = MissionTrace::default();
     let report = run_mission(mission_path, record, &mut trace)?;
     if let Some(p) = svg {

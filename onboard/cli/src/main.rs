@@ -7,6 +7,7 @@
 mod child;
 mod cmd_doa_eval;
 mod cmd_formation;
+mod cmd_formation_carry;
 mod cmd_hil;
 mod cmd_replay;
 mod cmd_run;
@@ -14,6 +15,7 @@ mod cmd_sim;
 mod cmd_timing;
 mod cmd_wmg;
 mod error;
+mod formation_planner;
 mod paths;
 mod report;
 mod signals;
@@ -123,6 +125,15 @@ enum Command {
     /// The planner process (started by `sim`, `hil` and `timing`).
     #[command(hide = true)]
     Planner {
+        /// The mission file.
+        mission: PathBuf,
+        /// iceoryx2 namespace of the run.
+        #[arg(long)]
+        ns: String,
+    },
+    /// The formation planner process of a formation_carry mission (started by `sim`).
+    #[command(hide = true)]
+    FormationPlanner {
         /// The mission file.
         mission: PathBuf,
         /// iceoryx2 namespace of the run.
@@ -270,6 +281,7 @@ fn main() -> ExitCode {
             png,
         }),
         Command::Planner { mission, ns } => child::planner_main(&mission, &ns),
+        Command::FormationPlanner { mission, ns } => formation_planner::main(&mission, &ns),
         Command::World { mission, ns } => child::world_main(&mission, &ns),
     };
     match result {

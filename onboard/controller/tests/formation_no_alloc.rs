@@ -54,9 +54,9 @@ impl PointFleet for ScriptedFleet {
     }
     fn command(&mut self, i: usize, a: [f64; 2], _now: Nanos) -> Result<(), ErrorKind> {
         assert!(a[0].is_finite() && a[1].is_finite());
-        for ax in 0..2 {
-            self.v[i][ax] += a[ax] * 0.01;
-            self.p[i][ax] += self.v[i][ax] * 0.01;
+        for ((v, p), a) in self.v[i].iter_mut().zip(&mut self.p[i]).zip(a) {
+            *v += a * 0.01;
+            *p += *v * 0.01;
         }
         if self.reads.is_multiple_of(97) {
             Err(ErrorKind::Disconnected)

@@ -101,7 +101,12 @@ fn setpoints_pass_every_knot_on_schedule_within_the_limits() {
     }
     // Exactly at the knots (every 20 frames) once on schedule.
     for f in frames.iter().step_by(20).skip(35).take(60) {
-        assert!(f.schedule_lag_s.abs() < 1e-6, "frame {} lag {}", f.index, f.schedule_lag_s);
+        assert!(
+            f.schedule_lag_s.abs() < 1e-6,
+            "frame {} lag {}",
+            f.index,
+            f.schedule_lag_s
+        );
         let kk = (f.index / 20) as usize;
         let want = slot(path.poses[kk], offsets()[3]);
         let got = f.setpoints[3].p;

@@ -521,7 +521,10 @@ fn feed_thread(
     }
     let path = TimedPath::from_plan(&plan);
     if path.poses.iter().flatten().any(|v| !v.is_finite())
-        || path.t_s.windows(2).any(|w| !(w[1] > w[0]))
+        || path
+            .t_s
+            .windows(2)
+            .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
     {
         shared.fail("the plan has non-finite states or time stamps that do not increase".into());
         return;
