@@ -229,6 +229,16 @@ pub fn bssid_text(b: &Bssid) -> String {
     format!("{a:02x}:{b2:02x}:{c:02x}:{d:02x}:{e:02x}:{f:02x}")
 }
 
+/// The sample rate to use for a configured one: validated files give 0.1 to 1000 Hz; anything
+/// else (a `Devices` built by hand) is clamped, NaN gives the default 10 Hz.
+fn sample_rate_hz(configured: f64) -> f64 {
+    if configured.is_nan() {
+        10.0
+    } else {
+        configured.clamp(0.1, 1000.0)
+    }
+}
+
 /// The WiFi adapters of the real robot: a reader thread and the loop's end of its handoff.
 pub struct LinuxWifi {
     count: usize,
@@ -258,7 +268,7 @@ impl LinuxWifi {
             adapters,
             source,
             crate::MonotonicClock,
-            Duration::from_secs_f64(1.0 / r.sample_rate_hz.clamp(0.1, 1000.0)),
+            Duration::from_secs_f64(1.0 / sample_rate_hz(r.sample_rate_hz)),
             secs_to_nanos(r.max_age_s),
         )
     }
