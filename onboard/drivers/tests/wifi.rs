@@ -572,6 +572,23 @@ fn a_missing_interface_reads_failed_and_nothing_panics() {
 }
 
 #[test]
+fn generic_netlink_round_trips_with_this_kernel() {
+    // The controller family is always there (id 0x10): the request framing, sequence numbers and
+    // reply parsing work against the real kernel, not only against constructed fixtures.
+    let mut nl = Nl80211Source::new();
+    assert_eq!(nl.family_id(b"nlctrl\0"), Ok(Some(netlink::GENL_ID_CTRL)));
+    assert_eq!(
+        nl.family_id(b"no_such_family\0"),
+        Err(ReplyError::Kernel(libc::ENOENT))
+    );
+    // Twice, so a second request on the same socket finds its own reply.
+    assert_eq!(nl.family_id(b"nlctrl\0"), Ok(Some(netlink::GENL_ID_CTRL)));
+    if nl.available() {
+        eprintln!("this kernel has nl80211");
+    }
+}
+
+#[test]
 fn a_down_interface_reads_disconnected() {
     // Any interface of this machine that is down (here: the ifb devices), if there is one.
     let Some(down) = std::fs::read_dir("/sys/class/net")

@@ -417,22 +417,7 @@ impl Nl80211Source {
                 }
             }
         }
-        let r = self.exchange(
-            GENL_ID_CTRL,
-            0,
-            CTRL_CMD_GETFAMILY,
-            &[(CTRL_ATTR_FAMILY_NAME, nl80211::FAMILY_NAME)],
-            |buf, seq, id: &mut Option<u16>| {
-                let found = netlink::parse_family_reply(buf, seq)?;
-                *id = found;
-                Ok(if found.is_some() {
-                    Progress::Done
-                } else {
-                    Progress::More
-                })
-            },
-        );
-        match r {
+        match self.family_id(nl80211::FAMILY_NAME) {
             Ok(Some(id)) => {
                 self.family = Some(id);
                 self.family_error = None;
@@ -451,6 +436,26 @@ impl Nl80211Source {
             }
             Err(e) => self.family_error = Some(nl80211_error("family", e)),
         }
+    }
+
+    /// Asks the generic-netlink controller for the id of family `name` (NUL-terminated); the
+    /// kernel answers `ENOENT` for a family it does not have.
+    pub fn family_id(&mut self, name: &[u8]) -> Result<Option<u16>, ReplyError> {
+        self.exchange(
+            GENL_ID_CTRL,
+            0,
+            CTRL_CMD_GETFAMILY,
+            &[(CTRL_ATTR_FAMILY_NAME, name)],
+            |buf, seq, id: &mut Option<u16>| {
+                let found = netlink::parse_family_reply(buf, seq)?;
+                *id = found;
+                Ok(if found.is_some() {
+                    Progress::Done
+                } else {
+                    Progress::More
+                })
+            },
+        )
     }
 
     /// Sends one request and reads its reply into `acc` with `parse` until it is complete.
