@@ -387,6 +387,23 @@ pub fn smooth(
     free.then_some(out)
 }
 
+/// The largest speed of any slot between consecutive timed states, m/s.
+pub fn max_slot_speed(states: &[FormationState], offsets: &[[f64; 2]]) -> f64 {
+    let slot = |s: &FormationState, d: &[f64; 2]| {
+        let (sn, c) = s.theta.sin_cos();
+        [s.x + c * d[0] - sn * d[1], s.y + sn * d[0] + c * d[1]]
+    };
+    states
+        .windows(2)
+        .flat_map(|w| {
+            offsets.iter().map(move |d| {
+                let (a, b) = (slot(&w[0], d), slot(&w[1], d));
+                (b[0] - a[0]).hypot(b[1] - a[1]) / (w[1].t_s - w[0].t_s).max(1e-9)
+            })
+        })
+        .fold(0.0, f64::max)
+}
+
 /// Answers one request: CBP-RRT on `base`'s obstacles from the request's start to its goal,
 /// timed.
 pub fn answer(
@@ -486,36 +503,40 @@ pub fn answer(
     // (what lets Ruckig pass every 0.2 s state on time). Smoothing cuts corners a little; where
     // that would break the clearance, slower motion cuts them less.
     let mut chosen = None;
-    for factor in [1.0, 0.7, 0.5, 0.35] {
-        let timed = time_path(
-            &rounded,
-            offsets,
-            factor * req.max_slot_speed_mps,
-            req.max_slot_accel_mps2,
-            TIMED_STEP_S,
-        );
-        if let Some(s) = smooth(&world, &timed, SMOOTH_WINDOW_S) {
-            log::info!(
-                "formation request {}: timed at {factor} of the slot speed",
-                req.seq
+    'search: for window in [SMOOTH_WINDOW_S, 0.6, 0.4] {
+        for factor in [1.0, 0.7, 0.5, 0.35] {
+            let timed = time_path(
+                &rounded,
+                offsets,
+                factor * req.max_slot_speed_mps,
+                req.max_slot_accel_mps2,
+                TIMED_STEP_S,
             );
-            chosen = Some(s);
-            break;
+            // Accepted when it keeps the clearance and, measured on the states actually sent,
+            // the slot speed bound of the request.
+            if let Some(s) = smooth(&world, &timed, window)
+                .filter(|s| max_slot_speed(s, offsets) <= 1.02 * req.max_slot_speed_mps)
+            {
+                log::info!(
+                    "formation request {}: timed at {factor} of the slot speed, smoothed over \
+                     {window} s",
+                    req.seq
+                );
+                chosen = Some(s);
+                break 'search;
+            }
         }
     }
-    let timed = chosen.unwrap_or_else(|| {
+    let Some(timed) = chosen else {
+        // Unsmoothed, Ruckig would have to stretch segments and could leave the path near an
+        // obstacle: refuse rather than send a motion the robots cannot follow on time.
         log::warn!(
-            "formation request {}: no smoothing keeps the clearance; sending the path unsmoothed",
+            "formation request {}: no smoothed timing keeps the clearance and the speed bound",
             req.seq
         );
-        time_path(
-            &rounded,
-            offsets,
-            0.35 * req.max_slot_speed_mps,
-            req.max_slot_accel_mps2,
-            TIMED_STEP_S,
-        )
-    });
+        plan.status = formation_status::NO_PATH;
+        return plan;
+    };
     if timed.len() > MAX_FORMATION_STATES {
         plan.status = formation_status::TOO_LONG;
         return plan;
