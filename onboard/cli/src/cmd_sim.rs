@@ -31,6 +31,9 @@ pub fn run(
     record: Option<&Path>,
     svg: Option<&Path>,
 ) -> Result<ExitCode, CliError> {
+    if crate::cmd_doa_eval::is_doa_eval(mission_path)? {
+        return crate::cmd_doa_eval::run(mission_path, json, record, svg);
+    }
     if crate::cmd_formation_carry::is_formation_carry(mission_path)? {
         return crate::cmd_formation_carry::run(mission_path, json, svg);
     }

@@ -193,7 +193,7 @@ impl WifiAdapters for FaultyWifi {
             _ => {}
         }
         self.sim.read_all(now, out);
-        if self.n % 37 == 0 {
+        if self.n.is_multiple_of(37) {
             out.adapters[0] = Reading::fresh(
                 RssSample {
                     rss_dbm: f32::NAN,
@@ -202,7 +202,7 @@ impl WifiAdapters for FaultyWifi {
                 now,
             );
         }
-        if self.n % 101 == 0 {
+        if self.n.is_multiple_of(101) {
             out.adapters[3].value.rss_dbm = f32::INFINITY;
         }
     }
