@@ -18,14 +18,26 @@ pub struct ChildProcess {
 impl ChildProcess {
     /// Starts `onboard <role> MISSION --ns NS`.
     pub fn spawn(role: &'static str, mission: &Path, ns: &str) -> Result<Self, CliError> {
+        Self::spawn_with(role, mission, ns, &[])
+    }
+
+    /// Starts `onboard <role> MISSION --ns NS EXTRA...`.
+    pub fn spawn_with(
+        role: &'static str,
+        mission: &Path,
+        ns: &str,
+        extra: &[String],
+    ) -> Result<Self, CliError> {
+        let mut args = vec![
+            role.to_string(),
+            mission.display().to_string(),
+            "--ns".into(),
+            ns.to_string(),
+        ];
+        args.extend_from_slice(extra);
         let mut c = Self {
             role,
-            args: vec![
-                role.to_string(),
-                mission.display().to_string(),
-                "--ns".into(),
-                ns.to_string(),
-            ],
+            args,
             child: None,
             restarts: 0,
         };
@@ -76,7 +88,7 @@ impl ChildProcess {
         if let Some(mut c) = self.child.take() {
             // SAFETY: plain syscall on our own child's pid.
             unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
-            let deadline = std::time::Instant::now() + std::time::Duration::from_secs(2);
+            let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
             while std::time::Instant::now() < deadline {
                 if let Ok(Some(_)) = c.try_wait() {
                     return;

@@ -53,6 +53,9 @@ pub struct RunFigures {
     pub reconnect_time_s: Option<f64>,
     /// Times the link was lost in the autonomous phase.
     pub link_losses: u32,
+    /// Every change of the link's AP over the whole run (ground truth): mission time, s, and the
+    /// AP (1-based, as the mission lists them) or null when the link is lost.
+    pub link_changes: Vec<(f64, Option<usize>)>,
     /// Collisions over the whole run (ground truth).
     pub collisions: u64,
     /// Smallest clearance over the whole run, m.
@@ -264,6 +267,9 @@ fn run_once(
     let mut cycles = 0u64;
     let mut reached_goal = false;
     let mut auto_end_s = None;
+    let mut samples_sent = 0u64;
+    let mut last_ap: Option<usize> = None;
+    let mut link_changes = Vec::new();
 
     'phases: loop {
         let config = UgvTaskConfig::new(&robot, &goals_of(phase));
@@ -283,6 +289,17 @@ fn run_once(
                 .wifi()
                 .sim()
                 .is_some_and(|w| w.link_state() == LinkState::Connected);
+            let ap = lp.wifi().sim().and_then(|w| w.connected_ap());
+            if ap != last_ap {
+                log::info!(
+                    "{tag}: t={t_s:.1}s at ({:.1}, {:.1}): link {}",
+                    t.x_m,
+                    t.y_m,
+                    ap.map_or("lost".to_string(), |i| format!("to AP {}", i + 1))
+                );
+                last_ap = ap;
+                link_changes.push((t_s, ap.map(|i| i + 1)));
+            }
             if lp.inputs().plan.is_some() {
                 plans_received += 1;
             }
@@ -324,6 +341,7 @@ fn run_once(
                             &mut ports,
                             &lp.expectation(),
                             sample,
+                            &mut samples_sent,
                             reply_wait,
                             &mut planner_responsive,
                         );
@@ -384,6 +402,7 @@ fn run_once(
                 &mut ports,
                 &lp.expectation(),
                 sample,
+                &mut samples_sent,
                 reply_wait,
                 &mut planner_responsive,
             );
@@ -408,6 +427,7 @@ fn run_once(
         reconnect_distance_m: reconnect.map(|r| r.1),
         reconnect_time_s: reconnect.map(|r| r.0),
         link_losses: losses,
+        link_changes,
         collisions: t.collisions,
         min_clearance_m: t.min_clearance_m,
         plans_received,
@@ -421,16 +441,20 @@ fn run_once(
 
 /// Waits (world frozen) for the answers to this cycle's request and ping and for the planner
 /// to have taken this cycle's radio sample in.
+/// `samples_sent` counts every sample the controller has published in this run (all phases):
+/// the radio planner acknowledges with the count it has taken in.
 fn wait(
     ports: &mut ControllerPorts,
     expect: &Expectation,
     sample: Option<ipc::RadioSample>,
+    samples_sent: &mut u64,
     reply_wait: Duration,
     responsive: &mut bool,
 ) {
     let mut e = *expect;
-    if let Some(s) = sample {
-        e.map_epoch = Some(s.seq);
+    if sample.is_some() {
+        *samples_sent += 1;
+        e.map_epoch = Some(*samples_sent);
     }
     if *responsive && !e.is_empty() && !ports.wait_for(&e, reply_wait) {
         log::warn!("radio planner did not answer within {reply_wait:?}: the world goes on");

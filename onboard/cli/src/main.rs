@@ -9,6 +9,8 @@ mod cmd_doa_eval;
 mod cmd_formation;
 mod cmd_formation_carry;
 mod cmd_hil;
+mod cmd_radio_planner;
+mod cmd_rcamp;
 mod cmd_replay;
 mod cmd_run;
 mod cmd_sim;
@@ -57,6 +59,9 @@ enum Command {
         /// Draw the world, the plans and the driven path into this SVG file.
         #[arg(long, value_name = "FILE")]
         svg: Option<PathBuf>,
+        /// Folder for the pictures and RSS logs of RCAMP missions (default `runs/<mission>`).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
     },
     /// Run a mission in real time with the world in its own process (hardware in the loop).
     Hil {
@@ -131,6 +136,21 @@ enum Command {
         #[arg(long)]
         ns: String,
     },
+    /// The radio planner process of an RCAMP mission (started by `sim`).
+    #[command(hide = true)]
+    RadioPlanner {
+        /// The mission file.
+        mission: PathBuf,
+        /// iceoryx2 namespace of the run.
+        #[arg(long)]
+        ns: String,
+        /// `rcamp` (communication-aware) or `shortest` (the baseline).
+        #[arg(long, value_parser = parse_radio_kind, default_value = "rcamp")]
+        kind: planner::radio_service::RadioPlannerKind,
+        /// Write the RSS log and the final radio map into this folder on exit.
+        #[arg(long, value_name = "DIR")]
+        dump: Option<PathBuf>,
+    },
     /// The formation planner process of a formation_carry mission (started by `sim`).
     #[command(hide = true)]
     FormationPlanner {
@@ -204,6 +224,14 @@ enum FormationCommand {
     },
 }
 
+fn parse_radio_kind(s: &str) -> Result<planner::radio_service::RadioPlannerKind, String> {
+    match s {
+        "rcamp" => Ok(planner::radio_service::RadioPlannerKind::Rcamp),
+        "shortest" => Ok(planner::radio_service::RadioPlannerKind::ShortestPath),
+        _ => Err(format!("unknown radio planner {s:?}: use rcamp or shortest")),
+    }
+}
+
 fn parse_method(s: &str) -> Result<formation::Method, String> {
     match s {
         "cbp" => Ok(formation::Method::Cbp),
@@ -234,7 +262,12 @@ fn main() -> ExitCode {
             json,
             record,
             svg,
-        } => cmd_sim::run(&mission, json, record.as_deref(), svg.as_deref()),
+            out,
+        } => match cmd_rcamp::is_rcamp(&mission) {
+            Ok(true) => cmd_rcamp::run(&mission, json, out.as_deref()),
+            Ok(false) => cmd_sim::run(&mission, json, record.as_deref(), svg.as_deref()),
+            Err(e) => Err(e),
+        },
         Command::Hil {
             mission,
             json,
@@ -281,6 +314,12 @@ fn main() -> ExitCode {
             png,
         }),
         Command::Planner { mission, ns } => child::planner_main(&mission, &ns),
+        Command::RadioPlanner {
+            mission,
+            ns,
+            kind,
+            dump,
+        } => cmd_radio_planner::main(&mission, &ns, kind, dump.as_deref()),
         Command::FormationPlanner { mission, ns } => formation_planner::main(&mission, &ns),
         Command::World { mission, ns } => child::world_main(&mission, &ns),
     };

@@ -133,9 +133,9 @@ impl ControllerPorts {
     }
 
     fn poll(&mut self) {
-        while let Ok(Some(s)) = self.plans.receive() {
-            self.pending_plan = Some(*s);
-        }
+        // Pongs before plans: a planner sends a replan notice before the acknowledgement that
+        // a lock-step runner waits for, so once the acknowledgement is seen, the notice is
+        // visible too and arrives in the same cycle every run.
         while let Ok(Some(s)) = self.pongs.receive() {
             let p = *s;
             self.map_epoch_seen = self.map_epoch_seen.max(p.map_epoch);
@@ -144,6 +144,9 @@ impl ControllerPorts {
             } else {
                 self.handshake_seen = true;
             }
+        }
+        while let Ok(Some(s)) = self.plans.receive() {
+            self.pending_plan = Some(*s);
         }
     }
 

@@ -5,8 +5,8 @@
 //! It speaks the same plan protocol as the A* planner ([`crate::service`]): `PlanRequest` in,
 //! `Plan` out, pings answered. Replans reach the controller as `plan_status::MAP_CHANGED`
 //! notices, after which it asks again from where it is, so that a lock-step run stays exact.
-//! Every radio sample is acknowledged with a `Pong { seq: 0, map_epoch: sample seq }`, sent
-//! after any notice it caused: a lock-step runner waits for it before the next cycle.
+//! Every radio sample is acknowledged with a `Pong { seq: 0, map_epoch: samples taken so far }`,
+//! sent after any notice it caused: a lock-step runner waits for it before the next cycle.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -23,6 +23,12 @@ use radio::wmg::{MaxOverLayers, Measurement, Prediction, RssField, Wmg, WmgConfi
 use settings::MissionConfig;
 use settings::rcamp::{PatchClass, RcampMission, RcampObjective};
 use settings::world::Obstacle;
+
+/// How far the hierarchical objective's RSS_min is lowered per retry, dB, and how many times:
+/// 3 dB steps down to 12 dB below RSS_min (ours: around the fading margin, and never below the
+/// usual connection threshold by much).
+const RSS_MIN_STEP_DB: f64 = 3.0;
+const RSS_MIN_RELAXATIONS: u32 = 4;
 
 /// Idle poll period (as the A* planner's).
 const IDLE_SLEEP: Duration = Duration::from_micros(50);
@@ -99,6 +105,7 @@ pub struct RadioPlanner {
     connected: bool,
     link_bssid: Option<[u8; 8]>,
     last_bssid: Option<[u8; 8]>,
+    lost_bssid: Option<[u8; 8]>,
     current: Option<Current>,
     plan_seq: u64,
     log: Vec<Measurement>,
@@ -222,6 +229,7 @@ impl RadioPlannerConfig {
             self_repair: rc.self_repair && kind == RadioPlannerKind::Rcamp,
             repair: RepairConfig {
                 rss_min_dbm: rc.rss_min_dbm,
+                confidence_sigmas: rc.confidence_sigmas,
                 ..RepairConfig::default()
             },
             survey: rc.survey.iter().map(|g| [g.x, g.y]).collect(),
@@ -231,9 +239,21 @@ impl RadioPlannerConfig {
             },
             start: [mission.start.x, mission.start.y],
             floor_dbm,
-            wmg: WmgConfig::default(),
+            wmg: {
+                let mut w = WmgConfig::default();
+                w.initial_hyper.sigma_n_db = rc.map_noise_db;
+                w.optimiser.optimise_noise = false;
+                w.optimiser.bounds.sigma_c_db[0] = rc.map_min_sigma_c_db;
+                w.initial_hyper.sigma_c_db = w.initial_hyper.sigma_c_db.max(rc.map_min_sigma_c_db);
+                w
+            },
             rcamp: RcampConfig {
                 seed: rc.planner_seed.unwrap_or(mission.seed),
+                cost: radio::rcamp::CostConfig {
+                    confidence_sigmas: rc.confidence_sigmas,
+                    endpoint_exempt_m: rc.endpoint_exempt_m,
+                    ..Default::default()
+                },
                 ..RcampConfig::default()
             },
         })
@@ -252,6 +272,7 @@ impl RadioPlanner {
             connected: false,
             link_bssid: None,
             last_bssid: None,
+            lost_bssid: None,
             current: None,
             plan_seq: 0,
             log: Vec::new(),
@@ -263,7 +284,9 @@ impl RadioPlanner {
     /// Takes one radio sample in; returns a replan notice when the controller should ask again.
     pub fn on_sample(&mut self, s: &RadioSample) -> Option<Plan> {
         let was_connected = self.connected || self.samples == 0;
-        self.samples = self.samples.max(s.seq);
+        // Counted here rather than taken from `s.seq`: a controller that restarts its tasks
+        // (a new mission phase) numbers its samples from 1 again.
+        self.samples += 1;
         let old_bssid = self.link_bssid;
         self.connected = s.connected();
         self.link_bssid = self.connected.then_some(s.link_bssid);
@@ -301,6 +324,9 @@ impl RadioPlanner {
             return None;
         }
         let lost = was_connected && !self.connected;
+        if lost {
+            self.lost_bssid = self.last_bssid;
+        }
         let regained = !was_connected && self.connected;
         let roamed = old_bssid.is_some() && self.connected && old_bssid != self.link_bssid;
         let due = self.cfg.replan_every_samples > 0
@@ -402,11 +428,21 @@ impl RadioPlanner {
             plan.status,
             started.elapsed().as_secs_f64() * 1e3
         );
+        log::debug!(
+            "plan {}: {:?}",
+            plan.plan_seq,
+            plan.path()
+                .iter()
+                .map(|p| (p.x.round(), p.y.round()))
+                .collect::<Vec<_>>()
+        );
         plan
     }
 
-    /// The field to plan on: the associated AP's layer when it is ready (the robot roams only
-    /// within its network, and stays with its AP), else the best ready layer at each point.
+    /// The field to plan on. Connected: the layer of the associated AP, when it is ready (the
+    /// robot stays with its AP while it hears it; another AP's layer knows nothing of where this
+    /// one reaches). Otherwise the best ready layer at each point, leaving out the AP whose link
+    /// was lost last (it failed, or the robot left its coverage).
     fn with_field<R>(&self, f: impl FnOnce(&dyn RssField) -> R) -> R {
         let version = self.wmg.version();
         if let Some(layer) = self
@@ -418,11 +454,12 @@ impl RadioPlanner {
             let layers = [layer];
             return f(&MaxOverLayers::new(&layers, version));
         }
+        let skip = self.lost_bssid.map(bssid_text);
         let layers: Vec<_> = self
             .wmg
-            .layer_refs()
-            .into_iter()
-            .filter(|l| l.ready())
+            .layers()
+            .filter(|(b, l)| l.ready() && skip.as_deref() != Some(*b))
+            .map(|(_, l)| l)
             .collect();
         if layers.is_empty() {
             f(&NoRadioMap)
@@ -438,17 +475,33 @@ impl RadioPlanner {
             RadioPlannerKind::Rcamp => self.cfg.objective,
         };
         self.with_field(|field| {
-            match self.rcamp.plan(start, goal, field, objective) {
-                Err(PlanError::GoalBelowRssMin { .. }) | Err(PlanError::NoPath { .. })
-                    if objective != Objective::Rcamp && objective != Objective::ShortestPath =>
-                {
-                    // No path keeps RSS_min all the way: the best RCAMP compromise instead.
-                    log::warn!("no path keeps RSS_min to the goal: planning with eq. 12 alone");
-                    self.rcamp.plan(start, goal, field, Objective::Rcamp)
+            let Objective::Hierarchical { rss_min_dbm } = objective else {
+                return self
+                    .rcamp
+                    .plan(start, goal, field, objective)
+                    .map(|p| p.waypoints);
+            };
+            // No path keeps RSS_min all the way (the robot or the goal may sit where the map
+            // predicts less): keep the best floor there is, RSS_min lowered in steps, before
+            // settling for eq. 12's compromise.
+            for k in 0..=RSS_MIN_RELAXATIONS {
+                let floor = rss_min_dbm - RSS_MIN_STEP_DB * f64::from(k);
+                let o = Objective::Hierarchical { rss_min_dbm: floor };
+                match self.rcamp.plan(start, goal, field, o) {
+                    Ok(p) => {
+                        if k > 0 {
+                            log::info!("path keeps a predicted {floor:.0} dBm (RSS_min lowered)");
+                        }
+                        return Ok(p.waypoints);
+                    }
+                    Err(PlanError::GoalBelowRssMin { .. }) | Err(PlanError::NoPath { .. }) => {}
+                    Err(e) => return Err(e),
                 }
-                r => r,
             }
-            .map(|p| p.waypoints)
+            log::warn!("no path keeps even the lowered RSS_min: planning with eq. 12 alone");
+            self.rcamp
+                .plan(start, goal, field, Objective::Rcamp)
+                .map(|p| p.waypoints)
         })
     }
 

@@ -8,6 +8,7 @@ pub mod formation;
 mod load;
 pub mod mission;
 pub mod radio;
+pub mod rcamp;
 pub mod robot;
 pub mod wifi_devices;
 pub mod world;

@@ -36,6 +36,9 @@ pub struct MissionConfig {
     /// Fault injection.
     #[serde(default)]
     pub faults: Faults,
+    /// Communication-aware navigation (the radio planner), for the `rcamp` task set.
+    #[serde(default)]
+    pub rcamp: Option<crate::rcamp::RcampMission>,
     /// The simulated radio world and WiFi adapters; without it the robot has no WiFi.
     #[serde(default)]
     pub radio: Option<MissionRadio>,
@@ -50,6 +53,9 @@ pub struct MissionConfig {
 pub enum TaskName {
     /// UGV navigation: state estimation, plan client, path following, safety.
     UgvNavigation,
+    /// UGV navigation with the radio planner (WMG + RCAMP), run against the shortest-path
+    /// baseline on the same world and seed; needs `[rcamp]` and `[radio]`.
+    Rcamp,
     /// DoA evaluation (annex C §3.4): the mission runs once per estimator and the DoA reports
     /// are scored against the radio world's ground truth; needs `[radio]`.
     DoaEvaluation,
@@ -239,6 +245,15 @@ impl MissionConfig {
             v.check(
                 "faults.planner_restart_at_s",
                 Err("needs faults.planner_kill_at_s".into()),
+            );
+        }
+        if let Some(r) = &self.rcamp {
+            r.validate(&mut v);
+        }
+        if self.tasks.contains(&TaskName::Rcamp) && self.rcamp.is_none() {
+            v.check(
+                "rcamp",
+                Err("the rcamp task set needs an [rcamp] section".into()),
             );
         }
         if let Some(r) = &self.radio

@@ -50,6 +50,24 @@ pub struct RcampMission {
     /// RSS_min of the hierarchical objective and of self-repair targets, dBm.
     #[serde(default = "default_rss_min")]
     pub rss_min_dbm: f64,
+    /// Standard deviations of the radio map's prediction subtracted from its mean before it is
+    /// compared with `rss_min_dbm` (hierarchical constraint and repair targets): where the map
+    /// has no data the prediction is its prior, and only data can vouch for coverage.
+    #[serde(default = "default_sigmas")]
+    pub confidence_sigmas: f64,
+    /// The hierarchical constraint is waived this close to the robot and to the goal, m.
+    #[serde(default = "default_exempt")]
+    pub endpoint_exempt_m: f64,
+    /// Noise σ_n of the radio map's readings, dB, given rather than fitted: annex B fits
+    /// [C, σ_c, σ_w] only, and fitting σ_n too let it swallow the signal (σ_c at its 0.3 dB
+    /// floor: a flat, falsely certain map).
+    #[serde(default = "default_noise_db")]
+    pub map_noise_db: f64,
+    /// Smallest kernel amplitude σ_c the radio map may fit, dB. RSS over a site varies by tens
+    /// of dB; a layer whose samples all lie near its AP otherwise fits a flat field (σ_c at the
+    /// optimiser's 0.3 dB floor) that is falsely certain far from its samples.
+    #[serde(default = "default_min_sigma_c")]
+    pub map_min_sigma_c_db: f64,
     /// Whether the communication-aware run repairs a lost link itself (annex B "self-recovery").
     #[serde(default = "default_true")]
     pub self_repair: bool,
@@ -84,6 +102,27 @@ fn default_rss_min() -> f64 {
     -80.0
 }
 
+fn default_sigmas() -> f64 {
+    // A one-sided 97.7 % bound. With one sigma, the prior far from any sample (C - σ_c, with C
+    // fitted to mostly strong readings) came out at RSS_min itself and let unexplored ground in.
+    2.0
+}
+
+fn default_exempt() -> f64 {
+    // About the local planner's 5 m lookahead: the last stretch to an unexplored goal.
+    5.0
+}
+
+fn default_noise_db() -> f64 {
+    // Samples of a moving robot: Nakagami fading (about 2-5 dB for m = 3 to 1) and the
+    // adapter's 1 dB.
+    4.0
+}
+
+fn default_min_sigma_c() -> f64 {
+    8.0
+}
+
 fn default_true() -> bool {
     true
 }
@@ -100,6 +139,19 @@ fn default_replan_every() -> u64 {
 impl RcampMission {
     pub(crate) fn validate(&self, v: &mut Validator) {
         v.check("rcamp.rss_min_dbm", within(self.rss_min_dbm, -120.0, 0.0));
+        v.check(
+            "rcamp.confidence_sigmas",
+            within(self.confidence_sigmas, 0.0, 5.0),
+        );
+        v.check(
+            "rcamp.endpoint_exempt_m",
+            within(self.endpoint_exempt_m, 0.0, 100.0),
+        );
+        v.check("rcamp.map_noise_db", within(self.map_noise_db, 0.1, 20.0));
+        v.check(
+            "rcamp.map_min_sigma_c_db",
+            within(self.map_min_sigma_c_db, 0.3, 60.0),
+        );
         v.check(
             "rcamp.terrain_resolution_m",
             within(self.terrain_resolution_m, 0.05, 2.0),

@@ -20,6 +20,7 @@ pub struct CostModel<'a> {
     rss_lo: f64,
     rss_hi: f64,
     prior_var: f64,
+    endpoints: [Option<Point>; 2],
 }
 
 impl<'a> CostModel<'a> {
@@ -48,7 +49,14 @@ impl<'a> CostModel<'a> {
             rss_lo,
             rss_hi,
             prior_var,
+            endpoints: [None, None],
         }
+    }
+
+    /// The same cost for a search from `start` to `goal` (for `endpoint_exempt_m`).
+    pub fn with_endpoints(mut self, start: Point, goal: Point) -> Self {
+        self.endpoints = [Some(start), Some(goal)];
+        self
     }
 
     /// π1(n) = λ_t (trav(n) - trav_min) / (trav_max - trav_min + ε) + 1   // annex B eq. 12
@@ -103,7 +111,16 @@ impl<'a> CostModel<'a> {
     /// True when `p` satisfies the hierarchical constraint (always for other objectives).
     pub fn point_ok(&self, p: Point) -> bool {
         match self.objective {
-            Objective::Hierarchical { rss_min_dbm } => self.rss_bound(p) >= rss_min_dbm,
+            Objective::Hierarchical { rss_min_dbm } => {
+                let r = self.cfg.endpoint_exempt_m;
+                (r > 0.0
+                    && self
+                        .endpoints
+                        .iter()
+                        .flatten()
+                        .any(|e| crate::geom::dist(*e, p) <= r))
+                    || self.rss_bound(p) >= rss_min_dbm
+            }
             _ => true,
         }
     }

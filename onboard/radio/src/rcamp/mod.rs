@@ -56,6 +56,10 @@ pub struct CostConfig {
     /// Standard deviations subtracted from the mean for the hierarchical constraint and for
     /// self-repair targets (0: the mean, as §1.3.3 states it).
     pub confidence_sigmas: f64,
+    /// The hierarchical constraint does not apply within this distance of the start and the
+    /// goal, m: the robot is where it is and must go where it is sent, whatever the map
+    /// predicts there; without it an unexplored goal makes every path infeasible (0: off).
+    pub endpoint_exempt_m: f64,
 }
 
 impl Default for CostConfig {
@@ -72,6 +76,7 @@ impl Default for CostConfig {
             epsilon: 1e-6,
             rss_range_dbm: None,
             confidence_sigmas: 0.0,
+            endpoint_exempt_m: 0.0,
         }
     }
 }

@@ -81,7 +81,8 @@ impl Rcamp {
         field: &dyn RssField,
         objective: Objective,
     ) -> Result<Plan, PlanError> {
-        let cost = CostModel::new(&self.terrain, field, self.cfg.cost, objective);
+        let cost = CostModel::new(&self.terrain, field, self.cfg.cost, objective)
+            .with_endpoints(start, goal);
         let req = Request {
             start,
             goal,
