@@ -48,6 +48,13 @@ fn scenario1_rcamp_stays_connected_where_the_baseline_loses_the_link() {
             < 1.0
     );
     assert!(j["baseline"]["link_losses"].as_u64().expect("number") >= 1);
+    // The mission's RSS log is what the offline map tool reads.
+    let log = j["rcamp"]["rss_log"].as_str().expect("rss_log");
+    let out = scratch("rcamp_scenario1_map.csv");
+    let o = run(&["wmg", "--log", log, "--out", &out.display().to_string()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let map = std::fs::read_to_string(&out).expect("map written");
+    assert!(map.starts_with("x,y,mean,var\n") && map.lines().count() > 100);
 }
 
 #[test]
