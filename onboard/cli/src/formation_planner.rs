@@ -747,4 +747,65 @@ mod tests {
             formation_status::BAD_REQUEST
         );
     }
+
+    fn mission(extra_world: &str, formation_extra: &str) -> settings::MissionConfig {
+        let text = format!(
+            r#"
+name = "t"
+robot = "r.toml"
+seed = 1
+duration_s = 10
+tasks = ["formation_carry"]
+start = {{ x = -4.0, y = 0.0 }}
+goals = [{{ x = 4.0, y = 0.0 }}]
+[world]
+bounds = {{ min_x = -10, min_y = -10, max_x = 10, max_y = 10 }}
+{extra_world}
+[formation]
+offsets = [[0.0, 0.0], [1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]
+robot_radius_m = 0.3
+clearance_m = 0.5
+limits = {{ max_velocity_mps = 0.6, max_acceleration_mps2 = 0.5, max_jerk_mps3 = 1.5 }}
+{formation_extra}
+"#
+        );
+        settings::parse_toml(Path::new("m.toml"), &text).expect("mission parses")
+    }
+
+    #[test]
+    fn obstacles_come_from_the_world_file_or_the_mission() {
+        let here = Path::new(env!("CARGO_MANIFEST_DIR")).join("m.toml");
+        let m = mission(
+            "",
+            "world_file = \"../formation/worlds/single_obstacle.json\"",
+        );
+        assert_eq!(m.validate(), Ok(()));
+        let f = m.formation.as_ref().expect("formation");
+        let w = mission_world(&here, &m, f).expect("world file");
+        assert_eq!(w.obstacles.len(), 1);
+        assert!((w.obstacles[0].y - 0.1).abs() < 1e-12);
+        assert_eq!(w.formation.len(), 5);
+
+        let m = mission("circles = [{ x = 0.0, y = 3.0, r = 0.5 }]", "");
+        let f = m.formation.as_ref().expect("formation");
+        let w = mission_world(&here, &m, f).expect("inline");
+        assert_eq!((w.obstacles.len(), w.obstacles[0].y), (1, 3.0));
+
+        // Both at once: one truth only.
+        let m = mission(
+            "circles = [{ x = 0.0, y = 3.0, r = 0.5 }]",
+            "world_file = \"w.json\"",
+        );
+        assert_eq!(m.validate().expect_err("both").0, "formation.world_file");
+        // A missing world file names itself.
+        let m = mission("", "world_file = \"missing.json\"");
+        let f = m.formation.as_ref().expect("formation");
+        let e = mission_world(&here, &m, f)
+            .expect_err("missing")
+            .to_string();
+        assert!(
+            e.contains("formation.world_file") && e.contains("missing.json"),
+            "{e}"
+        );
+    }
 }
