@@ -93,7 +93,7 @@ impl PointFleet for SimFleet {
 #[derive(Debug, Clone, Serialize)]
 pub struct FormationReport {
     /// Every robot at rest at its final slot within the time limit, no collision, no allocation
-    /// in any cycle.
+    /// in any cycle, formation error within `formation.formation_error_limit_m`.
     pub success: bool,
     /// Mission name.
     pub mission: String,
@@ -514,7 +514,11 @@ pub fn run_mission(mission_path: &Path, trace: &mut Trace) -> Result<FormationRe
     let reached = lp.tasks().mission_complete();
     let plan_states = path.as_ref().map_or(0, |p| p.t_s.len() as u32);
     Ok(FormationReport {
-        success: reached && collisions == 0 && stats.alloc_per_cycle_max == 0 && error.is_none(),
+        success: reached
+            && collisions == 0
+            && stats.alloc_per_cycle_max == 0
+            && errors.max <= f.formation_error_limit_m
+            && error.is_none(),
         mission: mission.name.clone(),
         mode: "sim",
         seed: mission.seed,

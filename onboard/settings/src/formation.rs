@@ -140,6 +140,10 @@ pub struct FormationMission {
     /// Every robot within this distance of its final slot (and slower than 0.05 m/s) is the goal, m.
     #[serde(default = "default_goal_tolerance")]
     pub goal_tolerance_m: f64,
+    /// The mission fails when a robot strays farther than this from its slot on the planned
+    /// path at the same time (the formation error), m.
+    #[serde(default = "default_error_limit")]
+    pub formation_error_limit_m: f64,
     /// The formation planner.
     #[serde(default)]
     pub planner: FormationPlanner,
@@ -162,6 +166,10 @@ fn default_velocity_noise() -> f64 {
 }
 fn default_goal_tolerance() -> f64 {
     0.05
+}
+fn default_error_limit() -> f64 {
+    // Half the 0.3 m disc clearance the shipped mission's plan keeps.
+    0.15
 }
 
 impl FormationMission {
@@ -313,6 +321,7 @@ mod tests {
             position_noise_m: 0.002,
             velocity_noise_mps: 0.005,
             goal_tolerance_m: 0.05,
+            formation_error_limit_m: 0.15,
             planner: FormationPlanner::default(),
         }
     }
