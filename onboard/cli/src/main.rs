@@ -228,7 +228,9 @@ fn parse_radio_kind(s: &str) -> Result<planner::radio_service::RadioPlannerKind,
     match s {
         "rcamp" => Ok(planner::radio_service::RadioPlannerKind::Rcamp),
         "shortest" => Ok(planner::radio_service::RadioPlannerKind::ShortestPath),
-        _ => Err(format!("unknown radio planner {s:?}: use rcamp or shortest")),
+        _ => Err(format!(
+            "unknown radio planner {s:?}: use rcamp or shortest"
+        )),
     }
 }
 
