@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod astar;
+pub mod endpoints;
 pub mod grid;
 pub mod radio_service;
 pub mod service;

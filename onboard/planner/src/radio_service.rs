@@ -9,13 +9,10 @@
 //! sent after any notice it caused: a lock-step runner waits for it before the next cycle.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use ipc::node::{IpcError, publisher, subscriber};
-use ipc::{
-    IpcNode, MAX_WAYPOINTS, Ping, Plan, PlanRequest, Point2, Pong, RadioSample, plan_status,
-    services,
-};
+use ipc::node::{IpcError, subscriber};
+use ipc::{IpcNode, MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, plan_status, services};
 use radio::Point;
 use radio::rcamp::{Objective, PlanError, Rcamp, RcampConfig, RepairConfig, self_repair};
 use radio::terrain::{CellClass, Primitive, Terrain, TerrainSpec};
@@ -24,14 +21,13 @@ use settings::MissionConfig;
 use settings::rcamp::{PatchClass, RcampMission, RcampObjective};
 use settings::world::Obstacle;
 
+use crate::endpoints::{IDLE_SLEEP, PlanEndpoints};
+
 /// How far the hierarchical objective's RSS_min is lowered per retry, dB, and how many times:
 /// 3 dB steps down to 12 dB below RSS_min (ours: around the fading margin, and never below the
 /// usual connection threshold by much).
 const RSS_MIN_STEP_DB: f64 = 3.0;
 const RSS_MIN_RELAXATIONS: u32 = 4;
-
-/// Idle poll period (as the A* planner's).
-const IDLE_SLEEP: Duration = Duration::from_micros(50);
 
 /// Which planner this process is: the communication-aware one or the baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -586,54 +582,27 @@ pub fn serve_radio(
     mut state: RadioPlanner,
     stop: &AtomicBool,
 ) -> Result<RadioPlanner, IpcError> {
-    let requests = subscriber::<PlanRequest>(node, namespace, robot, services::PLAN_REQUEST, 8)?;
-    let pings = subscriber::<Ping>(node, namespace, robot, services::PING, 8)?;
+    let ends = PlanEndpoints::open(node, namespace, robot)?;
     let samples = subscriber::<RadioSample>(node, namespace, robot, services::RADIO_SAMPLE, 64)?;
-    let plans = publisher::<Plan>(node, namespace, robot, services::PLAN, 8)?;
-    let pongs = publisher::<Pong>(node, namespace, robot, services::PONG, 8)?;
-    let send_plan = |p: Plan| {
-        if let Err(e) = plans.send_copy(p) {
-            log::warn!("plan {} not sent: {e:?}", p.plan_seq);
-        }
-    };
-    let send_pong = |p: Pong| {
-        if let Err(e) = pongs.send_copy(p) {
-            log::warn!("pong not sent: {e:?}");
-        }
-    };
     log::info!("radio planner serving {namespace}/{robot}");
     while !stop.load(Ordering::Relaxed) {
         let mut busy = false;
         // A request is answered only after every sample published before it: the controller
         // publishes a cycle's sample before its request, so once the request is visible the
         // sample is too, and a lock-step run takes them in the same order every time.
-        let mut latest = None;
-        while let Ok(Some(r)) = requests.receive() {
-            latest = Some(*r);
-        }
+        let latest = ends.latest_request();
         while let Ok(Some(s)) = samples.receive() {
             busy = true;
             if let Some(notice) = state.on_sample(&s) {
-                send_plan(notice);
+                ends.send_plan(notice);
             }
-            send_pong(Pong {
-                seq: 0,
-                stamp_ns: 0,
-                map_epoch: state.samples(),
-            });
+            ends.acknowledge(state.samples());
         }
         if let Some(req) = latest {
             busy = true;
-            send_plan(state.answer(&req));
+            ends.send_plan(state.answer(&req));
         }
-        while let Ok(Some(p)) = pings.receive() {
-            busy = true;
-            send_pong(Pong {
-                seq: p.seq,
-                stamp_ns: p.stamp_ns,
-                map_epoch: state.samples(),
-            });
-        }
+        busy |= ends.answer_pings(state.samples());
         if !busy {
             std::thread::sleep(IDLE_SLEEP);
         }

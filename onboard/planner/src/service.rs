@@ -2,19 +2,14 @@
 //! replans the current request when the map changes under its path.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
-use ipc::node::{IpcError, publisher, subscriber};
-use ipc::{
-    IpcNode, MAX_WAYPOINTS, MapUpdate, Ping, Plan, PlanRequest, Point2, Pong, plan_status, services,
-};
+use ipc::node::{IpcError, subscriber};
+use ipc::{IpcNode, MAX_WAYPOINTS, MapUpdate, Plan, PlanRequest, Point2, plan_status, services};
 use settings::world::Circle;
 
 use crate::astar::{PlanOutcome, plan_path};
+use crate::endpoints::{IDLE_SLEEP, PlanEndpoints};
 use crate::grid::OccupancyGrid;
-
-/// Idle poll period: short enough that a lock-step run waiting on us loses little wall time.
-const IDLE_SLEEP: Duration = Duration::from_micros(50);
 
 /// The planner's state between messages.
 pub struct PlannerState {
@@ -146,53 +141,25 @@ pub fn serve(
     mut state: PlannerState,
     stop: &AtomicBool,
 ) -> Result<(), IpcError> {
-    let requests = subscriber::<PlanRequest>(node, namespace, robot, services::PLAN_REQUEST, 8)?;
-    let pings = subscriber::<Ping>(node, namespace, robot, services::PING, 8)?;
+    let ends = PlanEndpoints::open(node, namespace, robot)?;
     let maps = subscriber::<MapUpdate>(node, namespace, robot, services::MAP_UPDATE, 8)?;
-    let plans = publisher::<Plan>(node, namespace, robot, services::PLAN, 8)?;
-    let pongs = publisher::<Pong>(node, namespace, robot, services::PONG, 8)?;
-    let send_plan = |p: Plan| {
-        if let Err(e) = plans.send_copy(p) {
-            log::warn!("plan {} not sent: {e:?}", p.plan_seq);
-        }
-    };
-    let send_pong = |p: Pong| {
-        if let Err(e) = pongs.send_copy(p) {
-            log::warn!("pong not sent: {e:?}");
-        }
-    };
     log::info!("planner serving {namespace}/{robot}");
     while !stop.load(Ordering::Relaxed) {
         let mut busy = false;
         while let Ok(Some(update)) = maps.receive() {
             busy = true;
             if let Some(plan) = state.apply_map_update(&update) {
-                send_plan(plan);
+                ends.send_plan(plan);
             }
             // Acknowledge after any replan is out, so a lock-step runner that waits for this
             // epoch finds the new plan already delivered.
-            send_pong(Pong {
-                seq: 0,
-                stamp_ns: 0,
-                map_epoch: state.map_epoch(),
-            });
+            ends.acknowledge(state.map_epoch());
         }
-        let mut latest = None;
-        while let Ok(Some(r)) = requests.receive() {
-            latest = Some(*r);
-        }
-        if let Some(req) = latest {
+        if let Some(req) = ends.latest_request() {
             busy = true;
-            send_plan(state.answer(&req));
+            ends.send_plan(state.answer(&req));
         }
-        while let Ok(Some(p)) = pings.receive() {
-            busy = true;
-            send_pong(Pong {
-                seq: p.seq,
-                stamp_ns: p.stamp_ns,
-                map_epoch: state.map_epoch(),
-            });
-        }
+        busy |= ends.answer_pings(state.map_epoch());
         if !busy {
             std::thread::sleep(IDLE_SLEEP);
         }
