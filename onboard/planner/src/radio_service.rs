@@ -464,7 +464,27 @@ impl RadioPlanner {
         }
     }
 
+    /// The global plan to the goal, its first stretch replaced by the local planner's path
+    /// through the window around the robot (annex B §III-C.3: the global planner keeps the
+    /// route, the local one the next metres, both replanned as the maps change).
     fn goal_path(&self, start: Point, goal: Point) -> Result<Vec<Point>, PlanError> {
+        let (global, objective) = self.global_path(start, goal)?;
+        if self.cfg.kind != RadioPlannerKind::Rcamp {
+            return Ok(global);
+        }
+        Ok(self.with_field(
+            |field| match self.rcamp.plan_local(start, &global, field, objective) {
+                Ok(local) => splice(&local.waypoints, &global),
+                Err(e) => {
+                    log::debug!("local plan: {e}; following the global plan");
+                    global
+                }
+            },
+        ))
+    }
+
+    /// The global plan and the objective it kept.
+    fn global_path(&self, start: Point, goal: Point) -> Result<(Vec<Point>, Objective), PlanError> {
         let objective = match self.cfg.kind {
             RadioPlannerKind::ShortestPath => Objective::ShortestPath,
             RadioPlannerKind::Rcamp if !self.wmg_ready() => Objective::ShortestPath,
@@ -475,7 +495,7 @@ impl RadioPlanner {
                 return self
                     .rcamp
                     .plan(start, goal, field, objective)
-                    .map(|p| p.waypoints);
+                    .map(|p| (p.waypoints, objective));
             };
             // No path keeps RSS_min all the way (the robot or the goal may sit where the map
             // predicts less): keep the best floor there is, RSS_min lowered in steps, before
@@ -488,7 +508,7 @@ impl RadioPlanner {
                         if k > 0 {
                             log::info!("path keeps a predicted {floor:.0} dBm (RSS_min lowered)");
                         }
-                        return Ok(p.waypoints);
+                        return Ok((p.waypoints, o));
                     }
                     Err(PlanError::GoalBelowRssMin { .. }) | Err(PlanError::NoPath { .. }) => {}
                     Err(e) => return Err(e),
@@ -497,7 +517,7 @@ impl RadioPlanner {
             log::warn!("no path keeps even the lowered RSS_min: planning with eq. 12 alone");
             self.rcamp
                 .plan(start, goal, field, Objective::Rcamp)
-                .map(|p| p.waypoints)
+                .map(|p| (p.waypoints, Objective::Rcamp))
         })
     }
 
@@ -561,6 +581,22 @@ pub fn bssid_text(b: [u8; 8]) -> String {
         .join(":")
 }
 
+/// The local path, then the global path from the waypoint the local one ends at.
+fn splice(local: &[Point], global: &[Point]) -> Vec<Point> {
+    let Some(&end) = local.last() else {
+        return global.to_vec();
+    };
+    let Some(k) = (0..global.len()).min_by(|&a, &b| {
+        let d = |i: usize| (global[i][0] - end[0]).hypot(global[i][1] - end[1]);
+        d(a).total_cmp(&d(b))
+    }) else {
+        return local.to_vec();
+    };
+    let mut path = local.to_vec();
+    path.extend(global[k..].iter().skip_while(|p| **p == end));
+    path
+}
+
 /// Thins a path to at most [`MAX_WAYPOINTS`] points, keeping both ends.
 fn fit_waypoints(path: &[Point]) -> Vec<Point> {
     if path.len() <= MAX_WAYPOINTS {
@@ -608,4 +644,34 @@ pub fn serve_radio(
         }
     }
     Ok(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_local_path_replaces_the_global_one_up_to_where_it_ends() {
+        let global = [[0.0, 0.0], [5.0, 0.0], [10.0, 0.0], [15.0, 0.0]];
+        let local = [[0.0, 0.0], [2.0, 1.0], [5.0, 0.0]];
+        assert_eq!(
+            splice(&local, &global),
+            vec![[0.0, 0.0], [2.0, 1.0], [5.0, 0.0], [10.0, 0.0], [15.0, 0.0]]
+        );
+        assert_eq!(splice(&[], &global), global.to_vec());
+    }
+
+    #[test]
+    fn long_paths_are_thinned_keeping_both_ends() {
+        let path: Vec<Point> = (0..2000).map(|i| [f64::from(i), 0.0]).collect();
+        let thin = fit_waypoints(&path);
+        assert_eq!(thin.len(), MAX_WAYPOINTS);
+        assert_eq!(thin.first(), path.first());
+        assert_eq!(thin.last(), path.last());
+    }
+
+    #[test]
+    fn bssids_are_named_as_the_radio_map_names_its_layers() {
+        assert_eq!(bssid_text([2, 0, 0, 0, 0, 0x1a, 0, 0]), "02:00:00:00:00:1a");
+    }
 }
