@@ -16,30 +16,25 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use controller::events::log_event;
-use controller::ports::{ControllerPorts, RADIO_BUFFER};
-use controller::ugv::{TASK_NAMES, UgvTaskConfig};
-use controller::ugv_loop::UgvLoop;
+use controller::ports::RADIO_BUFFER;
 use doa::EstimatorKind;
 use doa::ewma::Ewma;
-use hal::clock::{nanos_to_secs, secs_to_nanos};
+use hal::clock::nanos_to_secs;
 use hal::wifi::AdapterPlacement;
-use ipc::{DoaReport, MapUpdate, services};
+use iceoryx2::port::subscriber::Subscriber;
+use ipc::{DoaReport, IpcNode, Transport, services};
 use serde::Serialize;
 use settings::mission::{MissionConfig, TaskName};
 use settings::radio::AdapterFailure;
 use settings::{ConfigError, RobotConfig};
-use sim_hal::{LockstepWorld, UgvWorld};
 use sim_radio::SimWifi;
 use sim_radio::eval::metrics::{Figures, Tally};
 
-use crate::child::start_planner;
+use crate::cmd_sim::{CycleObserver, SimLoop, run_lockstep};
 use crate::error::CliError;
-use crate::report::{
-    FinalTruth, MissionReport, RunFacts, SafeStateLog, create_record, finish_record,
-};
+use crate::report::MissionReport;
+use crate::signals;
 use crate::svg::{MissionTrace, write_mission_svg};
-use crate::{paths, signals};
 
 /// Speed below which a sample is not scored for sign(<g, v>), m/s (as `sim_radio::eval`).
 const MIN_SPEED_MPS: f64 = 0.05;
@@ -386,6 +381,67 @@ fn placement_name(p: AdapterPlacement) -> &'static str {
     }
 }
 
+/// The operator station and the scoring beside the lock-step loop.
+struct DoaObserver {
+    operator: Option<Subscriber<Transport, DoaReport, ()>>,
+    scorer: Scorer,
+    period_s: f64,
+    last_pose: Option<[f64; 3]>,
+    published: u64,
+    received: u64,
+    samples: u64,
+}
+
+impl DoaObserver {
+    fn drain(&mut self) {
+        if let Some(op) = &self.operator {
+            while let Ok(Some(_)) = op.receive() {
+                self.received += 1;
+            }
+        }
+    }
+}
+
+impl CycleObserver for DoaObserver {
+    fn open(&mut self, node: &IpcNode, namespace: &str, robot: &str) -> Result<(), CliError> {
+        // The operator station's end of the DoA service.
+        self.operator = Some(ipc::node::subscriber::<DoaReport>(
+            node,
+            namespace,
+            robot,
+            services::DOA,
+            RADIO_BUFFER,
+        )?);
+        Ok(())
+    }
+
+    fn after_cycle(&mut self, lp: &SimLoop, t: &sim_hal::Truth) {
+        let pose = [t.x_m, t.y_m, t.yaw_rad];
+        let speed = self.last_pose.map_or(0.0, |p| {
+            ((pose[0] - p[0]) * p[2].cos() + (pose[1] - p[1]) * p[2].sin()) / self.period_s
+        });
+        self.last_pose = Some(pose);
+        let out = lp.outputs();
+        if out.doa.is_some() {
+            self.published += 1;
+        }
+        if let (Some(s), Some(wifi)) = (out.radio_sample.as_ref(), lp.wifi().sim()) {
+            self.samples += 1;
+            self.scorer.sample(wifi, s, out.doa.as_ref(), pose, speed);
+        }
+        self.drain();
+    }
+
+    fn after_run(&mut self) {
+        // The operator station drains what is still in flight.
+        let until = Instant::now() + Duration::from_millis(300);
+        while Instant::now() < until && self.received < self.published {
+            self.drain();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
 fn run_once(
     mission_path: &Path,
     mission: &MissionConfig,
@@ -394,24 +450,6 @@ fn run_once(
     trace: &mut MissionTrace,
     variant: &Variant,
 ) -> Result<(MissionReport, DoaFigures), CliError> {
-    let ns = paths::run_namespace();
-    let iox_cfg = paths::iceoryx2_config(mission_path);
-    let node = ipc::open_node(
-        &format!("controller-{}", std::process::id()),
-        iox_cfg.as_deref(),
-    )?;
-    let mut ports = ControllerPorts::open(&node, iox_cfg.as_deref(), &ns, &robot.name)?;
-    // The operator station's end of the DoA service.
-    let operator =
-        ipc::node::subscriber::<DoaReport>(&node, &ns, &robot.name, services::DOA, RADIO_BUFFER)?;
-    let map_pub =
-        ipc::node::publisher::<MapUpdate>(&node, &ns, &robot.name, services::MAP_UPDATE, 8)?;
-    let mut planner = start_planner(mission_path, &ns, &mut ports)?;
-
-    let config = UgvTaskConfig::new(robot, &mission.goals);
-    let mut sink = create_record(record, mission, &config)?;
-    let world = LockstepWorld::new(UgvWorld::new(mission, robot));
-    let sim = mission_wifi(mission_path, mission, robot)?;
     let sample_rate = mission
         .radio
         .as_ref()
@@ -425,164 +463,39 @@ fn run_once(
             .filter_map(|f| adapters.get(f.adapter).map(|a| placement_name(a.placement)))
             .collect()
     });
-    let mut lp = UgvLoop::new(
-        world.clock(),
-        world.base(),
-        world.wifi(sim),
-        &config,
-        sink.is_some(),
-        false,
-    );
-    let mut scorer = Scorer::new(robot, sample_rate);
-    let reply_wait = Duration::from_millis(mission.sim.planner_reply_wait_ms);
-    let duration_ns = secs_to_nanos(mission.duration_s);
-    let period_s = nanos_to_secs(config.period_ns);
-    let mut safe = SafeStateLog::default();
-    let mut planner_responsive = true;
-    let mut map_epoch = 0u64;
-    let mut plans_received = 0u64;
-    let mut time_to_goal = None;
-    let (mut published, mut received, mut samples) = (0u64, 0u64, 0u64);
-    let mut last_pose: Option<[f64; 3]> = None;
-    let wall = Instant::now();
-
-    loop {
-        let now = world.with(0, |w| w.now());
-        let mut expect_epoch = None;
-        for event in world.with(Vec::new(), |w| w.take_fired_events()) {
-            map_epoch += 1;
-            trace.added.extend(event.circles.iter().copied());
-            if map_pub
-                .send_copy(sim_hal::hil::map_update(map_epoch, &event.circles))
-                .is_err()
-            {
-                log::warn!("map update {map_epoch} not delivered");
-            }
-            expect_epoch = Some(map_epoch);
-        }
-        if let Some(ep) = expect_epoch
-            && planner_responsive
-        {
-            let e = controller::ports::Expectation {
-                map_epoch: Some(ep),
-                ..Default::default()
-            };
-            planner_responsive = ports.wait_for(&e, reply_wait);
-        }
-
-        lp.cycle(&mut ports);
-
-        // Ground truth at the cycle's read (the world has not moved since).
-        let t = world.with(sim_hal::Truth::default(), |w| w.truth());
-        let pose = [t.x_m, t.y_m, t.yaw_rad];
-        let speed = last_pose.map_or(0.0, |p| {
-            ((pose[0] - p[0]) * p[2].cos() + (pose[1] - p[1]) * p[2].sin()) / period_s
-        });
-        last_pose = Some(pose);
-        let out = *lp.outputs();
-        if out.doa.is_some() {
-            published += 1;
-        }
-        if let (Some(s), Some(wifi)) = (out.radio_sample.as_ref(), lp.wifi().sim()) {
-            samples += 1;
-            scorer.sample(wifi, s, out.doa.as_ref(), pose, speed);
-        }
-        while let Ok(Some(_)) = operator.receive() {
-            received += 1;
-        }
-        if let Some(plan) = &lp.inputs().plan {
-            plans_received += 1;
-            if !plan.path().is_empty() {
-                trace
-                    .plans
-                    .push(plan.path().iter().map(|p| (p.x, p.y)).collect());
-            }
-        }
-        if now.is_multiple_of(100_000_000) {
-            trace.driven.push((t.x_m, t.y_m));
-        }
-        if lp.inputs().pong.is_some() {
-            planner_responsive = true;
-        }
-        if let (Some(s), Some(f)) = (sink.as_mut(), lp.frame()) {
-            s.wait_for_room();
-            s.push(f);
-        }
-        for e in lp.events().as_slice() {
-            log_event(e, &TASK_NAMES);
-        }
-        lp.clear_events();
-        safe.observe(out.state.safe_state, period_s);
-        if out.state.mission_complete != 0 {
-            time_to_goal = Some(nanos_to_secs(now));
-            break;
-        }
-        if now >= duration_ns || signals::stop_requested() {
-            break;
-        }
-        let expect = lp.expectation();
-        if planner_responsive && !expect.is_empty() && !ports.wait_for(&expect, reply_wait) {
-            log::warn!(
-                "planner did not answer within {reply_wait:?}: the world goes on without it"
-            );
-            planner_responsive = false;
-        }
-        lp.sleep();
-    }
-    lp.stop_base();
-    planner.stop();
-    // The operator station drains what is still in flight.
-    let until = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < until && received < published {
-        while let Ok(Some(_)) = operator.receive() {
-            received += 1;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let record_info = finish_record(sink, record)?;
-    let t = world.with(sim_hal::Truth::default(), |w| w.truth());
-    let facts = RunFacts {
-        mode: "sim",
-        sim_time_s: nanos_to_secs(t.now_ns),
-        wall_time_s: wall.elapsed().as_secs_f64(),
-        reached_goal: lp.tasks().mission_complete(),
-        goals_reached: lp.outputs().state.goal_index,
-        time_to_goal_s: time_to_goal,
-        safe_state: safe,
-        plans_received,
-        planner_restarts: planner.restarts(),
+    let mut obs = DoaObserver {
+        operator: None,
+        scorer: Scorer::new(robot, sample_rate),
+        period_s: nanos_to_secs(robot.period_ns()),
+        last_pose: None,
+        published: 0,
+        received: 0,
+        samples: 0,
     };
-    let truth = FinalTruth {
-        x_m: t.x_m,
-        y_m: t.y_m,
-        collisions: t.collisions,
-        min_clearance_m: t.min_clearance_m,
-        path_length_m: t.path_length_m,
-    };
-    let stats = lp.stats().summary(&TASK_NAMES, &config.budgets_ns);
-    let radio_task_us = stats
-        .tasks
-        .iter()
-        .find(|t| t.name == "radio")
-        .map_or([f64::NAN; 3], |t| {
-            [t.compute_us.p50, t.compute_us.p99, t.compute_us.max]
-        });
-    let report = MissionReport::new(mission, facts, truth, stats, record_info);
+    let report = run_lockstep(mission_path, mission, robot, record, trace, &mut obs)?;
+    let scored = obs.scorer.history.len().max(1) as f64;
     let figures = DoaFigures {
         estimator: match variant.estimator {
             EstimatorKind::WorldFit => "world_fit",
             EstimatorKind::FiniteDifference => "finite_difference",
         },
         failed_adapters,
-        figures: scorer.tally.figures(),
-        reports_published: published,
-        reports_received_ipc: received,
-        radio_samples: samples,
-        line_of_sight_fraction: scorer.los as f64 / scorer.history.len().max(1) as f64,
-        mean_distance_m: scorer.distance_sum / scorer.history.len().max(1) as f64,
+        figures: obs.scorer.tally.figures(),
+        reports_published: obs.published,
+        reports_received_ipc: obs.received,
+        radio_samples: obs.samples,
+        line_of_sight_fraction: obs.scorer.los as f64 / scored,
+        mean_distance_m: obs.scorer.distance_sum / scored,
         success: report.success,
         alloc_per_cycle_max: report.alloc_per_cycle_max,
-        radio_task_us,
+        radio_task_us: report
+            .stats
+            .tasks
+            .iter()
+            .find(|t| t.name == "radio")
+            .map_or([f64::NAN; 3], |t| {
+                [t.compute_us.p50, t.compute_us.p99, t.compute_us.max]
+            }),
     };
     Ok((report, figures))
 }

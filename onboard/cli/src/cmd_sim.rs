@@ -10,8 +10,9 @@ use controller::ports::ControllerPorts;
 use controller::ugv::{TASK_NAMES, UgvTaskConfig};
 use controller::ugv_loop::UgvLoop;
 use hal::clock::{nanos_to_secs, secs_to_nanos};
-use ipc::{MapUpdate, services};
-use sim_hal::{LockstepWorld, UgvWorld};
+use ipc::{IpcNode, MapUpdate, services};
+use settings::{MissionConfig, RobotConfig};
+use sim_hal::{LockstepClock, LockstepWifi, LockstepWorld, SimBase, UgvWorld};
 
 use crate::child::{PLANNER_START_TIMEOUT, start_planner};
 use crate::error::CliError;
@@ -54,6 +55,25 @@ pub fn run(
     })
 }
 
+/// The simulated UGV loop of a lock-step mission.
+pub type SimLoop = UgvLoop<LockstepClock, SimBase, LockstepWifi>;
+
+/// What a mission runner adds to the plain lock-step mission (an operator station, scoring):
+/// its endpoints are opened with the run's, and it sees every cycle with the world frozen.
+pub trait CycleObserver {
+    /// Start-up, on the controller's node and the run's namespace.
+    fn open(&mut self, _node: &IpcNode, _namespace: &str, _robot: &str) -> Result<(), CliError> {
+        Ok(())
+    }
+    /// After each cycle, with the ground truth at the cycle's read.
+    fn after_cycle(&mut self, _lp: &SimLoop, _truth: &sim_hal::Truth) {}
+    /// After the last cycle, before the planner stops.
+    fn after_run(&mut self) {}
+}
+
+/// The plain mission observes nothing.
+impl CycleObserver for () {}
+
 /// Runs the mission and returns its report.
 pub fn run_mission(
     mission_path: &Path,
@@ -62,6 +82,19 @@ pub fn run_mission(
 ) -> Result<MissionReport, CliError> {
     signals::install();
     let (mission, robot) = settings::load_mission(mission_path)?;
+    run_lockstep(mission_path, &mission, &robot, record, trace, &mut ())
+}
+
+/// Runs `mission` with `robot` (read from `mission_path`, perhaps changed by the caller) in
+/// lock-step, with `observer` beside the loop, and returns its report.
+pub fn run_lockstep(
+    mission_path: &Path,
+    mission: &MissionConfig,
+    robot: &RobotConfig,
+    record: Option<&Path>,
+    trace: &mut MissionTrace,
+    observer: &mut dyn CycleObserver,
+) -> Result<MissionReport, CliError> {
     let ns = paths::run_namespace();
     let iox_cfg = paths::iceoryx2_config(mission_path);
     let node = ipc::open_node(
@@ -71,17 +104,18 @@ pub fn run_mission(
     let mut ports = ControllerPorts::open(&node, iox_cfg.as_deref(), &ns, &robot.name)?;
     let map_pub =
         ipc::node::publisher::<MapUpdate>(&node, &ns, &robot.name, services::MAP_UPDATE, 8)?;
+    observer.open(&node, &ns, &robot.name)?;
     let mut planner = start_planner(mission_path, &ns, &mut ports)?;
 
-    let config = UgvTaskConfig::new(&robot, &mission.goals);
-    let mut sink = create_record(record, &mission, &config)?;
-    let world = LockstepWorld::new(UgvWorld::new(&mission, &robot));
+    let config = UgvTaskConfig::new(robot, &mission.goals);
+    let mut sink = create_record(record, mission, &config)?;
+    let world = LockstepWorld::new(UgvWorld::new(mission, robot));
     let wifi = world.wifi(crate::cmd_doa_eval::mission_wifi(
         mission_path,
-        &mission,
-        &robot,
+        mission,
+        robot,
     )?);
-    let mut lp = UgvLoop::new(
+    let mut lp: SimLoop = UgvLoop::new(
         world.clock(),
         world.base(),
         wifi,
@@ -138,6 +172,8 @@ pub fn run_mission(
         }
 
         lp.cycle(&mut ports);
+        // Ground truth at the cycle's read (the world has not moved since).
+        observer.after_cycle(&lp, &world.with(sim_hal::Truth::default(), |w| w.truth()));
 
         if let Some(plan) = &lp.inputs().plan {
             plans_received += 1;
@@ -193,6 +229,7 @@ pub fn run_mission(
         lp.sleep();
     }
     lp.stop_base();
+    observer.after_run();
     planner.stop();
     let record_info = finish_record(sink, record)?;
     let t = world.with(sim_hal::Truth::default(), |w| w.truth());
@@ -216,7 +253,7 @@ pub fn run_mission(
     };
     let stats = lp.stats().summary(&TASK_NAMES, &config.budgets_ns);
     Ok(MissionReport::new(
-        &mission,
+        mission,
         facts,
         truth,
         stats,
