@@ -18,6 +18,7 @@ pub mod can;
 pub mod clock;
 pub mod epm;
 pub mod error;
+pub mod fleet;
 pub mod force;
 pub mod mav;
 pub mod reading;

@@ -8,10 +8,9 @@
 //!   `safety` (stale measurements or a starved feed brake every robot; goal detection).
 //! - [`FormationLoop`]: read every robot, run the tasks, command every robot, measure itself.
 //!
-//! The robots are reached through [`PointFleet`]: measured position and velocity in, an
-//! acceleration command out. It belongs beside the other device traits in `hal` once a real
-//! holonomic base exists; until then the simulated fleet (`sim_hal::points`) is its only
-//! implementation, glued in by the `onboard` command.
+//! The robots are reached through the `hal` device trait [`PointFleet`]: measured position and
+//! velocity in, an acceleration command out. The simulated fleet (`sim_hal::points`) is its only
+//! implementation so far, glued in by the `onboard` command.
 
 pub mod run_loop;
 pub mod tasks;
@@ -21,7 +20,7 @@ pub use run_loop::FormationLoop;
 pub use tasks::{FormationInputs, FormationOutputs, FormationTaskConfig, FormationTasks};
 pub use trajectory::{FeedConfig, FeedState, SetpointFeed, SetpointLimits, TimedPath};
 
-use hal::{ErrorKind, Nanos, Reading};
+pub use hal::fleet::{PointFleet, PointState};
 
 /// The most robots of one formation: the task list holds [`crate::runtime::stats::MAX_TASKS`]
 /// tasks, two of which are `setpoints` and `safety`.
@@ -34,24 +33,6 @@ pub fn task_names(m: usize) -> Vec<&'static str> {
     v.extend(SLOTS.iter().take(m.min(MAX_ROBOTS)));
     v.push("safety");
     v
-}
-
-/// A robot's measured state in the world frame.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct PointState {
-    /// Position, m.
-    pub p: [f64; 2],
-    /// Velocity, m/s.
-    pub v: [f64; 2],
-}
-
-/// The robots of a formation as devices.
-pub trait PointFleet {
-    /// Robot `i`'s measured state, with its status.
-    fn read(&mut self, i: usize, now: Nanos) -> Reading<PointState>;
-    /// Commands robot `i`'s acceleration in the world frame, m/s²; the robot applies its own
-    /// limits as well.
-    fn command(&mut self, i: usize, accel: [f64; 2], now: Nanos) -> Result<(), ErrorKind>;
 }
 
 /// One robot's setpoint: where its slot trajectory is, how fast, how it accelerates.

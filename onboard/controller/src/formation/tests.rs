@@ -1,6 +1,7 @@
 use super::trajectory::{FEED_CAPACITY, Knots, generate, knots, slot};
 use super::*;
 use crate::runtime::stopwatch::MonotonicStopwatch;
+use hal::Reading;
 use hal::Status;
 use ipc::{FormationPlan, FormationState, formation_status};
 
