@@ -230,11 +230,7 @@ pub fn run(
             Err(e) => return Err(CliError::Runtime(format!("report not serialisable: {e}"))),
         }
     }
-    Ok(if success {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(crate::error::outcome(success))
 }
 
 fn variant_configs(

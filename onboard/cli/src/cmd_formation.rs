@@ -81,11 +81,7 @@ pub fn plan(
         });
         println!("{v}");
     }
-    Ok(if result.success {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(crate::error::outcome(result.success))
 }
 
 fn progress_bar(start: Instant) -> impl FnMut(usize, usize) {

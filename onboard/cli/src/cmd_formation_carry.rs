@@ -223,11 +223,7 @@ pub fn run(mission_path: &Path, json: bool, svg: Option<&Path>) -> Result<ExitCo
         eprintln!("picture written to {}", p.display());
     }
     report.print(json);
-    Ok(if report.success {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(crate::error::outcome(report.success))
 }
 
 /// What the picture shows.

@@ -119,9 +119,5 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<Exi
     let stats = lp.stats().summary(&TASK_NAMES, &config.budgets_ns);
     let report = MissionReport::new(&mission, facts, truth, stats, record_info);
     report.print(json);
-    Ok(if report.success {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(crate::error::outcome(report.success))
 }

@@ -33,9 +33,5 @@ pub fn run(path: &Path, json: bool) -> Result<ExitCode, CliError> {
             Err(e) => return Err(CliError::Runtime(format!("report not serialisable: {e}"))),
         }
     }
-    Ok(if report.identical && report.cycles > 0 {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(crate::error::outcome(report.identical && report.cycles > 0))
 }

@@ -48,11 +48,7 @@ pub fn run(
         eprintln!("picture written to {}", p.display());
     }
     report.print(json);
-    Ok(if report.success {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(crate::error::outcome(report.success))
 }
 
 /// The simulated UGV loop of a lock-step mission.

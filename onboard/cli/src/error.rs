@@ -29,3 +29,12 @@ impl CliError {
         }
     }
 }
+
+/// The exit status of a run that did its job (0) or did not (1); 2 is kept for bad input.
+pub fn outcome(success: bool) -> std::process::ExitCode {
+    if success {
+        std::process::ExitCode::SUCCESS
+    } else {
+        std::process::ExitCode::from(1)
+    }
+}

@@ -73,11 +73,7 @@ pub fn run(mission_path: &Path, json: bool, out_dir: Option<&Path>) -> Result<Ex
         wall_time_s: wall.elapsed().as_secs_f64(),
     };
     print(&report, json);
-    Ok(if report.success {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(crate::error::outcome(report.success))
 }
 
 fn print(r: &RcampReport, json: bool) {
