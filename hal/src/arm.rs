@@ -1,14 +1,16 @@
 //! The manipulator arm: joint state in, joint commands out.
 
+use serde::{Deserialize, Serialize};
+
 use crate::clock::Nanos;
-use crate::error::Error;
+use crate::device::Device;
 use crate::reading::Reading;
 
 /// The most joints an arm has.
 pub const MAX_JOINTS: usize = 7;
 
 /// Positions, velocities and efforts of the arm's joints.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct JointState {
     /// How many joints are in use.
     pub count: u8,
@@ -21,7 +23,7 @@ pub struct JointState {
 }
 
 /// Which quantity a joint command sets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum JointCommandMode {
     /// Target positions.
     #[default]
@@ -33,7 +35,7 @@ pub enum JointCommandMode {
 }
 
 /// A command for all joints at once.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct JointCommand {
     /// What `values` means.
     pub mode: JointCommandMode,
@@ -41,17 +43,11 @@ pub struct JointCommand {
     pub values: [f64; MAX_JOINTS],
 }
 
-/// An arm.
-pub trait Arm {
-    /// The backend's error type.
-    type Error: Error;
-
+/// An arm. Its safe state is holding the current position.
+pub trait Arm: Device {
     /// The latest joint state, with its status.
     fn read_joints(&mut self, now: Nanos) -> Reading<JointState>;
 
     /// Sends a joint command.
     fn command(&mut self, cmd: &JointCommand, now: Nanos) -> Result<(), Self::Error>;
-
-    /// Holds the current position (the arm's safe state).
-    fn hold(&mut self, now: Nanos) -> Result<(), Self::Error>;
 }

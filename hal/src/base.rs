@@ -1,11 +1,13 @@
 //! The drive base: velocity commands out, odometry in.
 
+use serde::{Deserialize, Serialize};
+
 use crate::clock::Nanos;
-use crate::error::Error;
+use crate::device::Device;
 use crate::reading::Reading;
 
 /// A body-frame velocity command for a differential or tracked base (REP-103 `base_link`).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct VelocityCommand {
     /// Forward speed, m/s.
     pub linear_mps: f64,
@@ -22,7 +24,7 @@ impl VelocityCommand {
 }
 
 /// Pose and twist of the base as integrated by its odometry, in the `odom` frame.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Odometry {
     /// x in the odom frame, m.
     pub x_m: f64,
@@ -36,11 +38,9 @@ pub struct Odometry {
     pub angular_radps: f64,
 }
 
-/// A drive base: read odometry before the tasks run, write a command after.
-pub trait DriveBase {
-    /// The backend's error type.
-    type Error: Error;
-
+/// A drive base: read odometry before the tasks run, write a command after. Its safe state is
+/// stopped.
+pub trait DriveBase: Device {
     /// The latest odometry, with its status.
     fn read_odometry(&mut self, now: Nanos) -> Reading<Odometry>;
 

@@ -1,10 +1,13 @@
 //! The down-facing camera: frames are copied into a buffer the caller owns.
 
+use serde::{Deserialize, Serialize};
+
 use crate::clock::Nanos;
+use crate::device::Device;
 use crate::reading::Reading;
 
 /// Pixel layout of a frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum PixelFormat {
     /// 8-bit grey.
     #[default]
@@ -14,7 +17,7 @@ pub enum PixelFormat {
 }
 
 /// What was written into the caller's buffer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct FrameInfo {
     /// Width, pixels.
     pub width: u32,
@@ -40,8 +43,8 @@ impl FrameInfo {
     }
 }
 
-/// A camera.
-pub trait Camera {
+/// A camera. Its safe state is doing nothing (it only observes).
+pub trait Camera: Device {
     /// Copies the newest frame into `buf`; a buffer too small gives a failed reading with
     /// `InvalidData`, an unchanged frame a stale one.
     fn capture_into(&mut self, now: Nanos, buf: &mut [u8]) -> Reading<FrameInfo>;

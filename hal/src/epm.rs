@@ -1,11 +1,13 @@
 //! The electro-permanent magnet (EPM) pulse driver of the MAV gripper.
 
+use serde::{Deserialize, Serialize};
+
 use crate::clock::Nanos;
-use crate::error::Error;
+use crate::device::Device;
 use crate::reading::Reading;
 
 /// What the EPM should become.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum EpmCommand {
     /// Pulse to magnetize: the gripper holds.
     Magnetize,
@@ -14,7 +16,7 @@ pub enum EpmCommand {
 }
 
 /// The magnet's state as the driver knows it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum EpmState {
     /// Not known since power-up.
     #[default]
@@ -30,7 +32,7 @@ pub enum EpmState {
 }
 
 /// The driver's status.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct EpmStatus {
     /// Magnet state.
     pub state: EpmState,
@@ -41,10 +43,7 @@ pub struct EpmStatus {
 }
 
 /// An EPM pulse driver. Its safe state is to keep the magnet as it is: no command.
-pub trait EpmDriver {
-    /// The backend's error type.
-    type Error: Error;
-
+pub trait EpmDriver: Device {
     /// Requests a pulse; returns `Busy` while one is in progress.
     fn request(&mut self, cmd: EpmCommand, now: Nanos) -> Result<(), Self::Error>;
 

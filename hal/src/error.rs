@@ -1,7 +1,7 @@
 //! One generic error kind that every backend maps its own errors to.
 
 /// What went wrong with a device, in terms generic code can react to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[repr(u8)]
 pub enum ErrorKind {
     /// The device or its link is not there (unplugged, interface down, process gone).

@@ -1,11 +1,13 @@
 //! The force/torque sensor (an Optoforce on the arm's wrist).
 
+use serde::{Deserialize, Serialize};
+
 use crate::clock::Nanos;
-use crate::error::Error;
+use crate::device::Device;
 use crate::reading::Reading;
 
 /// Force and torque in the sensor frame.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Wrench {
     /// Force, N (x, y, z).
     pub force_n: [f64; 3],
@@ -13,11 +15,8 @@ pub struct Wrench {
     pub torque_nm: [f64; 3],
 }
 
-/// A force/torque sensor.
-pub trait ForceSensor {
-    /// The backend's error type.
-    type Error: Error;
-
+/// A force/torque sensor. Its safe state is doing nothing (it only measures).
+pub trait ForceSensor: Device {
     /// The latest wrench, with its status.
     fn read_wrench(&mut self, now: Nanos) -> Reading<Wrench>;
 

@@ -11,19 +11,23 @@
 #![no_std]
 #![warn(missing_docs)]
 
+pub mod angle;
+pub mod antenna;
 pub mod arm;
 pub mod base;
 pub mod camera;
 pub mod can;
 pub mod clock;
+pub mod device;
 pub mod epm;
 pub mod error;
-pub mod fleet;
 pub mod force;
 pub mod mav;
+pub mod point;
 pub mod reading;
 pub mod wifi;
 
 pub use clock::{Clock, Nanos};
+pub use device::Device;
 pub use error::{Error, ErrorKind};
 pub use reading::{Reading, Status};

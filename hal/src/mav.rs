@@ -1,11 +1,13 @@
 //! The micro air vehicle: setpoints out; pose, velocity, external force and mode in (world ENU).
 
+use serde::{Deserialize, Serialize};
+
 use crate::clock::Nanos;
-use crate::error::Error;
+use crate::device::Device;
 use crate::reading::Reading;
 
 /// The flight mode reported by the autopilot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum MavMode {
     /// Not reported yet.
     #[default]
@@ -21,7 +23,7 @@ pub enum MavMode {
 }
 
 /// A setpoint for the autopilot, world ENU.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct MavSetpoint {
     /// Position, m.
     pub position_m: [f64; 3],
@@ -32,7 +34,7 @@ pub struct MavSetpoint {
 }
 
 /// The MAV's state as estimated by its autopilot, world ENU.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct MavState {
     /// Position, m.
     pub position_m: [f64; 3],
@@ -48,17 +50,11 @@ pub struct MavState {
     pub armed: bool,
 }
 
-/// A MAV reached through its autopilot.
-pub trait Mav {
-    /// The backend's error type.
-    type Error: Error;
-
+/// A MAV reached through its autopilot. Its safe state is holding position.
+pub trait Mav: Device {
     /// The latest state, with its status.
     fn read_state(&mut self, now: Nanos) -> Reading<MavState>;
 
     /// Sends a setpoint (the autopilot must be in offboard mode to follow it).
     fn send_setpoint(&mut self, sp: &MavSetpoint, now: Nanos) -> Result<(), Self::Error>;
-
-    /// Asks the autopilot to hold position (the MAV's safe state).
-    fn hold(&mut self, now: Nanos) -> Result<(), Self::Error>;
 }

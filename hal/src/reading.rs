@@ -1,10 +1,12 @@
 //! A device reading with its freshness status and timestamp.
 
+use serde::{Deserialize, Serialize};
+
 use crate::clock::Nanos;
 use crate::error::ErrorKind;
 
 /// How much a reading can be trusted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Status {
     /// Measured in this cycle's read window.
     Fresh,
@@ -39,7 +41,7 @@ impl Status {
 }
 
 /// A value read from a device, when it was taken, and whether it can be trusted.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Reading<T> {
     /// The value (the last good one when the status is not fresh).
     pub value: T,
@@ -47,6 +49,13 @@ pub struct Reading<T> {
     pub status: Status,
     /// When the value was measured, in the hal clock's nanoseconds.
     pub stamp_ns: Nanos,
+}
+
+/// No reading yet: the default value, failed as disconnected, at time 0.
+impl<T: Default> Default for Reading<T> {
+    fn default() -> Self {
+        Self::failed(T::default(), ErrorKind::Disconnected, 0)
+    }
 }
 
 impl<T> Reading<T> {

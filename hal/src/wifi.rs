@@ -1,17 +1,20 @@
 //! WiFi adapters: per-adapter received signal strength, link state and access-point identity.
 
+use serde::{Deserialize, Serialize};
+
 use crate::clock::Nanos;
+use crate::device::Device;
 use crate::reading::Reading;
 
 /// The most adapters one robot carries (the UGV of annex C has five).
 pub const MAX_ADAPTERS: usize = 8;
 
 /// A 48-bit access-point identity (BSSID).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct Bssid(pub [u8; 6]);
 
 /// Whether the adapter is associated with an access point.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum LinkState {
     /// Associated; RSS refers to the associated AP.
     Connected,
@@ -21,7 +24,8 @@ pub enum LinkState {
 }
 
 /// Where an adapter sits on the robot (annex C fig. 3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum AdapterPlacement {
     /// Front-right corner, directional antenna.
     FrontRight,
@@ -37,7 +41,7 @@ pub enum AdapterPlacement {
 }
 
 /// One adapter's measurement.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct RssSample {
     /// Received signal strength, dBm.
     pub rss_dbm: f32,
@@ -48,7 +52,7 @@ pub struct RssSample {
 }
 
 /// All adapters' readings of one cycle, in the robot config's adapter order.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WifiReadings {
     /// How many entries of `adapters` are in use.
     pub count: u8,
@@ -81,8 +85,10 @@ impl WifiReadings {
     }
 }
 
-/// A set of up to [`MAX_ADAPTERS`] WiFi adapters read together.
-pub trait WifiAdapters {
+/// A set of up to [`MAX_ADAPTERS`] WiFi adapters read together. Failures show in the readings'
+/// status; the error type is for the lifecycle. Its safe state is doing nothing (it only
+/// listens).
+pub trait WifiAdapters: Device {
     /// How many adapters the set has.
     fn adapter_count(&self) -> usize;
 
@@ -96,6 +102,14 @@ pub trait WifiAdapters {
 /// A robot without WiFi: zero adapters (missions without a radio world).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct NoWifi;
+
+impl Device for NoWifi {
+    type Error = crate::ErrorKind;
+
+    fn safe_state(&mut self, _now: Nanos) -> Result<(), Self::Error> {
+        Ok(())
+    }
+}
 
 impl WifiAdapters for NoWifi {
     fn adapter_count(&self) -> usize {

@@ -1,80 +1,10 @@
-//! Antenna gain patterns of the adapters: omnidirectional, or a cardioid-like directional lobe.
+//! Antenna gain patterns in the estimator's inner loops: the pattern itself is a hardware
+//! description (`hal::antenna`); here it is tabulated so that no cycle calls a transcendental
+//! function per adapter.
 
 use core::f64::consts::{PI, TAU};
 
-/// The gain of one adapter's antenna as a function of the arrival angle off its boresight.
-///
-/// The directional pattern is `G(t) = G0 + 10 log10(b + (1 - b) ((1 + cos t) / 2)^n)` with
-/// `b = 10^(-F/B / 10)`: the peak `G0` on boresight, exactly `G0 - F/B` straight behind, and the
-/// exponent `n` set so that the gain is 3 dB down at half the half-power beamwidth. The form is our
-/// choice: a raised cardioid is the textbook shape of a patch or panel antenna and needs only the
-/// three numbers a datasheet gives.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(
-    feature = "serde",
-    serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)
-)]
-pub enum AntennaPattern {
-    /// The same gain in every direction.
-    Omni {
-        /// Gain, dBi.
-        gain_dbi: f64,
-    },
-    /// A single lobe on boresight.
-    Directional {
-        /// Gain on boresight, dBi.
-        peak_gain_dbi: f64,
-        /// Boresight gain minus the gain straight behind, dB (> 3).
-        front_to_back_db: f64,
-        /// Full angle between the -3 dB points, rad, in (0, 2 pi).
-        half_power_beamwidth_rad: f64,
-    },
-}
-
-impl AntennaPattern {
-    /// True when the pattern's numbers are finite and in their ranges.
-    pub fn is_valid(&self) -> bool {
-        match *self {
-            Self::Omni { gain_dbi } => gain_dbi.is_finite(),
-            Self::Directional {
-                peak_gain_dbi,
-                front_to_back_db,
-                half_power_beamwidth_rad,
-            } => {
-                peak_gain_dbi.is_finite()
-                    && front_to_back_db.is_finite()
-                    && front_to_back_db > 3.0
-                    && half_power_beamwidth_rad > 0.0
-                    && half_power_beamwidth_rad < TAU
-            }
-        }
-    }
-
-    /// True for a pattern whose gain depends on the arrival direction.
-    pub fn is_directional(&self) -> bool {
-        matches!(self, Self::Directional { .. })
-    }
-
-    /// Gain in dBi for a wave arriving `off_boresight_rad` off the antenna's boresight.
-    pub fn gain_db(&self, off_boresight_rad: f64) -> f64 {
-        match *self {
-            Self::Omni { gain_dbi } => gain_dbi,
-            Self::Directional {
-                peak_gain_dbi,
-                front_to_back_db,
-                half_power_beamwidth_rad,
-            } => {
-                let b = libm::pow(10.0, -front_to_back_db / 10.0);
-                let c3 = (1.0 + libm::cos(half_power_beamwidth_rad / 2.0)) / 2.0;
-                // 3 dB down at the beam edge: b + (1 - b) c3^n = 1/2.
-                let n = libm::log((0.5 - b) / (1.0 - b)) / libm::log(c3);
-                let c = (1.0 + libm::cos(off_boresight_rad)) / 2.0;
-                peak_gain_dbi + 10.0 * libm::log10(b + (1.0 - b) * libm::pow(c, n))
-            }
-        }
-    }
-}
+pub use hal::antenna::AntennaPattern;
 
 /// Bins of [`GainTable`] over one turn. Our choice: 1.4 degree bins keep the linear
 /// interpolation error under 0.05 dB for the default pattern.

@@ -5,6 +5,7 @@
 //! slot p_vs(t) + R(θ_vs(t)) d_i. Fixed capacity, `#[repr(C)]`, versioned by service name.
 
 use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
 
 use crate::messages::Pose2;
 
@@ -33,7 +34,7 @@ pub mod formation_status {
 /// The planner takes the obstacles from the mission it was started with; the request says
 /// where, with which formation, and how fast.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 pub struct FormationPlanRequest {
     /// Request number, increasing (0 is never used).
     pub seq: u64,
@@ -80,7 +81,7 @@ impl FormationPlanRequest {
 
 /// One state of the timed virtual-structure path.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct FormationState {
     /// Time from the start of the motion, s.
     pub t_s: f64,
@@ -169,3 +170,7 @@ mod tests {
         );
     }
 }
+
+crate::messages::bounded_serde!(FormationPlan, FormationPlanRepr,
+    states: [FormationState; MAX_FORMATION_STATES],
+    request_seq: u64, plan_seq: u64, dt_s: f64, planning_time_s: f64, status: u32);

@@ -5,14 +5,18 @@
 //! memory and can be copied into the controller's cycle inputs without allocation. A message's
 //! layout is versioned by its service name (`.../v1`): a change of layout is a new name.
 
+pub mod catalogue;
 pub mod formation_messages;
 pub mod messages;
 pub mod node;
 pub mod outbox;
 pub mod radio_messages;
+pub mod safe;
 pub mod services;
 
 pub use formation_messages::*;
 pub use messages::*;
 pub use node::{IpcError, IpcNode, Transport, open_node};
 pub use radio_messages::*;
+pub use catalogue::{Message, Service};
+pub use safe::{SafeReason, SafeReasons};

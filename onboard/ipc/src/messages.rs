@@ -1,6 +1,7 @@
 //! The messages: fixed-size `#[repr(C)]` payloads.
 
 use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
 
 /// The most waypoints one plan carries (a 60 m path at 0.1 m cells after shortcutting needs far
 /// fewer; 512 leaves room for winding corridors).
@@ -11,7 +12,7 @@ pub const MAX_MAP_CIRCLES: usize = 32;
 
 /// A point in the world (map) frame, m.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct Point2 {
     /// x, m.
     pub x: f64,
@@ -21,7 +22,7 @@ pub struct Point2 {
 
 /// A planar pose in the world (map) frame.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct Pose2 {
     /// x, m.
     pub x: f64,
@@ -31,23 +32,25 @@ pub struct Pose2 {
     pub yaw: f64,
 }
 
-/// Bits of [`RobotState::safe_state`]: why the controller holds the base.
+/// Bits of [`RobotState::safe_state`] (the reasons and their names: [`crate::safe`]).
 pub mod safe_reason {
+    use crate::safe::SafeReason;
+
     /// Odometry is stale or failed.
-    pub const ODOMETRY: u32 = 1 << 0;
+    pub const ODOMETRY: u32 = SafeReason::Odometry.bit();
     /// The planner has not answered within its timeout.
-    pub const PLANNER_LOST: u32 = 1 << 1;
+    pub const PLANNER_LOST: u32 = SafeReason::PlannerLost.bit();
     /// Cycles overran their period too many times in a row.
-    pub const OVERRUN: u32 = 1 << 2;
+    pub const OVERRUN: u32 = SafeReason::Overrun.bit();
     /// The planner found no path to the goal.
-    pub const NO_PATH: u32 = 1 << 3;
-    /// The base rejected its command.
-    pub const BASE_FAULT: u32 = 1 << 4;
+    pub const NO_PATH: u32 = SafeReason::NoPath.bit();
+    /// A device (the base) rejected its command.
+    pub const BASE_FAULT: u32 = SafeReason::DeviceFault.bit();
 }
 
 /// The controller's view of the robot, published every cycle.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct RobotState {
     /// Controller time, ns.
     pub stamp_ns: u64,
@@ -73,7 +76,7 @@ pub struct RobotState {
 
 /// A request for a path from `start` to `goal`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct PlanRequest {
     /// Request number, increasing.
     pub seq: u64,
@@ -144,7 +147,7 @@ impl Plan {
 
 /// A liveness probe from the controller to the planner.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct Ping {
     /// Probe number.
     pub seq: u64,
@@ -154,7 +157,7 @@ pub struct Ping {
 
 /// The planner's answer to a [`Ping`].
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct Pong {
     /// The probe answered.
     pub seq: u64,
@@ -166,7 +169,7 @@ pub struct Pong {
 
 /// A circle in a map update.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct CircleMsg {
     /// Centre x, m.
     pub x: f64,
@@ -178,7 +181,7 @@ pub struct CircleMsg {
 
 /// Obstacles that appeared, from the mapping side (in simulation: the world's scripted events).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct MapUpdate {
     /// The map version after this update.
     pub epoch: u64,
@@ -192,7 +195,7 @@ pub struct MapUpdate {
 
 /// Loop statistics, published about once a second.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct Telemetry {
     /// Controller time, ns.
     pub stamp_ns: u64,
@@ -214,7 +217,7 @@ pub struct Telemetry {
 
 /// Drive-base command from the controller to a world in another process (hardware in the loop).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct HilBaseCommand {
     /// Controller time, ns.
     pub stamp_ns: u64,
@@ -226,7 +229,7 @@ pub struct HilBaseCommand {
 
 /// Drive-base odometry from a world in another process (hardware in the loop).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct HilOdometry {
     /// World time of the measurement, ns (the world's clock is the same monotonic clock).
     pub stamp_ns: u64,
@@ -248,7 +251,7 @@ pub struct HilOdometry {
 
 /// The world's ground truth, for mission metrics only (never read by onboard code).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 pub struct HilTruth {
     /// World time, ns.
     pub stamp_ns: u64,
@@ -261,3 +264,43 @@ pub struct HilTruth {
     /// Distance driven, m.
     pub path_length_m: f64,
 }
+
+/// Serde for a fixed-capacity message whose `len` entries of one array are in use: only those
+/// entries are written, so a record of a short plan is short, and decoding needs no allocator.
+macro_rules! bounded_serde {
+    ($ty:ident, $repr:ident, $arr:ident: [$elem:ty; $max:expr], $($f:ident: $ft:ty),+) => {
+        #[derive(Deserialize)]
+        struct $repr {
+            $($f: $ft,)+
+            len: u32,
+            $arr: heapless::Vec<$elem, { $max }>,
+        }
+
+        impl Serialize for $ty {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                use serde::ser::SerializeStruct;
+                let used = &self.$arr[..(self.len as usize).min($max)];
+                let mut st = s.serialize_struct(stringify!($ty), 2 + [$(stringify!($f)),+].len())?;
+                $(st.serialize_field(stringify!($f), &self.$f)?;)+
+                st.serialize_field("len", &self.len)?;
+                st.serialize_field(stringify!($arr), used)?;
+                st.end()
+            }
+        }
+
+        impl<'de> Deserialize<'de> for $ty {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                let r = $repr::deserialize(d)?;
+                let mut v = Self { $($f: r.$f,)+ len: r.len, ..Self::default() };
+                for (slot, e) in v.$arr.iter_mut().zip(r.$arr.iter()) {
+                    *slot = *e;
+                }
+                Ok(v)
+            }
+        }
+    };
+}
+pub(crate) use bounded_serde;
+
+bounded_serde!(Plan, PlanRepr, waypoints: [Point2; MAX_WAYPOINTS],
+    request_seq: u64, plan_seq: u64, map_epoch: u64, status: u32);

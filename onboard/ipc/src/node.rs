@@ -90,7 +90,7 @@ pub fn publisher<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
     topic: &str,
     buffer: usize,
 ) -> Result<Publisher<ipc::Service, T, ()>, IpcError> {
-    let service = open_service::<T>(node, namespace, robot, topic, buffer)?;
+    let service = open_port_factory::<T>(node, namespace, robot, topic, buffer)?;
     service
         .publisher_builder()
         .create()
@@ -108,7 +108,7 @@ pub fn subscriber<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
     topic: &str,
     buffer: usize,
 ) -> Result<Subscriber<ipc::Service, T, ()>, IpcError> {
-    let service = open_service::<T>(node, namespace, robot, topic, buffer)?;
+    let service = open_port_factory::<T>(node, namespace, robot, topic, buffer)?;
     service
         .subscriber_builder()
         .buffer_size(buffer)
@@ -119,7 +119,9 @@ pub fn subscriber<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
         })
 }
 
-fn open_service<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
+/// Opens (or creates) the publish-subscribe service `topic` with the sizes every endpoint agrees
+/// on (start-up).
+pub(crate) fn open_port_factory<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
     node: &Node<ipc::Service>,
     namespace: &str,
     robot: &str,

@@ -1,6 +1,7 @@
 //! Radio messages: WiFi samples for the radio planner (WMG, RCAMP) and DoA for the operator station.
 
 use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
 
 use crate::messages::{Point2, Pose2};
 
@@ -22,7 +23,7 @@ pub mod link_code {
 /// controller whenever a new sample arrives (5 Hz by default): controller -> radio planner and
 /// operator station.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 pub struct RadioSample {
     /// Sample number, increasing.
     pub seq: u64,
@@ -83,7 +84,7 @@ impl RadioSample {
 /// Direction of arrival of the link AP's signal with the per-corner RSS, for the operator
 /// station (annex C): controller -> operator station. Mirrors `doa::DoaOutput`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 pub struct DoaReport {
     /// Report number, increasing.
     pub seq: u64,

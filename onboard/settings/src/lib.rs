@@ -5,6 +5,7 @@
 
 mod error;
 pub mod formation;
+pub mod graph;
 mod load;
 pub mod mission;
 pub mod radio;

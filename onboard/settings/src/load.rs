@@ -52,11 +52,76 @@ fn invalid(path: &Path, (key, reason): (String, String)) -> ConfigError {
     }
 }
 
-/// Loads and validates a robot file.
+/// Loads and validates a robot file. A robot file may start from another (`base = "ugv.toml"`,
+/// relative to it): its tables are merged key by key over the base's, and any other value
+/// (arrays too, so a graph's task list is replaced whole) replaces the base's.
 pub fn load_robot(path: &Path) -> Result<RobotConfig, ConfigError> {
-    let robot: RobotConfig = parse_toml(path, &read(path)?)?;
+    let text = read(path)?;
+    let table: toml::Table = parse_toml(path, &text)?;
+    let robot: RobotConfig = if table.contains_key(BASE_KEY) {
+        let merged = resolve_base(path, table, 0)?;
+        from_table(path, merged)?
+    } else {
+        parse_toml(path, &text)?
+    };
     robot.validate().map_err(|e| invalid(path, e))?;
     Ok(robot)
+}
+
+/// The key that names a robot file's base.
+const BASE_KEY: &str = "base";
+
+/// Bases of bases are followed this deep (a loop is refused, not followed for ever).
+const MAX_BASE_DEPTH: usize = 4;
+
+fn resolve_base(path: &Path, mut table: toml::Table, depth: usize) -> Result<toml::Table, ConfigError> {
+    let Some(base) = table.remove(BASE_KEY) else {
+        return Ok(table);
+    };
+    let schema = |reason: String| ConfigError::Schema {
+        path: path.to_path_buf(),
+        key: Some(BASE_KEY.into()),
+        line: None,
+        reason,
+    };
+    let toml::Value::String(name) = base else {
+        return Err(schema("must be the path of another robot file".into()));
+    };
+    if depth >= MAX_BASE_DEPTH {
+        return Err(schema(format!(
+            "bases nest deeper than {MAX_BASE_DEPTH} files (a loop?)"
+        )));
+    }
+    let base_path = path.parent().unwrap_or(Path::new(".")).join(&name);
+    let base_table: toml::Table = parse_toml(&base_path, &read(&base_path)?)?;
+    let mut merged = resolve_base(&base_path, base_table, depth + 1)?;
+    merge(&mut merged, table);
+    Ok(merged)
+}
+
+/// Merges `over` into `base`: tables key by key, everything else replaced.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+fn from_table<T: DeserializeOwned>(path: &Path, table: toml::Table) -> Result<T, ConfigError> {
+    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let key = e.path().to_string();
+        let key = (key != "." && !key.is_empty()).then_some(key);
+        ConfigError::Schema {
+            path: path.to_path_buf(),
+            key,
+            line: None,
+            reason: e.into_inner().message().replace('\n', " ").trim().to_string(),
+        }
+    })
 }
 
 /// Loads and validates a mission file and the robot file it names (relative to the mission).

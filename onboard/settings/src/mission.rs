@@ -19,8 +19,8 @@ pub struct MissionConfig {
     pub seed: u64,
     /// Time limit, s of mission time.
     pub duration_s: f64,
-    /// Which controller tasks run.
-    pub tasks: Vec<TaskName>,
+    /// What kind of mission this is: which runner scores it, and what it needs.
+    pub kind: MissionKind,
     /// The world.
     pub world: WorldSpec,
     /// Where the robot starts.
@@ -47,10 +47,10 @@ pub struct MissionConfig {
     pub formation: Option<crate::formation::FormationMission>,
 }
 
-/// Names of the controller's task sets.
+/// The kinds of mission (`kind = "..."`); the robot file's task graph must fit the kind.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum TaskName {
+pub enum MissionKind {
     /// UGV navigation: state estimation, plan client, path following, safety.
     UgvNavigation,
     /// UGV navigation with the radio planner (WMG + RCAMP), run against the shortest-path
@@ -182,9 +182,6 @@ impl MissionConfig {
     pub fn validate(&self) -> Result<(), (String, String)> {
         let mut v = Validator::new();
         v.check("duration_s", positive(self.duration_s));
-        if self.tasks.is_empty() {
-            v.check("tasks", Err("must name at least one task set".into()));
-        }
         self.world.validate(&mut v);
         v.check("start.x", finite(self.start.x));
         v.check("start.y", finite(self.start.y));
@@ -250,10 +247,10 @@ impl MissionConfig {
         if let Some(r) = &self.rcamp {
             r.validate(&mut v);
         }
-        if self.tasks.contains(&TaskName::Rcamp) && self.rcamp.is_none() {
+        if self.kind == MissionKind::Rcamp && self.rcamp.is_none() {
             v.check(
                 "rcamp",
-                Err("the rcamp task set needs an [rcamp] section".into()),
+                Err("a mission of kind rcamp needs an [rcamp] section".into()),
             );
         }
         if let Some(r) = &self.radio
@@ -261,10 +258,10 @@ impl MissionConfig {
         {
             v.check(key, Err(reason));
         }
-        if self.tasks.contains(&TaskName::DoaEvaluation) && self.radio.is_none() {
+        if self.kind == MissionKind::DoaEvaluation && self.radio.is_none() {
             v.check(
                 "radio",
-                Err("the doa_evaluation task set needs a [radio] section".into()),
+                Err("a mission of kind doa_evaluation needs a [radio] section".into()),
             );
         }
         if let Some(f) = &self.formation {
@@ -286,10 +283,10 @@ impl MissionConfig {
                 );
             }
         }
-        if self.tasks.contains(&TaskName::FormationCarry) && self.formation.is_none() {
+        if self.kind == MissionKind::FormationCarry && self.formation.is_none() {
             v.check(
                 "formation",
-                Err("the formation_carry task set needs a [formation] section".into()),
+                Err("a mission of kind formation_carry needs a [formation] section".into()),
             );
         }
         v.finish()

@@ -6,7 +6,7 @@
 //! simulator crates. A mission's radio world has no seed of its own: the simulator derives one
 //! from the mission seed.
 
-use doa::{AdapterGeometry, DoaConfig};
+use hal::antenna::{AdapterGeometry, ugv_default_adapters};
 use hal::wifi::{AdapterPlacement, MAX_ADAPTERS};
 use serde::{Deserialize, Serialize};
 
@@ -248,7 +248,7 @@ impl Default for SimWifiConfig {
             max_age_s: 1.0,
             network: 0,
             link: LinkConfig::default(),
-            adapters: doa::ugv_default_adapters().iter().copied().collect(),
+            adapters: ugv_default_adapters().to_vec(),
             failures: Vec::new(),
         }
     }
@@ -330,35 +330,26 @@ impl WorldConfig {
     }
 }
 
-/// The `[radio]` section of a robot file: the WiFi adapters and the DoA task.
+/// The `[radio]` section of a robot file: the WiFi adapters' geometry and antennas, a hardware
+/// description shared by the simulated adapters and the DoA task (whose own settings are the
+/// `radio` task's `config` in the task graph).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RobotRadio {
     /// The adapters in reading order (`[[radio.adapters]]`; default: annex C fig. 3, FR, FL, BR,
     /// BL, centre). Exactly one sits at the centre: the link adapter.
     pub adapters: Vec<AdapterGeometry>,
-    /// The DoA task (`[radio.doa]`, estimator selectable). Its adapters are `radio.adapters`;
-    /// `radio.doa.adapters` may be left out, or must equal them.
-    pub doa: DoaConfig,
 }
 
 impl Default for RobotRadio {
     fn default() -> Self {
         Self {
-            adapters: doa::ugv_default_adapters().iter().copied().collect(),
-            doa: DoaConfig::default(),
+            adapters: ugv_default_adapters().to_vec(),
         }
     }
 }
 
 impl RobotRadio {
-    /// The DoA configuration with the robot's adapters.
-    pub fn doa_config(&self) -> DoaConfig {
-        let mut c = self.doa.clone();
-        c.adapters = self.adapters.iter().take(MAX_ADAPTERS).copied().collect();
-        c
-    }
-
     /// Index of the link (centre) adapter.
     pub fn link_adapter(&self) -> Option<usize> {
         self.adapters
@@ -371,7 +362,7 @@ impl RobotRadio {
         self.adapters.iter().position(|a| a.placement == placement)
     }
 
-    /// Checks the adapters and the DoA configuration; keys start with `radio.`.
+    /// Checks the adapters; keys start with `radio.`.
     pub fn validate(&self) -> Result<(), (String, String)> {
         let mut v = Validator::new();
         let n = self.adapters.len();
@@ -411,24 +402,7 @@ impl RobotRadio {
                 );
             }
         }
-        let default_adapters = DoaConfig::default().adapters;
-        if self.doa.adapters != default_adapters
-            && self.doa.adapters.as_slice() != self.adapters.as_slice()
-        {
-            v.check(
-                "radio.doa.adapters",
-                Err("give the adapters once, in radio.adapters".into()),
-            );
-        }
-        v.finish()?;
-        self.doa_config().validate().map_err(|e| {
-            let key = if e.key.starts_with("adapters") {
-                "radio.adapters".to_string()
-            } else {
-                format!("radio.doa.{}", e.key)
-            };
-            (key, e.reason.to_string())
-        })
+        v.finish()
     }
 }
 
@@ -638,29 +612,21 @@ threshold_dbm = -80.0
 
     #[test]
     fn robot_radio_defaults_and_checks() {
-        let r: RobotRadio = parse_toml(
-            Path::new("r.toml"),
-            "[doa]\nestimator = \"finite_difference\"\n",
-        )
-        .expect("parses");
+        let r: RobotRadio = parse_toml(Path::new("r.toml"), "").expect("parses");
         assert_eq!(r.adapters.len(), 5);
         assert_eq!(r.link_adapter(), Some(4));
-        assert_eq!(r.doa.estimator, doa::EstimatorKind::FiniteDifference);
         assert_eq!(r.validate(), Ok(()));
-        let mut bad = r.clone();
-        bad.doa.ewma_alpha = 0.0;
-        assert_eq!(
-            bad.validate().map_err(|e| e.0),
-            Err("radio.doa.ewma_alpha".into())
-        );
         let mut bad = r.clone();
         bad.adapters.pop();
         assert_eq!(
             bad.validate().map_err(|e| e.0),
             Err("radio.adapters".into())
         );
-        assert!(
-            parse_toml::<RobotRadio>(Path::new("r.toml"), "[doa]\nestimator = \"x\"\n").is_err()
-        );
+        let text = "[[adapters]]\nplacement = \"centre\"\nx_m = 0.0\ny_m = 0.0\nboresight_rad = 0.0\nantenna = { kind = \"omni\", gain_dbi = 2.0 }\n";
+        let one: RobotRadio = parse_toml(Path::new("r.toml"), text).expect("parses");
+        assert_eq!(one.validate(), Ok(()));
+        let wrong = text.replace("gain_dbi = 2.0", "peak_gain_dbi = 2.0");
+        let e = parse_toml::<RobotRadio>(Path::new("r.toml"), &wrong).expect_err("wrong keys");
+        assert!(e.to_string().contains("exactly `gain_dbi`"), "{e}");
     }
 }

@@ -2,9 +2,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::graph::GraphSpec;
 use crate::radio::RobotRadio;
 use crate::wifi_devices::{WifiAdapter, WifiReader};
-use crate::{Validator, non_negative, positive, within};
+use crate::{Validator, positive, within};
 
 /// Which hardware backend the robot runs on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -48,9 +49,11 @@ pub struct RobotConfig {
     /// Real devices, for the real backend.
     #[serde(default)]
     pub devices: Devices,
-    /// WiFi adapters and the DoA task; without it the controller runs no radio task.
+    /// The WiFi adapters' geometry and antennas; without it the annex C defaults.
     #[serde(default)]
     pub radio: Option<RobotRadio>,
+    /// The task graph the controller runs ([`crate::graph`]).
+    pub graph: GraphSpec,
 }
 
 /// Body geometry of a ground vehicle.
@@ -83,41 +86,6 @@ pub struct Limits {
 pub struct Control {
     /// Loop rate, Hz.
     pub rate_hz: f64,
-    /// Odometry older than this is stale: safe state, s.
-    pub odometry_timeout_s: f64,
-    /// No answer from the planner for this long: safe state, s.
-    pub planner_timeout_s: f64,
-    /// How often the controller pings the planner, s.
-    pub planner_ping_period_s: f64,
-    /// Consecutive cycles over their period before the safe state.
-    pub overrun_limit: u32,
-    /// Pure-pursuit look-ahead distance, m.
-    pub lookahead_m: f64,
-    /// Per-task compute budgets.
-    pub budgets_us: Budgets,
-}
-
-/// Compute budget of each controller task, µs; a task over budget is counted and logged.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Budgets {
-    /// State estimation.
-    pub state_estimator: f64,
-    /// Plan bookkeeping.
-    pub plan_client: f64,
-    /// Path following.
-    pub path_follower: f64,
-    /// Safety supervision.
-    pub safety: f64,
-    /// Radio (RSS samples and DoA); optional, so older robot files still load.
-    #[serde(default = "default_radio_budget")]
-    pub radio: f64,
-}
-
-fn default_radio_budget() -> f64 {
-    // The world-fit DoA solves a small weighted least-squares problem on each new RSS sample
-    // (5 Hz); the cycles in between only filter. Generous for the 2-core CI machine.
-    300.0
 }
 
 /// Real-time options; each falls back with a warning when the OS refuses it.
@@ -175,8 +143,7 @@ impl RobotConfig {
         (1e9 / self.control.rate_hz).round() as u64
     }
 
-    /// The radio section, or the defaults (annex C's five adapters, the world-fit DoA) when the
-    /// file has none.
+    /// The radio section, or the defaults (annex C's five adapters) when the file has none.
     pub fn radio_or_default(&self) -> RobotRadio {
         self.radio.clone().unwrap_or_default()
     }
@@ -219,44 +186,7 @@ impl RobotConfig {
             "limits.max_angular_accel_radps2",
             positive(self.limits.max_angular_accel_radps2),
         );
-        let c = &self.control;
-        v.check("control.rate_hz", within(c.rate_hz, 1.0, 20_000.0));
-        v.check("control.odometry_timeout_s", positive(c.odometry_timeout_s));
-        v.check("control.planner_timeout_s", positive(c.planner_timeout_s));
-        v.check(
-            "control.planner_ping_period_s",
-            positive(c.planner_ping_period_s),
-        );
-        if c.planner_ping_period_s.is_finite() && c.planner_ping_period_s >= c.planner_timeout_s {
-            v.check(
-                "control.planner_ping_period_s",
-                Err("must be shorter than control.planner_timeout_s".into()),
-            );
-        }
-        v.check(
-            "control.overrun_limit",
-            if c.overrun_limit >= 1 {
-                Ok(())
-            } else {
-                Err("must be at least 1".into())
-            },
-        );
-        v.check("control.lookahead_m", positive(c.lookahead_m));
-        let b = &c.budgets_us;
-        v.check(
-            "control.budgets_us.state_estimator",
-            non_negative(b.state_estimator),
-        );
-        v.check(
-            "control.budgets_us.plan_client",
-            non_negative(b.plan_client),
-        );
-        v.check(
-            "control.budgets_us.path_follower",
-            non_negative(b.path_follower),
-        );
-        v.check("control.budgets_us.safety", non_negative(b.safety));
-        v.check("control.budgets_us.radio", non_negative(b.radio));
+        v.check("control.rate_hz", within(self.control.rate_hz, 1.0, 20_000.0));
         if let Some(r) = &self.radio
             && let Err((key, reason)) = r.validate()
         {
@@ -269,6 +199,9 @@ impl RobotConfig {
         let d = &self.devices;
         let radio = self.radio_or_default();
         crate::wifi_devices::validate(&d.wifi, &d.wifi_reader, &radio.adapters, &mut v);
+        if self.control.rate_hz.is_finite() && self.control.rate_hz > 0.0 {
+            self.graph.validate(1e6 / self.control.rate_hz, &mut v);
+        }
         v.finish()
     }
 }

@@ -19,12 +19,12 @@
 use serde::de::{self, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use doa::AdapterGeometry;
+use hal::antenna::AdapterGeometry;
 use hal::wifi::{AdapterPlacement, MAX_ADAPTERS};
 
 use crate::{Validator, positive, within};
 
-/// Placements of bare interface names, by position (the order of `doa::ugv_default_adapters`).
+/// Placements of bare interface names, by position (the order of `hal::antenna::ugv_default_adapters`).
 pub const POSITIONAL_PLACEMENTS: [AdapterPlacement; 5] = [
     AdapterPlacement::FrontRight,
     AdapterPlacement::FrontLeft,
@@ -54,7 +54,6 @@ impl WifiAdapter {
 #[serde(deny_unknown_fields)]
 struct AdapterTable {
     interface: String,
-    #[serde(with = "doa::geometry::placement_serde")]
     placement: AdapterPlacement,
 }
 

@@ -1,0 +1,302 @@
+//! The typed catalogue of every iceoryx2 service: its name in robot files, its topic (versioned
+//! by layout), its payload type and its buffer size, so that two ends of a service cannot
+//! disagree on any of them. Endpoints are opened from a [`Service`] ([`Service::publisher`],
+//! [`Service::subscriber`]); robot files name services by [`Service::name`] and the runtime
+//! finds them with [`visit`].
+
+use std::marker::PhantomData;
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::ZeroCopySend;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use crate::messages::*;
+use crate::node::{IpcError, IpcNode, Transport, open_port_factory};
+use crate::radio_messages::{DoaReport, RadioSample};
+use crate::{FormationPlan, FormationPlanRequest};
+
+/// A payload of a service: plain fixed-size data that also serialises (records, replay).
+///
+/// The correlation methods let a lock-step runner wait for the answers to what a cycle asked,
+/// whatever the service: a cycle that publishes a message with a `request_id` waits until the
+/// service that [`Service::replied_by`] names has delivered a message that `answers` it.
+pub trait Message:
+    ZeroCopySend + core::fmt::Debug + Copy + Default + Serialize + DeserializeOwned + Send + 'static
+{
+    /// The id of the request this message is (a plan request's or a ping's sequence number).
+    fn request_id(&self) -> Option<u64> {
+        None
+    }
+
+    /// The request id this message answers (a plan's request, a pong's ping).
+    fn answers(&self) -> Option<u64> {
+        None
+    }
+
+    /// How much input the sender says it has taken in (a pong's map epoch or sample count).
+    fn acknowledges(&self) -> Option<u64> {
+        None
+    }
+
+    /// Whether a received message goes to the loop (a handshake or acknowledgement pong does
+    /// not: it only counts as seen).
+    fn delivered(&self) -> bool {
+        true
+    }
+}
+
+impl Message for PlanRequest {
+    fn request_id(&self) -> Option<u64> {
+        Some(self.seq)
+    }
+}
+
+impl Message for Plan {
+    fn answers(&self) -> Option<u64> {
+        Some(self.request_seq)
+    }
+}
+
+impl Message for Ping {
+    fn request_id(&self) -> Option<u64> {
+        Some(self.seq)
+    }
+}
+
+impl Message for Pong {
+    /// Sequence 0 is the handshake and the acknowledgement, which no ping of the loop uses.
+    fn answers(&self) -> Option<u64> {
+        (self.seq > 0).then_some(self.seq)
+    }
+
+    fn acknowledges(&self) -> Option<u64> {
+        Some(self.map_epoch)
+    }
+
+    fn delivered(&self) -> bool {
+        self.seq > 0
+    }
+}
+
+impl Message for RobotState {}
+impl Message for MapUpdate {}
+impl Message for Telemetry {}
+impl Message for HilBaseCommand {}
+impl Message for HilOdometry {}
+impl Message for HilTruth {}
+impl Message for RadioSample {}
+impl Message for DoaReport {}
+impl Message for FormationPlanRequest {}
+impl Message for FormationPlan {}
+
+/// One service: name, topic, payload type `T` and buffer size.
+#[derive(Debug)]
+pub struct Service<T> {
+    /// Its name in robot files.
+    pub name: &'static str,
+    /// `<topic>/v<layout version>`; the full name adds namespace and robot.
+    pub topic: &'static str,
+    /// Samples a subscriber buffers (every endpoint asks for the same).
+    pub buffer: usize,
+    /// The service whose messages answer this one's requests, if any.
+    pub replied_by: Option<&'static str>,
+    payload: PhantomData<fn() -> T>,
+}
+
+impl<T: Message> Service<T> {
+    const fn new(name: &'static str, topic: &'static str, buffer: usize) -> Self {
+        Self {
+            name,
+            topic,
+            buffer,
+            replied_by: None,
+            payload: PhantomData,
+        }
+    }
+
+    const fn replied_by(mut self, name: &'static str) -> Self {
+        self.replied_by = Some(name);
+        self
+    }
+
+    /// A publisher on this service for `robot` in `namespace`.
+    pub fn publisher(
+        &self,
+        node: &IpcNode,
+        namespace: &str,
+        robot: &str,
+    ) -> Result<Publisher<Transport, T, ()>, IpcError> {
+        open_port_factory::<T>(node, namespace, robot, self.topic, self.buffer)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| IpcError::Setup {
+                what: format!("publisher on {}", self.topic),
+                reason: format!("{e:?}"),
+            })
+    }
+
+    /// A subscriber on this service for `robot` in `namespace`.
+    pub fn subscriber(
+        &self,
+        node: &IpcNode,
+        namespace: &str,
+        robot: &str,
+    ) -> Result<Subscriber<Transport, T, ()>, IpcError> {
+        open_port_factory::<T>(node, namespace, robot, self.topic, self.buffer)?
+            .subscriber_builder()
+            .buffer_size(self.buffer)
+            .create()
+            .map_err(|e| IpcError::Setup {
+                what: format!("subscriber on {}", self.topic),
+                reason: format!("{e:?}"),
+            })
+    }
+}
+
+/// Buffer of the radio services: a radio planner that is busy refitting its map for a second
+/// must not lose the 5 Hz samples of several adapters' worth of cycles.
+const RADIO_BUFFER: usize = 64;
+
+/// Robot state, controller -> planners and operator station.
+pub const ROBOT_STATE: Service<RobotState> = Service::new("robot_state", "robot_state/v1", 4);
+/// Plan requests, controller -> planner.
+pub const PLAN_REQUEST: Service<PlanRequest> =
+    Service::new("plan_request", "plan_request/v1", 8).replied_by("plan");
+/// Plans, planner -> controller.
+pub const PLAN: Service<Plan> = Service::new("plan", "plan/v1", 8);
+/// Liveness probes, controller -> planner.
+pub const PLANNER_PING: Service<Ping> =
+    Service::new("planner_ping", "planner_ping/v1", 8).replied_by("planner_pong");
+/// Liveness answers and acknowledgements, planner -> controller.
+pub const PLANNER_PONG: Service<Pong> = Service::new("planner_pong", "planner_pong/v1", 8);
+/// Map updates, mapping -> planner.
+pub const MAP_UPDATE: Service<MapUpdate> = Service::new("map_update", "map_update/v1", 8);
+/// Loop statistics, controller -> operator station.
+pub const TELEMETRY: Service<Telemetry> = Service::new("telemetry", "telemetry/v1", 4);
+/// Base commands, controller -> a world in another process.
+pub const HIL_BASE_COMMAND: Service<HilBaseCommand> =
+    Service::new("hil_base_command", "hil/base_command/v1", 4);
+/// Odometry, a world in another process -> controller.
+pub const HIL_ODOMETRY: Service<HilOdometry> =
+    Service::new("hil_odometry", "hil/odometry/v1", 4);
+/// Ground truth, a world in another process -> mission metrics.
+pub const HIL_TRUTH: Service<HilTruth> = Service::new("hil_truth", "hil/truth/v1", 4);
+/// WiFi samples with poses, controller -> radio planner and operator station.
+pub const RADIO_SAMPLE: Service<RadioSample> =
+    Service::new("radio_sample", "radio/sample/v1", RADIO_BUFFER);
+/// Direction of arrival, controller -> operator station.
+pub const DOA: Service<DoaReport> = Service::new("doa", "radio/doa/v1", RADIO_BUFFER);
+/// Formation plan requests, controller -> formation planner.
+pub const FORMATION_PLAN_REQUEST: Service<FormationPlanRequest> =
+    Service::new("formation_plan_request", "formation/plan_request/v1", 4);
+/// Timed formation plans, formation planner -> controller.
+pub const FORMATION_PLAN: Service<FormationPlan> =
+    Service::new("formation_plan", "formation/plan/v1", 2);
+/// Liveness probes, controller -> formation planner.
+pub const FORMATION_PING: Service<Ping> =
+    Service::new("formation_ping", "formation/ping/v1", 8).replied_by("formation_pong");
+/// Liveness answers, formation planner -> controller.
+pub const FORMATION_PONG: Service<Pong> = Service::new("formation_pong", "formation/pong/v1", 8);
+
+/// Something done with a service found by name: the runtime builds typed ports this way.
+pub trait ServiceVisitor {
+    /// What the visit gives.
+    type Output;
+    /// Called with the service of payload type `T`.
+    fn visit<T: Message>(self, service: &'static Service<T>) -> Self::Output;
+}
+
+/// Calls `v` with the service named `name`; `None` when the catalogue has no such service.
+pub fn visit<V: ServiceVisitor>(name: &str, v: V) -> Option<V::Output> {
+    macro_rules! by_name {
+        ($($s:ident),+ $(,)?) => {
+            match name {
+                $(n if n == $s.name => Some(v.visit(&$s)),)+
+                _ => None,
+            }
+        };
+    }
+    by_name!(
+        ROBOT_STATE,
+        PLAN_REQUEST,
+        PLAN,
+        PLANNER_PING,
+        PLANNER_PONG,
+        MAP_UPDATE,
+        TELEMETRY,
+        HIL_BASE_COMMAND,
+        HIL_ODOMETRY,
+        HIL_TRUTH,
+        RADIO_SAMPLE,
+        DOA,
+        FORMATION_PLAN_REQUEST,
+        FORMATION_PLAN,
+        FORMATION_PING,
+        FORMATION_PONG,
+    )
+}
+
+/// Every service's name, for error messages.
+pub const NAMES: [&str; 16] = [
+    ROBOT_STATE.name,
+    PLAN_REQUEST.name,
+    PLAN.name,
+    PLANNER_PING.name,
+    PLANNER_PONG.name,
+    MAP_UPDATE.name,
+    TELEMETRY.name,
+    HIL_BASE_COMMAND.name,
+    HIL_ODOMETRY.name,
+    HIL_TRUTH.name,
+    RADIO_SAMPLE.name,
+    DOA.name,
+    FORMATION_PLAN_REQUEST.name,
+    FORMATION_PLAN.name,
+    FORMATION_PING.name,
+    FORMATION_PONG.name,
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::services::service_name;
+
+    struct Topic;
+    impl ServiceVisitor for Topic {
+        type Output = (&'static str, Option<&'static str>);
+        fn visit<T: Message>(self, s: &'static Service<T>) -> Self::Output {
+            (s.topic, s.replied_by)
+        }
+    }
+
+    #[test]
+    fn every_service_is_found_by_name_with_a_distinct_valid_topic() {
+        let mut topics = Vec::new();
+        for name in NAMES {
+            let (topic, reply) = visit(name, Topic).expect("in the catalogue");
+            service_name("test", "ugv1", topic).expect("valid name");
+            if let Some(r) = reply {
+                assert!(NAMES.contains(&r), "{name} is replied by unknown {r}");
+            }
+            topics.push(topic);
+        }
+        topics.sort();
+        topics.dedup();
+        assert_eq!(topics.len(), NAMES.len());
+        assert!(visit("no_such_service", Topic).is_none());
+    }
+
+    #[test]
+    fn pongs_answer_pings_and_acknowledgements_are_not_delivered() {
+        let p = Pong {
+            seq: 3,
+            stamp_ns: 0,
+            map_epoch: 7,
+        };
+        assert_eq!((p.answers(), p.acknowledges(), p.delivered()), (Some(3), Some(7), true));
+        let ack = Pong { seq: 0, ..p };
+        assert_eq!((ack.answers(), ack.delivered()), (None, false));
+    }
+}

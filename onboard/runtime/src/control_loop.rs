@@ -1,0 +1,409 @@
+//! The one control loop, for every robot kind: read every endpoint, run the tasks in dependency
+//! order, write every endpoint, record, measure; then sleep to the next absolute deadline.
+//!
+//! Lock-step simulation, paced real time, hardware in the loop and the real robot differ only in
+//! the clock and the endpoints handed to it. Nothing in a cycle allocates, blocks or panics:
+//! slots were allocated when the graph was built, the record frame buffer when recording started,
+//! statistics are fixed-size histograms, events go to a fixed-capacity buffer.
+
+use std::cell::Ref;
+
+use hal::{Clock, Nanos};
+use ipc::{SafeReason, Telemetry};
+
+use crate::alloc_count::thread_allocations;
+use crate::endpoint::{Endpoint, EndpointError};
+use crate::events::{EventBuffer, EventKind, log_event};
+use crate::graph::{Graph, GraphMeta, Scheduled};
+use crate::health::LoopHealth;
+use crate::ports::Io;
+use crate::record::format::{FrameEncoder, SectionHeader};
+use crate::record::writer::{RecordSink, RecordWriteError};
+use crate::slots::{Signal, SlotRef, Slots};
+use crate::stats::{LoopStats, MonotonicStopwatch, StatsSummary, Stopwatch};
+use crate::task::{Context, TaskSet};
+
+/// Telemetry goes out about once a second (people read it; nothing closes a loop on it).
+const TELEMETRY_PERIOD_NS: Nanos = 1_000_000_000;
+
+/// A task in the schedule with its activation state.
+pub(crate) struct Running<T> {
+    pub s: Scheduled<T>,
+    pub activated: bool,
+}
+
+/// Runs every due task once in order (shared by the loop and replay); returns the faulted bits.
+pub(crate) fn run_tasks<T: TaskSet>(
+    tasks: &mut [Running<T>],
+    io: &Io<'_>,
+    now_ns: Nanos,
+    cycle: u64,
+    period_ns: Nanos,
+    events: &mut EventBuffer,
+    stats: &mut LoopStats,
+    watch: &impl Stopwatch,
+) -> u64 {
+    let mut faulted = 0u64;
+    for (i, t) in tasks.iter_mut().enumerate() {
+        let due = t.s.divisor <= 1 || cycle.is_multiple_of(u64::from(t.s.divisor));
+        if !due {
+            continue;
+        }
+        let mut cx = Context {
+            now_ns,
+            cycle,
+            period_ns,
+            source: i as u16,
+            events,
+        };
+        let t0 = watch.now_ns();
+        if !t.activated {
+            t.s.task.activate(&mut cx, io);
+            t.activated = true;
+        }
+        if let Err(fault) = t.s.task.process(&mut cx, io) {
+            t.s.task.safe_output(&mut cx, io);
+            cx.event(EventKind::TaskFault { fault });
+            if i < 64 {
+                faulted |= 1 << i;
+            }
+        }
+        let dt = watch.now_ns().saturating_sub(t0);
+        if let Some(ts) = stats.tasks.get_mut(i) {
+            ts.compute.record(dt);
+            if t.s.budget_ns > 0 && dt > t.s.budget_ns {
+                ts.budget_overruns += 1;
+                cx.event(EventKind::BudgetOverrun { compute_ns: dt });
+            }
+        }
+    }
+    faulted
+}
+
+struct Recorder {
+    sink: RecordSink,
+    frame: FrameEncoder,
+    /// Frames that did not fit in a frame (a value over the frame size): counted, never cut.
+    oversized: u64,
+}
+
+/// The loop over clock `C` and task set `T`.
+pub struct ControlLoop<C: Clock, T: TaskSet> {
+    clock: C,
+    slots: Slots,
+    tasks: Vec<Running<T>>,
+    endpoints: Vec<Box<dyn Endpoint>>,
+    meta: GraphMeta,
+    stats: LoopStats,
+    events: EventBuffer,
+    watch: MonotonicStopwatch,
+    realtime: bool,
+    period_ns: Nanos,
+    deadline: Nanos,
+    cycle: u64,
+    started: bool,
+    faulted: u64,
+    last_telemetry: Option<Nanos>,
+    recorder: Option<Recorder>,
+}
+
+impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
+    /// Builds the loop and configures every endpoint (start-up: allocates). `realtime` says
+    /// whether the clock is real: only then do deadline misses count toward the overrun streak
+    /// the tasks see (in lock-step a slow cycle costs the simulated robot nothing).
+    pub fn new(clock: C, graph: Graph<T>, realtime: bool) -> Result<Self, EndpointError> {
+        let Graph {
+            slots,
+            tasks,
+            mut endpoints,
+            meta,
+        } = graph;
+        for e in &mut endpoints {
+            e.configure()?;
+        }
+        let period_ns = meta.description.period_ns.max(1);
+        let n = tasks.len();
+        Ok(Self {
+            clock,
+            slots,
+            tasks: tasks
+                .into_iter()
+                .map(|s| Running {
+                    s,
+                    activated: false,
+                })
+                .collect(),
+            endpoints,
+            meta,
+            stats: LoopStats::new(n),
+            events: EventBuffer::default(),
+            watch: MonotonicStopwatch,
+            realtime,
+            period_ns,
+            deadline: 0,
+            cycle: 0,
+            started: false,
+            faulted: 0,
+            last_telemetry: None,
+            recorder: None,
+        })
+    }
+
+    /// Activates every endpoint (just before the first cycle).
+    pub fn activate(&mut self) -> Result<(), EndpointError> {
+        let now = self.clock.now();
+        for e in &mut self.endpoints {
+            e.activate(now)?;
+        }
+        Ok(())
+    }
+
+    /// Records every cycle from now on into `sink`, as a section described by `section` (whose
+    /// graph field is filled in here); outside the cycle.
+    pub fn record_into(
+        &mut self,
+        mut sink: RecordSink,
+        mut section: SectionHeader,
+    ) -> Result<(), RecordWriteError> {
+        section.graph = self.meta.description.clone();
+        sink.begin_section(&section)?;
+        self.recorder = Some(Recorder {
+            sink,
+            frame: FrameEncoder::default(),
+            oversized: 0,
+        });
+        Ok(())
+    }
+
+    /// Stops recording and gives the sink back (to record the next run into the same file).
+    pub fn take_record(&mut self) -> Option<RecordSink> {
+        self.recorder.take().map(|r| {
+            if r.oversized > 0 {
+                log::error!(
+                    "record: {} frames were larger than a frame can be and were left out",
+                    r.oversized
+                );
+            }
+            r.sink
+        })
+    }
+
+    /// Waits (outside the cycle) until the record has room for a frame: lock-step runs lose none.
+    pub fn wait_for_record_room(&self) {
+        if let Some(r) = &self.recorder {
+            r.sink.wait_for_room(RecordSink::FRAME_ROOM);
+        }
+    }
+
+    /// Runs one cycle (no sleeping). Allocation-free, non-blocking, panic-free.
+    pub fn cycle(&mut self) {
+        let wake = self.clock.now();
+        if !self.started {
+            self.deadline = wake;
+            self.started = true;
+        }
+        let jitter = wake.saturating_sub(self.deadline);
+        let allocs0 = thread_allocations();
+        let t0 = self.watch.now_ns();
+        let cycle = self.cycle;
+        let due = self
+            .last_telemetry
+            .is_none_or(|t| wake.saturating_sub(t) >= TELEMETRY_PERIOD_NS);
+        let telemetry = due.then(|| self.telemetry(wake));
+        if due {
+            self.last_telemetry = Some(wake);
+        }
+        self.slots.begin_cycle(cycle);
+        let io = Io::new(&self.slots);
+        let n_tasks = self.tasks.len();
+
+        // The loop's own slots, then every endpoint's readings.
+        if let Some(lp) = &self.meta.loop_ports {
+            let health = LoopHealth {
+                overrun_streak: if self.realtime {
+                    self.stats.overrun_streak
+                } else {
+                    0
+                },
+                faulted_tasks: self.faulted,
+            };
+            let _ = io.write(lp.health, health);
+            let _ = io.write(lp.telemetry, telemetry);
+        }
+        for (i, e) in self.endpoints.iter_mut().enumerate() {
+            let mut cx = Context {
+                now_ns: wake,
+                cycle,
+                period_ns: self.period_ns,
+                source: (n_tasks + i) as u16,
+                events: &mut self.events,
+            };
+            e.read(&mut cx, &io);
+        }
+        if let Some(r) = &mut self.recorder {
+            r.frame.begin(cycle, wake);
+            for &s in &self.meta.sources {
+                encode_value(&mut r.frame, &self.slots, s);
+            }
+        }
+
+        self.faulted = run_tasks(
+            &mut self.tasks,
+            &io,
+            wake,
+            cycle,
+            self.period_ns,
+            &mut self.events,
+            &mut self.stats,
+            &self.watch,
+        );
+
+        for (i, e) in self.endpoints.iter_mut().enumerate() {
+            let mut cx = Context {
+                now_ns: wake,
+                cycle,
+                period_ns: self.period_ns,
+                source: (n_tasks + i) as u16,
+                events: &mut self.events,
+            };
+            e.write(&mut cx, &io);
+        }
+        if let Some(r) = &mut self.recorder {
+            for &s in &self.meta.sinks {
+                encode_value(&mut r.frame, &self.slots, s);
+            }
+            match r.frame.finish() {
+                Some(block) => {
+                    r.sink.push_frame(block);
+                }
+                None => r.oversized += 1,
+            }
+        }
+
+        let compute = self.watch.now_ns().saturating_sub(t0);
+        let allocs = thread_allocations().saturating_sub(allocs0);
+        let missed = jitter.saturating_add(compute) > self.period_ns;
+        self.stats.end_cycle(jitter, compute, missed, allocs);
+        self.cycle += 1;
+        self.deadline += self.period_ns;
+        if self.deadline <= wake {
+            // Far behind (a stall): skip the lost periods rather than run a burst of cycles.
+            let behind = (wake - self.deadline) / self.period_ns + 1;
+            self.deadline += behind * self.period_ns;
+        }
+    }
+
+    fn telemetry(&self, now: Nanos) -> Telemetry {
+        Telemetry {
+            stamp_ns: now,
+            cycles: self.stats.cycles,
+            deadline_misses: self.stats.deadline_misses,
+            jitter_p99_ns: self.stats.jitter.quantile(0.99),
+            compute_max_ns: self.stats.compute.max(),
+            alloc_per_cycle_max: self.stats.alloc_per_cycle_max,
+            safe_state: if self.faulted != 0 {
+                SafeReason::TaskFault.bit()
+            } else {
+                0
+            },
+            reserved: 0,
+        }
+    }
+
+    /// Sleeps until the next cycle's deadline (in lock-step: advances the world to it).
+    pub fn sleep(&mut self) {
+        self.clock.sleep_until(self.deadline);
+    }
+
+    /// The next cycle's deadline.
+    pub fn deadline(&self) -> Nanos {
+        self.deadline
+    }
+
+    /// Cycles run.
+    pub fn cycles(&self) -> u64 {
+        self.cycle
+    }
+
+    /// Statistics so far.
+    pub fn stats(&self) -> &LoopStats {
+        &self.stats
+    }
+
+    /// The statistics as printed in JSON (allocates: outside the cycle).
+    pub fn summary(&self) -> StatsSummary {
+        let names: Vec<&str> = self.tasks.iter().map(|t| t.s.name.as_str()).collect();
+        let budgets: Vec<u64> = self.tasks.iter().map(|t| t.s.budget_ns).collect();
+        self.stats.summary(&names, &budgets)
+    }
+
+    /// Events since the last [`Self::log_events`].
+    pub fn events(&self) -> &EventBuffer {
+        &self.events
+    }
+
+    /// Logs the events since the last call by name, and forgets them (outside the cycle).
+    pub fn log_events(&mut self) {
+        for e in self.events.as_slice() {
+            log_event(e, &self.meta.names);
+        }
+        self.events.clear();
+    }
+
+    /// Task names in run order, then endpoints, then `loop`.
+    pub fn source_names(&self) -> &[String] {
+        &self.meta.names
+    }
+
+    /// The slots (for a mission's metrics between cycles).
+    pub fn slots(&self) -> &Slots {
+        &self.slots
+    }
+
+    /// A typed handle on slot `name`.
+    pub fn slot<S: Signal>(&self, name: &str) -> Result<SlotRef<S>, String> {
+        self.slots.handle(name)
+    }
+
+    /// Reads a slot between cycles.
+    pub fn read<S: Signal>(&self, r: SlotRef<S>) -> Option<Ref<'_, S>> {
+        self.slots.read(r)
+    }
+
+    /// The endpoint named `name` as its concrete type `E` (outside the cycle).
+    pub fn endpoint<E: 'static>(&mut self, name: &str) -> Option<&mut E> {
+        self.endpoints
+            .iter_mut()
+            .find(|e| e.name() == name)
+            .and_then(|e| e.as_any_mut().downcast_mut::<E>())
+    }
+
+    /// The clock.
+    pub fn clock(&self) -> &C {
+        &self.clock
+    }
+
+    /// Puts every endpoint in its safe state (shut-down, a lost world), outside the cycle.
+    pub fn safe_state(&mut self) {
+        let now = self.clock.now();
+        for e in &mut self.endpoints {
+            e.safe_state(now);
+        }
+    }
+
+    /// Ends the loop: every endpoint to its safe state, then deactivated; the record's sink,
+    /// when recording, is given back.
+    pub fn shut_down(mut self) -> Option<RecordSink> {
+        self.safe_state();
+        let now = self.clock.now();
+        for e in &mut self.endpoints {
+            e.deactivate(now);
+        }
+        self.take_record()
+    }
+}
+
+/// Appends slot `s` to a frame: its written flag and its bytes.
+pub(crate) fn encode_value(frame: &mut FrameEncoder, slots: &Slots, s: usize) {
+    frame.value(slots.written_this_cycle(s), |buf| slots.encode(s, buf).ok());
+}
