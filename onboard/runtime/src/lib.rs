@@ -42,3 +42,10 @@ pub use health::LoopHealth;
 pub use ports::{Input, InputList, Io, Output, PortBinder};
 pub use slots::{Signal, SlotRef};
 pub use task::{BuildContext, ConfigIssue, Context, Fault, Task, TaskSet};
+
+/// Crates the [`task_set!`] macro expands to, so its users need not depend on them.
+#[doc(hidden)]
+pub mod __reexport {
+    pub use serde_json;
+    pub use settings;
+}

@@ -225,7 +225,7 @@ macro_rules! task_set {
             const KINDS: &'static [&'static str] = &[$(<$ty as $crate::Task>::KIND),+];
 
             fn build(
-                spec: &settings::graph::TaskSpec,
+                spec: &$crate::__reexport::settings::graph::TaskSpec,
                 ctx: &$crate::BuildContext<'_>,
                 ports: &mut $crate::PortBinder<'_>,
             ) -> Result<$crate::task::BuiltTask<Self>, $crate::GraphError> {
@@ -247,7 +247,7 @@ macro_rules! task_set {
 
             fn rebuild(
                 kind: &str,
-                config: &serde_json::Value,
+                config: &$crate::__reexport::serde_json::Value,
                 ports: &mut $crate::PortBinder<'_>,
             ) -> Result<Self, $crate::GraphError> {
                 $(
