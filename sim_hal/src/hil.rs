@@ -4,16 +4,13 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use drivers::clock::monotonic_now;
 use hal::base::{DriveBase, Odometry, VelocityCommand};
 use hal::{Clock, ErrorKind, Nanos, Reading, Status};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::ZeroCopySend;
-use ipc::node::{IpcError, publisher, subscriber};
-use ipc::{
-    CircleMsg, HilBaseCommand, HilOdometry, HilTruth, MAX_MAP_CIRCLES, MapUpdate, Pose2, services,
-};
+use ipc::catalogue::{self, Message};
+use ipc::node::IpcError;
+use ipc::{CircleMsg, HilBaseCommand, HilOdometry, HilTruth, MAX_MAP_CIRCLES, MapUpdate, Pose2};
 
 use crate::ugv::UgvWorld;
 
@@ -24,21 +21,21 @@ const WORLD_PERIOD_NS: Nanos = 1_000_000;
 /// Ground truth is published at 50 Hz: metrics need no more.
 const TRUTH_EVERY: u64 = 20;
 
-/// Runs `world` in real time until `stop` is set, publishing odometry and ground truth and
-/// following base commands. Scripted world events are published as map updates.
+/// Runs `world` in real time on `clock` (the real monotonic clock) until `stop` is set,
+/// publishing odometry and ground truth and following base commands. Scripted world events are
+/// published as map updates.
 pub fn run_world(
     mut world: UgvWorld,
+    mut clock: impl Clock,
     node: &ipc::IpcNode,
     namespace: &str,
     robot: &str,
     stop: &AtomicBool,
 ) -> Result<(), IpcError> {
-    let odom_pub = publisher::<HilOdometry>(node, namespace, robot, services::HIL_ODOMETRY, 4)?;
-    let truth_pub = publisher::<HilTruth>(node, namespace, robot, services::HIL_TRUTH, 4)?;
-    let map_pub = publisher::<MapUpdate>(node, namespace, robot, services::MAP_UPDATE, 8)?;
-    let cmd_sub =
-        subscriber::<HilBaseCommand>(node, namespace, robot, services::HIL_BASE_COMMAND, 4)?;
-    let mut clock = drivers::MonotonicClock;
+    let odom_pub = catalogue::HIL_ODOMETRY.publisher(node, namespace, robot)?;
+    let truth_pub = catalogue::HIL_TRUTH.publisher(node, namespace, robot)?;
+    let map_pub = catalogue::MAP_UPDATE.publisher(node, namespace, robot)?;
+    let cmd_sub = catalogue::HIL_BASE_COMMAND.subscriber(node, namespace, robot)?;
     let t0 = clock.now();
     let mut epoch = 0u64;
     let mut k = 0u64;
@@ -117,10 +114,7 @@ pub fn map_update(epoch: u64, circles: &[settings::world::Circle]) -> MapUpdate 
     m
 }
 
-fn send<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
-    p: &Publisher<ipc::Transport, T, ()>,
-    msg: T,
-) {
+fn send<T: Message>(p: &Publisher<ipc::Transport, T, ()>, msg: T) {
     if let Err(e) = p.send_copy(msg) {
         log::warn!("world: publish failed: {e:?}");
     }
@@ -149,22 +143,29 @@ impl HilBase {
             "hil-base-outbox",
             config.map(|p| p.to_path_buf()),
             move |node: &ipc::IpcNode| {
-                let p = publisher::<HilBaseCommand>(node, &ns, &rb, services::HIL_BASE_COMMAND, 4)?;
+                let p = catalogue::HIL_BASE_COMMAND.publisher(node, &ns, &rb)?;
                 Ok(move |m: HilBaseCommand| p.send_copy(m).is_ok())
             },
         )?;
         Ok(Self {
             cmd_out,
-            odom_sub: subscriber(node, namespace, robot, services::HIL_ODOMETRY, 4)?,
+            odom_sub: catalogue::HIL_ODOMETRY.subscriber(node, namespace, robot)?,
             last: Reading::failed(Odometry::default(), ErrorKind::Disconnected, 0),
             max_age_ns,
         })
     }
 }
 
-impl DriveBase for HilBase {
+impl hal::Device for HilBase {
     type Error = ErrorKind;
 
+    /// Stopped: a zero command.
+    fn safe_state(&mut self, now: Nanos) -> Result<(), ErrorKind> {
+        self.command(VelocityCommand::STOP, now)
+    }
+}
+
+impl DriveBase for HilBase {
     fn read_odometry(&mut self, now: Nanos) -> Reading<Odometry> {
         loop {
             match self.odom_sub.receive() {
@@ -216,7 +217,7 @@ impl HilTruthReader {
     /// Subscribes to the world's ground truth.
     pub fn connect(node: &ipc::IpcNode, namespace: &str, robot: &str) -> Result<Self, IpcError> {
         Ok(Self {
-            sub: subscriber(node, namespace, robot, services::HIL_TRUTH, 4)?,
+            sub: catalogue::HIL_TRUTH.subscriber(node, namespace, robot)?,
             last: None,
         })
     }
@@ -230,11 +231,12 @@ impl HilTruthReader {
     }
 }
 
-/// Waits up to `timeout` (wall time) for the first odometry of a world process.
-pub fn wait_for_world(base: &mut HilBase, timeout: Duration) -> bool {
+/// Waits up to `timeout` (wall time) for the first odometry of a world process; `clock` is the
+/// real monotonic clock the world stamps with.
+pub fn wait_for_world(base: &mut HilBase, clock: &impl Clock, timeout: Duration) -> bool {
     let start = std::time::Instant::now();
     while start.elapsed() < timeout {
-        if base.read_odometry(monotonic_now()).is_fresh() {
+        if base.read_odometry(clock.now()).is_fresh() {
             return true;
         }
         std::thread::sleep(Duration::from_millis(5));

@@ -70,6 +70,14 @@ impl LockstepWifi {
     }
 }
 
+impl hal::Device for LockstepWifi {
+    type Error = ErrorKind;
+
+    fn safe_state(&mut self, _now: Nanos) -> Result<(), ErrorKind> {
+        Ok(())
+    }
+}
+
 impl WifiAdapters for LockstepWifi {
     fn adapter_count(&self) -> usize {
         self.wifi.as_ref().map_or(0, |w| w.adapter_count())
@@ -109,9 +117,16 @@ impl Clock for LockstepClock {
 /// The simulated drive base.
 pub struct SimBase(LockstepWorld);
 
-impl DriveBase for SimBase {
+impl hal::Device for SimBase {
     type Error = ErrorKind;
 
+    /// Stopped: a zero command.
+    fn safe_state(&mut self, now: Nanos) -> Result<(), ErrorKind> {
+        self.command(VelocityCommand::STOP, now)
+    }
+}
+
+impl DriveBase for SimBase {
     fn read_odometry(&mut self, now: Nanos) -> Reading<Odometry> {
         self.0.with(
             Reading::failed(Odometry::default(), ErrorKind::Busy, now),

@@ -1,23 +1,22 @@
-//! The in-process world paced in real time: the controller sleeps to absolute deadlines on the
-//! real monotonic clock and the world catches up when it wakes. Used for loop timing, where the
-//! real sleeping and waking is what is measured.
+//! The in-process world paced in real time: the controller sleeps to absolute deadlines on a
+//! real clock and the world catches up when it wakes. Used for loop timing, where the real
+//! sleeping and waking is what is measured. The real clock is handed in (the drivers' monotonic
+//! clock), so the simulator does not depend on the real drivers.
 
-use drivers::MonotonicClock;
 use hal::{Clock, Nanos};
 
 use crate::lockstep::LockstepWorld;
 
 /// Real time for the controller, world time = real time since the start.
-pub struct PacedClock {
+pub struct PacedClock<R: Clock> {
     world: LockstepWorld,
-    real: MonotonicClock,
+    real: R,
     t0: Nanos,
 }
 
-impl PacedClock {
-    /// Starts the pacing now.
-    pub fn new(world: LockstepWorld) -> Self {
-        let real = MonotonicClock;
+impl<R: Clock> PacedClock<R> {
+    /// Starts the pacing now, on `real`.
+    pub fn new(world: LockstepWorld, real: R) -> Self {
         Self {
             t0: real.now(),
             world,
@@ -26,7 +25,7 @@ impl PacedClock {
     }
 }
 
-impl Clock for PacedClock {
+impl<R: Clock> Clock for PacedClock<R> {
     fn now(&self) -> Nanos {
         self.real.now().saturating_sub(self.t0)
     }

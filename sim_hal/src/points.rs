@@ -6,13 +6,14 @@
 //!
 //! Lock-step as in [`crate::lockstep`]: the world lives in the controller's thread behind an
 //! `Rc<RefCell<_>>`; the controller's clock ([`PointsClock`]) advances it to each deadline the
-//! loop sleeps until, and [`PointsFleet`] is the robots' device side (read the measured state,
+//! loop sleeps until, and each robot is a device ([`SimPointRobot`]: read the measured state,
 //! command an acceleration).
 
 use std::cell::RefCell;
 use std::rc::Rc;
 
 use hal::clock::{NANOS_PER_SEC, Nanos};
+use hal::point::{PointRobot, PointState};
 use hal::{Clock, ErrorKind, Reading};
 use settings::world::Obstacle;
 
@@ -294,9 +295,12 @@ impl PointsLockstep {
         PointsClock(self.clone())
     }
 
-    /// The robots' device side.
-    pub fn fleet(&self) -> PointsFleet {
-        PointsFleet(self.clone())
+    /// Robot `index` as a device.
+    pub fn robot(&self, index: usize) -> SimPointRobot {
+        SimPointRobot {
+            world: self.clone(),
+            index,
+        }
     }
 }
 
@@ -313,26 +317,42 @@ impl Clock for PointsClock {
     }
 }
 
-/// The robots as devices: measured state in, acceleration commands out.
-pub struct PointsFleet(PointsLockstep);
+/// One simulated robot as a device: measured state in, acceleration commands out.
+pub struct SimPointRobot {
+    world: PointsLockstep,
+    index: usize,
+}
 
-impl PointsFleet {
-    /// Number of robots.
-    pub fn robots(&self) -> usize {
-        self.0.with(0, |w| w.robots())
+impl hal::Device for SimPointRobot {
+    type Error = ErrorKind;
+
+    /// Braking: the acceleration that cancels the measured velocity.
+    fn safe_state(&mut self, now: Nanos) -> Result<(), ErrorKind> {
+        let v = self.read_state(now).value.v;
+        self.command([-v[0], -v[1]], now)
     }
+}
 
-    /// Robot `i`'s measured state.
-    pub fn read(&mut self, i: usize, now: Nanos) -> Reading<PointMeasurement> {
-        self.0.with(
+impl PointRobot for SimPointRobot {
+    fn read_state(&mut self, now: Nanos) -> Reading<PointState> {
+        let i = self.index;
+        let r = self.world.with(
             Reading::failed(PointMeasurement::default(), ErrorKind::Busy, now),
             |w| w.read(i),
-        )
+        );
+        Reading {
+            value: PointState {
+                p: [r.value.x_m, r.value.y_m],
+                v: [r.value.vx_mps, r.value.vy_mps],
+            },
+            status: r.status,
+            stamp_ns: r.stamp_ns,
+        }
     }
 
-    /// Commands robot `i`'s acceleration, m/s².
-    pub fn command(&mut self, i: usize, accel: [f64; 2]) -> Result<(), ErrorKind> {
-        self.0.with(Err(ErrorKind::Busy), |w| w.command(i, accel))
+    fn command(&mut self, accel: [f64; 2], _now: Nanos) -> Result<(), ErrorKind> {
+        let i = self.index;
+        self.world.with(Err(ErrorKind::Busy), |w| w.command(i, accel))
     }
 }
 
@@ -428,16 +448,21 @@ mod tests {
             s.position_noise_m = 0.01;
             let world = PointsLockstep::new(PointsWorld::new(s));
             let mut clock = world.clock();
-            let mut fleet = world.fleet();
-            fleet.command(0, [0.2, 0.0]).expect("0");
+            let mut robot = world.robot(0);
+            robot.command([0.2, 0.0], 0).expect("0");
             clock.sleep_until(500_000_000);
             assert_eq!(clock.now(), 500_000_000);
-            fleet.read(0, clock.now())
+            robot.read_state(clock.now())
         };
         let (a, b) = (run(), run());
         assert_eq!(a, b);
         assert!(a.is_fresh());
-        assert!(a.value.x_m != 1.025, "noise was added");
-        assert!((a.value.x_m - 1.025).abs() < 0.06);
+        assert!(a.value.p[0] != 1.025, "noise was added");
+        assert!((a.value.p[0] - 1.025).abs() < 0.06);
+        assert!(PointsLockstep::new(PointsWorld::new(spec(vec![[0.0, 0.0]], vec![])))
+            .robot(3)
+            .read_state(0)
+            .status
+            != hal::Status::Fresh, "a robot that is not there fails");
     }
 }

@@ -298,16 +298,7 @@ max_linear_accel_mps2 = 1.0
 max_angular_accel_radps2 = 2.0
 [control]
 rate_hz = 100
-odometry_timeout_s = 0.2
-planner_timeout_s = 0.5
-planner_ping_period_s = 0.1
-overrun_limit = 10
-lookahead_m = 0.6
-[control.budgets_us]
-state_estimator = 50
-plan_client = 50
-path_follower = 50
-safety = 50
+[graph]
 "#;
 
     const MISSION: &str = r#"
@@ -315,7 +306,7 @@ name = "t"
 robot = "robot.toml"
 seed = 1
 duration_s = 10
-tasks = ["ugv_navigation"]
+kind = "ugv_navigation"
 goals = [{ x = 5.0, y = 0.0 }]
 start = { x = 0.0, y = 0.0 }
 [world]

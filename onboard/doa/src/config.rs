@@ -133,7 +133,7 @@ impl Default for DoaConfig {
             sensitivity_dbm: -95.0,
             min_gradient_db_per_m: 0.05,
             fit: WorldFitConfig::default(),
-            adapters: ugv_default_adapters(),
+            adapters: ugv_default_adapters().into_iter().collect(),
         }
     }
 }

@@ -7,6 +7,7 @@
 
 pub mod catalogue;
 pub mod formation_messages;
+pub mod helper;
 pub mod messages;
 pub mod node;
 pub mod outbox;

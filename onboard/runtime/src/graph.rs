@@ -223,6 +223,18 @@ impl<T: TaskSet> GraphBuilder<T> {
         Ok(())
     }
 
+    /// The slots some input reads that nothing declared so far makes (a test bench provides
+    /// them).
+    pub fn unproduced_inputs(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for i in &self.decls.inputs {
+            if !self.decls.outputs.iter().any(|o| o.slot == i.slot) && !out.contains(&i.slot) {
+                out.push(i.slot.clone());
+            }
+        }
+        out
+    }
+
     /// Checks the graph, creates its slots and orders its tasks.
     pub fn finish(self) -> Result<Graph<T>, GraphError> {
         let decls = self.decls;

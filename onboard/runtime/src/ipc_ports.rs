@@ -25,7 +25,7 @@ use rtrb::{Consumer, Producer, RingBuffer};
 
 use crate::endpoint::{Endpoint, EndpointError};
 use crate::graph::GraphError;
-use crate::helper::{Helper, Step};
+use ipc::helper::{Helper, Step, StopRequest};
 use crate::ports::{Input, Io, Output, PortBinder};
 use crate::task::Context;
 
@@ -391,7 +391,7 @@ impl IpcOutbound {
                     .map_err(|e| e.to_string())?;
                 Ok((node, drains))
             },
-            move |(_node, drains): &mut (IpcNode, Vec<Box<dyn Drain>>), stopping| {
+            move |(_node, drains): &mut (IpcNode, Vec<Box<dyn Drain>>), stop: &StopRequest| {
                 let mut any = false;
                 while let Ok(i) = order_rx.pop() {
                     if let Some(d) = drains.get_mut(i as usize) {
@@ -399,7 +399,7 @@ impl IpcOutbound {
                     }
                     any = true;
                 }
-                match (any, stopping) {
+                match (any, stop.requested()) {
                     (true, _) => Step::Busy,
                     (false, true) => Step::Done,
                     // Woken by the loop; the timeout only bounds a lost wake-up.

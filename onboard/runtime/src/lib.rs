@@ -19,13 +19,13 @@
 )]
 
 pub mod alloc_count;
+pub mod bench;
 pub mod control_loop;
 pub mod endpoint;
 pub mod events;
 pub mod graph;
 pub mod hardware;
 pub mod health;
-pub mod helper;
 pub mod ipc_ports;
 pub mod ports;
 pub mod record;
@@ -33,6 +33,9 @@ pub mod rt;
 pub mod slots;
 pub mod stats;
 pub mod task;
+
+/// Helper threads beside the loop (defined with the iceoryx2 set-up they mostly need).
+pub use ipc::helper;
 
 pub use control_loop::ControlLoop;
 pub use endpoint::{Endpoint, EndpointError};

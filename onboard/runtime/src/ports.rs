@@ -304,6 +304,13 @@ impl<'a> Io<'a> {
         self.slots.port_written(i.port)
     }
 
+    /// Marks the slot behind `port` written in this cycle (a test bench's inputs).
+    pub(crate) fn touch(&self, port: PortId) {
+        if let Some(s) = self.slots.slot_of(port) {
+            self.slots.mark_written(s);
+        }
+    }
+
     /// Writes output `o`.
     pub fn write<T: Signal>(&self, o: Output<T>, value: T) -> Result<(), Fault> {
         *self.slots.port_mut::<T>(o.port)? = value;

@@ -229,6 +229,18 @@ impl Slots {
         self.get::<T>(r.slot)
     }
 
+    /// Changes the slot behind `r` between cycles (a test bench's inputs, a mission's fault
+    /// injection); marks it written.
+    pub fn write<T: Signal>(&self, r: SlotRef<T>, value: T) -> bool {
+        match self.get_mut::<T>(r.slot) {
+            Some(mut v) => {
+                *v = value;
+                true
+            }
+            None => false,
+        }
+    }
+
     /// Every slot.
     pub fn infos(&self) -> &[SlotInfo] {
         &self.slots
@@ -264,7 +276,7 @@ impl Slots {
         Some(v)
     }
 
-    fn mark_written(&self, slot: usize) {
+    pub(crate) fn mark_written(&self, slot: usize) {
         if let Some(info) = self.slots.get(slot) {
             info.written.set(self.cycle.get() + 1);
         }

@@ -172,10 +172,10 @@ mod tests {
 
     #[test]
     fn unknown_key_names_file_key_and_line() {
-        let text = ROBOT.replace("lookahead_m = 0.8", "lookahead_m = 0.8\nlook_ahead = 3");
+        let text = ROBOT.replace("rate_hz = 100", "rate_hz = 100\nrate = 3");
         let e = robot_err(&text);
         assert!(e.starts_with("r.toml: line "), "{e}");
-        assert!(e.contains("look_ahead"), "{e}");
+        assert!(e.contains("`rate`"), "{e}");
         assert!(!e.contains('\n'), "one line: {e}");
     }
 
@@ -194,9 +194,31 @@ mod tests {
             e,
             "r.toml: key `geometry.radius_m`: must be a finite number > 0, got -1"
         );
-        let e =
-            robot_err(&ROBOT.replace("planner_ping_period_s = 0.1", "planner_ping_period_s = 0.9"));
-        assert!(e.contains("control.planner_ping_period_s"), "{e}");
+        let e = robot_err(&ROBOT.replace("budget_us = 300", "budget_us = 30000"));
+        assert!(e.contains("graph.tasks.radio.budget_us"), "{e}");
+        assert!(e.contains("over the 10000 µs control period"), "{e}");
+    }
+
+    #[test]
+    fn a_robot_file_starts_from_its_base() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robots");
+        let teleop = load_robot(&dir.join("ugv_teleop.toml")).expect("loads");
+        let base = load_robot(&dir.join("ugv.toml")).expect("loads");
+        assert_eq!(teleop.limits.max_linear_mps, 0.45);
+        assert_eq!(teleop.graph, base.graph, "the graph comes from the base");
+        let real = load_robot(&dir.join("ugv_real.toml")).expect("loads");
+        assert_eq!(real.backend, crate::robot::Backend::Real);
+        assert_eq!(real.devices.wifi.len(), 5);
+        // A wrong key in the merged file is still named.
+        let tmp = std::env::temp_dir().join(format!("robot-base-{}.toml", std::process::id()));
+        std::fs::write(
+            &tmp,
+            format!("base = {:?}\n[limits]\nmax_linear = 1.0\n", dir.join("ugv.toml")),
+        )
+        .expect("write");
+        let e = load_robot(&tmp).expect_err("unknown key").to_string();
+        assert!(e.contains("limits") && e.contains("max_linear"), "{e}");
+        let _ = std::fs::remove_file(&tmp);
     }
 
     #[test]

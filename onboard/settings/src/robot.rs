@@ -89,7 +89,7 @@ pub struct Control {
 }
 
 /// Real-time options; each falls back with a warning when the OS refuses it.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Realtime {
     /// Run the controller thread under `SCHED_FIFO`.
@@ -104,6 +104,18 @@ pub struct Realtime {
     /// Pin the controller thread to this CPU.
     #[serde(default)]
     pub cpu: Option<usize>,
+}
+
+impl Default for Realtime {
+    /// Nothing asked of the OS (a development machine); the priority if `sched_fifo` is set.
+    fn default() -> Self {
+        Self {
+            sched_fifo: false,
+            priority: default_priority(),
+            mlockall: false,
+            cpu: None,
+        }
+    }
 }
 
 fn default_priority() -> i32 {

@@ -294,7 +294,6 @@ mod tests {
     use crate::{RobotConfig, parse_toml};
 
     const ROBOT: &str = include_str!("../../../config/robots/ugv.toml");
-    const REAL: &str = include_str!("../../../config/robots/ugv_real.toml");
 
     fn robot(devices: &str) -> Result<RobotConfig, String> {
         let text = format!("{ROBOT}\n[devices]\n{devices}\n");
@@ -306,8 +305,10 @@ mod tests {
 
     #[test]
     fn the_real_robot_file_maps_interfaces_to_corners() {
-        let r: RobotConfig = parse_toml(Path::new("ugv_real.toml"), REAL).expect("parses");
-        assert_eq!(r.validate(), Ok(()));
+        let r = crate::load_robot(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robots/ugv_real.toml"),
+        )
+        .expect("loads");
         let w = &r.devices.wifi;
         assert_eq!(w.len(), 5);
         assert_eq!(

@@ -287,6 +287,15 @@ impl SimWifi {
     }
 }
 
+impl hal::Device for SimWifi {
+    type Error = ErrorKind;
+
+    /// Adapters only listen: nothing to make safe.
+    fn safe_state(&mut self, _now: Nanos) -> Result<(), ErrorKind> {
+        Ok(())
+    }
+}
+
 impl WifiAdapters for SimWifi {
     fn adapter_count(&self) -> usize {
         self.adapters.len()

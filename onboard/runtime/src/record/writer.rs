@@ -14,7 +14,7 @@ use rtrb::{Consumer, Producer, RingBuffer};
 use super::format::{
     BLOCK_HEADER_LEN, MAX_FRAME, MAX_SECTION, SectionHeader, TAG_SECTION, block_header, file_header,
 };
-use crate::helper::{Helper, Step};
+use ipc::helper::{Helper, Step, StopRequest};
 
 /// Bytes in flight to the writer: 4 MB, about 4 s of 1 kHz cycles of the UGV graph (plans are
 /// rare), several seconds of a lock-step run between the writer's wake-ups.
@@ -69,7 +69,7 @@ impl RecordSink {
         let helper = Helper::spawn(
             "record-writer",
             move || Ok(out),
-            move |out: &mut BufWriter<File>, stopping| {
+            move |out: &mut BufWriter<File>, stop: &StopRequest| {
                 let n = rx.slots();
                 let step = if n > 0 {
                     match rx.read_chunk(n) {
@@ -85,7 +85,7 @@ impl RecordSink {
                         }
                         Err(_) => Step::Busy,
                     }
-                } else if stopping {
+                } else if stop.requested() {
                     if let Err(e) = out.flush() {
                         fail(&error2, format!("cannot write: {e}"));
                     }

@@ -53,7 +53,6 @@ pub struct EvalConfig {
     /// The drives.
     pub drive: DriveConfig,
     /// The adapter failed in the degraded run.
-    #[serde(with = "doa::geometry::placement_serde")]
     pub failed: AdapterPlacement,
 }
 

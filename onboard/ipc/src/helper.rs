@@ -1,5 +1,6 @@
-//! Helper threads beside the loop (the publisher outbox, the record writer, a trajectory
-//! thread): one spawn-and-handshake helper for all of them.
+//! Helper threads beside the control loop (the publishers, the record writer, a trajectory
+//! thread): one spawn-and-handshake helper for all of them. It lives here because most of them
+//! own an iceoryx2 node of their own, which must be made on the thread that uses it.
 //!
 //! The thread builds its own state (an iceoryx2 node is not `Send`, so it is made there) and
 //! reports success or failure before `spawn` returns, so a helper that cannot start is a
@@ -24,6 +25,17 @@ pub enum Step {
     Done,
 }
 
+/// Whether the helper was asked to stop; a step that runs long checks it.
+#[derive(Debug, Clone)]
+pub struct StopRequest(Arc<AtomicBool>);
+
+impl StopRequest {
+    /// True once a stop was asked for: finish the queued work and return [`Step::Done`].
+    pub fn requested(&self) -> bool {
+        self.0.load(Ordering::Acquire)
+    }
+}
+
 /// A running helper thread.
 pub struct Helper {
     name: String,
@@ -34,15 +46,15 @@ pub struct Helper {
 
 impl Helper {
     /// Starts thread `name`: `setup` builds its state on the thread, then `step` runs until
-    /// it returns [`Step::Done`]. `step` gets `true` once a stop was asked for: it should then
-    /// finish its queued work and return `Done`. Returns `setup`'s error if it failed.
+    /// it returns [`Step::Done`]. Once a stop is asked for ([`StopRequest::requested`]) a step
+    /// should finish its queued work and return `Done`. Returns `setup`'s error if it failed.
     pub fn spawn<S, F, P>(name: &str, setup: F, mut step: P) -> Result<Self, String>
     where
         F: FnOnce() -> Result<S, String> + Send + 'static,
-        P: FnMut(&mut S, bool) -> Step + Send + 'static,
+        P: FnMut(&mut S, &StopRequest) -> Step + Send + 'static,
     {
         let stop = Arc::new(AtomicBool::new(false));
-        let stop2 = stop.clone();
+        let request = StopRequest(stop.clone());
         let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
         let handle = std::thread::Builder::new()
             .name(name.to_string())
@@ -58,8 +70,7 @@ impl Helper {
                     }
                 };
                 loop {
-                    let stopping = stop2.load(Ordering::Acquire);
-                    match step(&mut state, stopping) {
+                    match step(&mut state, &request) {
                         Step::Busy => {}
                         Step::Idle(d) => std::thread::park_timeout(d),
                         Step::Done => break,
@@ -125,7 +136,8 @@ mod tests {
         let mut h = Helper::spawn(
             "test-helper",
             || Ok(0u32),
-            move |n: &mut u32, stopping| {
+            move |n: &mut u32, stop: &StopRequest| {
+                let stopping = stop.requested();
                 *n += 1;
                 s2.store(*n, Ordering::Release);
                 if stopping && *n >= 3 {

@@ -1,0 +1,13 @@
+//! Range checks of task sections: the first wrong value names its key.
+
+use runtime::ConfigIssue;
+
+/// `v` must be finite and > 0.
+pub fn positive(key: &str, v: f64) -> Result<(), ConfigIssue> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigIssue::new(key, format!("must be a finite number > 0, got {v}")))
+    }
+}
+

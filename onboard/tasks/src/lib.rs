@@ -1,0 +1,37 @@
+//! The task kinds of every robot, dispatched statically through [`AnyTask`].
+//!
+//! - [`ugv`]: UGV navigation (state estimation, plan client, path following, safety, the robot
+//!   state);
+//! - [`radio`]: WiFi samples and the direction of arrival (annex C);
+//! - [`formation`]: formation carrying (annex A): setpoints, guard, one slot tracker per robot,
+//!   goal; and the trajectory thread's setpoint feed.
+//!
+//! Every step is allocation-free, non-blocking and panic-free (the no-alloc tests prove it with
+//! the counting allocator, faults included). Each kind configures itself from its section of the
+//! robot file's task graph and names the key of a wrong value.
+#![warn(missing_docs)]
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
+mod check;
+pub mod formation;
+pub mod radio;
+pub mod ugv;
+
+runtime::task_set! {
+    /// Every task kind of the product.
+    pub enum AnyTask {
+        StateEstimator(ugv::StateEstimator),
+        PlanClient(ugv::PlanClient),
+        PathFollower(ugv::PathFollower),
+        UgvSafety(ugv::UgvSafety),
+        UgvState(ugv::RobotStateReport),
+        Radio(radio::RadioTask),
+        FormationSetpoints(formation::setpoints::FormationSetpoints),
+        FormationGuard(formation::guard::FormationGuard),
+        SlotTracker(formation::tracker::SlotTracker),
+        FormationGoal(formation::goal::FormationGoal),
+    }
+}
