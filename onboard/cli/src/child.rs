@@ -130,7 +130,7 @@ pub fn planner_main(mission_path: &Path, ns: &str) -> Result<ExitCode, CliError>
     signals::install();
     let (mission, robot) = settings::load_mission(mission_path)?;
     let inflation = robot.geometry.radius_m + mission.planner.inflation_margin_m;
-    let grid = planner::OccupancyGrid::new(
+    let grid = planners::OccupancyGrid::new(
         mission.world.bounds,
         mission.planner.resolution_m,
         inflation,
@@ -138,11 +138,11 @@ pub fn planner_main(mission_path: &Path, ns: &str) -> Result<ExitCode, CliError>
     );
     let cfg: Option<PathBuf> = paths::iceoryx2_config(mission_path);
     let node = ipc::open_node(&format!("planner-{}", std::process::id()), cfg.as_deref())?;
-    planner::service::serve(
+    planners::service::serve(
         &node,
         ns,
         &robot.name,
-        planner::service::PlannerState::new(grid),
+        planners::service::PlannerState::new(grid),
         signals::stop_flag(),
     )?;
     Ok(ExitCode::SUCCESS)

@@ -8,7 +8,7 @@ use std::io::BufWriter;
 use std::path::Path;
 use std::process::ExitCode;
 
-use planner::radio_service::{
+use planners::radio_service::{
     RadioPlanner, RadioPlannerConfig, RadioPlannerKind, serve_radio, terrain_for,
 };
 use radio::GridSpec;

@@ -146,7 +146,7 @@ enum Command {
         ns: String,
         /// `rcamp` (communication-aware) or `shortest` (the baseline).
         #[arg(long, value_parser = parse_radio_kind, default_value = "rcamp")]
-        kind: planner::radio_service::RadioPlannerKind,
+        kind: planners::radio_service::RadioPlannerKind,
         /// Write the RSS log and the final radio map into this folder on exit.
         #[arg(long, value_name = "DIR")]
         dump: Option<PathBuf>,
@@ -224,10 +224,10 @@ enum FormationCommand {
     },
 }
 
-fn parse_radio_kind(s: &str) -> Result<planner::radio_service::RadioPlannerKind, String> {
+fn parse_radio_kind(s: &str) -> Result<planners::radio_service::RadioPlannerKind, String> {
     match s {
-        "rcamp" => Ok(planner::radio_service::RadioPlannerKind::Rcamp),
-        "shortest" => Ok(planner::radio_service::RadioPlannerKind::ShortestPath),
+        "rcamp" => Ok(planners::radio_service::RadioPlannerKind::Rcamp),
+        "shortest" => Ok(planners::radio_service::RadioPlannerKind::ShortestPath),
         _ => Err(format!(
             "unknown radio planner {s:?}: use rcamp or shortest"
         )),

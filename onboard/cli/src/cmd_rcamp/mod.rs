@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use planner::radio_service::RadioPlannerKind;
+use planners::radio_service::RadioPlannerKind;
 use serde::Serialize;
 
 pub use metrics::RunFigures;

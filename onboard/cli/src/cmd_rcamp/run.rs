@@ -10,7 +10,7 @@ use controller::ugv::{TASK_NAMES, UgvTaskConfig};
 use controller::ugv_loop::UgvLoop;
 use hal::clock::{nanos_to_secs, secs_to_nanos};
 use hal::wifi::LinkState;
-use planner::radio_service::RadioPlannerKind;
+use planners::radio_service::RadioPlannerKind;
 use settings::mission::Goal;
 use sim_hal::{LockstepWorld, UgvWorld};
 

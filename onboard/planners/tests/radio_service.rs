@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use ipc::{PlanRequest, Point2, Pose2, RadioSample, link_code, plan_status};
-use planner::radio_service::{
+use planners::radio_service::{
     PlanPurpose, RadioPlanner, RadioPlannerConfig, RadioPlannerKind, bssid_text, terrain_for,
 };
 

@@ -1,4 +1,4 @@
-//! The planner process (non-real-time, allocates freely).
+//! The planner processes (non-real-time, allocate freely), one module per service.
 //!
 //! It builds an occupancy grid from the mission's obstacles inflated by the robot's radius
 //! ([`grid`]), answers plan requests with A* ([`astar`]), and replans when the map changes
