@@ -4,6 +4,8 @@
 //! - [`cbp`]: one QP per 0.2 s step (annex A problem 2.4, eqs. 11-19) and a 5 s run of it.
 //! - [`rrt`]: algorithm 1 with SELECT_INPUT by linear interpolation or CBP; RRT, BiRRT, RRT*.
 //! - [`world`]: obstacle worlds from JSON files or random as in annex A §IV.
+//! - [`smoothing`]: shortcuts, rounded corners and smoothing of a planned path.
+//! - [`timing`]: the speed profile that times a path for the slots' bounds.
 //! - [`svg`]: pictures of worlds, trees and formation snapshots.
 //! - [`bench`](mod@bench): the Table I experiment and the reference's numbers.
 #![warn(missing_docs)]
@@ -15,8 +17,10 @@ pub mod grid;
 pub mod kdtree;
 pub mod rrt;
 pub mod scene;
+pub mod smoothing;
 pub mod state;
 pub mod svg;
+pub mod timing;
 pub mod world;
 
 pub use cbp::{CbpConfig, CbpWorkspace, SpeedLimits, cbp_step, run_cbp};
