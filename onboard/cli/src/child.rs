@@ -138,13 +138,9 @@ pub fn planner_main(mission_path: &Path, ns: &str) -> Result<ExitCode, CliError>
     );
     let cfg: Option<PathBuf> = paths::iceoryx2_config(mission_path);
     let node = ipc::open_node(&format!("planner-{}", std::process::id()), cfg.as_deref())?;
-    planners::service::serve(
-        &node,
-        ns,
-        &robot.name,
-        planners::service::PlannerState::new(grid),
-        signals::stop_flag(),
-    )?;
+    let state = planners::astar_service::PlannerState::new(grid);
+    let mut service = planners::astar_service::AstarService::open(&node, ns, &robot.name, state)?;
+    planners::serve(&mut service, signals::stop_flag());
     Ok(ExitCode::SUCCESS)
 }
 

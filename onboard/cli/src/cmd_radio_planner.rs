@@ -9,7 +9,7 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use planners::radio_service::{
-    RadioPlanner, RadioPlannerConfig, RadioPlannerKind, serve_radio, terrain_for,
+    RadioPlanner, RadioPlannerConfig, RadioPlannerKind, RadioService, terrain_for,
 };
 use radio::GridSpec;
 use radio::tool::csv::{RssLogWriter, write_predictions};
@@ -47,9 +47,10 @@ pub fn main(
         &format!("radio-planner-{}", std::process::id()),
         iox.as_deref(),
     )?;
-    let state = serve_radio(&node, ns, &robot.name, state, signals::stop_flag())?;
+    let mut service = RadioService::open(&node, ns, &robot.name, state)?;
+    planners::serve(&mut service, signals::stop_flag());
     if let Some(dir) = dump {
-        write_dump(&state, dir)
+        write_dump(&service.into_planner(), dir)
             .map_err(|e| CliError::Runtime(format!("{}: cannot write: {e}", dir.display())))?;
     }
     Ok(ExitCode::SUCCESS)

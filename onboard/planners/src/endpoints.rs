@@ -1,43 +1,31 @@
-//! The plan protocol's endpoints on the planner side, shared by every planner process: requests
-//! and pings in, plans and pongs out.
-
-use std::time::Duration;
+//! The planner side's endpoints, shared by the planner processes: liveness (pings in, pongs
+//! out) for every planner, and the plan protocol (requests in, plans out) of the A* and radio
+//! planners.
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use ipc::node::{IpcError, publisher, subscriber};
 use ipc::{IpcNode, Ping, Plan, PlanRequest, Pong, Transport, services};
 
-/// Idle poll period: short enough that a lock-step run waiting on a planner loses little wall
-/// time.
-pub const IDLE_SLEEP: Duration = Duration::from_micros(50);
-
-/// A planner's plan-protocol endpoints for one robot.
-pub struct PlanEndpoints {
-    requests: Subscriber<Transport, PlanRequest, ()>,
+/// A planner's liveness endpoints for one robot: pings in, pongs out.
+pub struct Liveness {
     pings: Subscriber<Transport, Ping, ()>,
-    plans: Publisher<Transport, Plan, ()>,
     pongs: Publisher<Transport, Pong, ()>,
 }
 
-impl PlanEndpoints {
-    /// Opens them for `robot` in `namespace`.
-    pub fn open(node: &IpcNode, namespace: &str, robot: &str) -> Result<Self, IpcError> {
+impl Liveness {
+    /// Opens them for `robot` in `namespace` on the services `ping` and `pong`.
+    pub fn open(
+        node: &IpcNode,
+        namespace: &str,
+        robot: &str,
+        ping: &str,
+        pong: &str,
+    ) -> Result<Self, IpcError> {
         Ok(Self {
-            requests: subscriber(node, namespace, robot, services::PLAN_REQUEST, 8)?,
-            pings: subscriber(node, namespace, robot, services::PING, 8)?,
-            plans: publisher(node, namespace, robot, services::PLAN, 8)?,
-            pongs: publisher(node, namespace, robot, services::PONG, 8)?,
+            pings: subscriber(node, namespace, robot, ping, 8)?,
+            pongs: publisher(node, namespace, robot, pong, 8)?,
         })
-    }
-
-    /// The newest waiting request (older ones are superseded by it).
-    pub fn latest_request(&self) -> Option<PlanRequest> {
-        let mut latest = None;
-        while let Ok(Some(r)) = self.requests.receive() {
-            latest = Some(*r);
-        }
-        latest
     }
 
     /// Answers every waiting ping with the planner's `map_epoch`; true if there were any.
@@ -63,16 +51,53 @@ impl PlanEndpoints {
         });
     }
 
+    fn send_pong(&self, p: Pong) {
+        if let Err(e) = self.pongs.send_copy(p) {
+            log::warn!("pong not sent: {e:?}");
+        }
+    }
+}
+
+/// A planner's plan-protocol endpoints for one robot.
+pub struct PlanEndpoints {
+    requests: Subscriber<Transport, PlanRequest, ()>,
+    plans: Publisher<Transport, Plan, ()>,
+    liveness: Liveness,
+}
+
+impl PlanEndpoints {
+    /// Opens them for `robot` in `namespace`.
+    pub fn open(node: &IpcNode, namespace: &str, robot: &str) -> Result<Self, IpcError> {
+        Ok(Self {
+            requests: subscriber(node, namespace, robot, services::PLAN_REQUEST, 8)?,
+            liveness: Liveness::open(node, namespace, robot, services::PING, services::PONG)?,
+            plans: publisher(node, namespace, robot, services::PLAN, 8)?,
+        })
+    }
+
+    /// The newest waiting request (older ones are superseded by it).
+    pub fn latest_request(&self) -> Option<PlanRequest> {
+        let mut latest = None;
+        while let Ok(Some(r)) = self.requests.receive() {
+            latest = Some(*r);
+        }
+        latest
+    }
+
+    /// Answers every waiting ping with the planner's `map_epoch`; true if there were any.
+    pub fn answer_pings(&self, map_epoch: u64) -> bool {
+        self.liveness.answer_pings(map_epoch)
+    }
+
+    /// Acknowledges input up to `map_epoch` (see [`Liveness::acknowledge`]).
+    pub fn acknowledge(&self, map_epoch: u64) {
+        self.liveness.acknowledge(map_epoch);
+    }
+
     /// Sends a plan; a failure is logged (the controller's timeouts cover a lost plan).
     pub fn send_plan(&self, p: Plan) {
         if let Err(e) = self.plans.send_copy(p) {
             log::warn!("plan {} not sent: {e:?}", p.plan_seq);
-        }
-    }
-
-    fn send_pong(&self, p: Pong) {
-        if let Err(e) = self.pongs.send_copy(p) {
-            log::warn!("pong not sent: {e:?}");
         }
     }
 }

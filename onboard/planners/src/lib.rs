@@ -1,16 +1,22 @@
 //! The planner processes (non-real-time, allocate freely), one module per service.
 //!
-//! It builds an occupancy grid from the mission's obstacles inflated by the robot's radius
-//! ([`grid`]), answers plan requests with A* ([`astar`]), and replans when the map changes
-//! ([`service`]). The radio planner ([`radio_service`]: WMG + RCAMP) serves the same plan protocol
-//! and learns the radio map from the controller's WiFi samples.
+//! Every service opens its endpoints and implements [`serve::Service`]; one skeleton
+//! ([`serve::serve`]) polls it until the process is asked to stop.
+//!
+//! - [`astar_service`]: an occupancy grid from the mission's obstacles inflated by the robot's
+//!   radius ([`grid`]), plan requests answered with A* ([`astar`]), replans when the map changes.
+//! - [`radio_service`]: WMG + RCAMP (annex B); the same plan protocol, learning the radio map
+//!   from the controller's WiFi samples.
+//! - [`endpoints`]: liveness and plan-protocol endpoints the services share.
 #![warn(missing_docs)]
 
 pub mod astar;
+pub mod astar_service;
 pub mod endpoints;
 pub mod grid;
 pub mod radio_service;
-pub mod service;
+pub mod serve;
 
 pub use astar::{PlanOutcome, plan_path};
 pub use grid::OccupancyGrid;
+pub use serve::{Service, serve};

@@ -2,17 +2,20 @@
 //! WiFi samples and answers the controller's plan requests with RCAMP paths, replans as the
 //! radio map changes, and repairs a lost link by driving to where the map predicts coverage.
 //!
-//! It speaks the same plan protocol as the A* planner ([`crate::service`]): `PlanRequest` in,
-//! `Plan` out, pings answered. Replans reach the controller as `plan_status::MAP_CHANGED`
+//! It speaks the same plan protocol as the A* planner ([`crate::astar_service`]): `PlanRequest`
+//! in, `Plan` out, pings answered. Replans reach the controller as `plan_status::MAP_CHANGED`
 //! notices, after which it asks again from where it is, so that a lock-step run stays exact.
 //! Every radio sample is acknowledged with a `Pong { seq: 0, map_epoch: samples taken so far }`,
 //! sent after any notice it caused: a lock-step runner waits for it before the next cycle.
 
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use iceoryx2::port::subscriber::Subscriber;
 use ipc::node::{IpcError, subscriber};
-use ipc::{IpcNode, MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, plan_status, services};
+use ipc::{
+    IpcNode, MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, Transport, plan_status,
+    services,
+};
 use radio::Point;
 use radio::rcamp::{Objective, PlanError, Rcamp, RcampConfig, RepairConfig, self_repair};
 use radio::terrain::{CellClass, Primitive, Terrain, TerrainSpec};
@@ -21,7 +24,8 @@ use settings::MissionConfig;
 use settings::rcamp::{PatchClass, RcampMission, RcampObjective};
 use settings::world::Obstacle;
 
-use crate::endpoints::{IDLE_SLEEP, PlanEndpoints};
+use crate::endpoints::PlanEndpoints;
+use crate::serve::Service;
 
 /// How far the hierarchical objective's RSS_min is lowered per retry, dB, and how many times:
 /// 3 dB steps down to 12 dB below RSS_min (ours: around the fading margin, and never below the
@@ -609,41 +613,60 @@ fn fit_waypoints(path: &[Point]) -> Vec<Point> {
         .collect()
 }
 
-/// Serves `robot`'s planning services in `namespace` until `stop` is set; returns the state so
-/// that the caller can write its logs.
-pub fn serve_radio(
-    node: &IpcNode,
-    namespace: &str,
-    robot: &str,
-    mut state: RadioPlanner,
-    stop: &AtomicBool,
-) -> Result<RadioPlanner, IpcError> {
-    let ends = PlanEndpoints::open(node, namespace, robot)?;
-    let samples = subscriber::<RadioSample>(node, namespace, robot, services::RADIO_SAMPLE, 64)?;
-    log::info!("radio planner serving {namespace}/{robot}");
-    while !stop.load(Ordering::Relaxed) {
+/// The radio planner's service: the planner and its endpoints, served by
+/// [`crate::serve::serve`].
+pub struct RadioService {
+    planner: RadioPlanner,
+    ends: PlanEndpoints,
+    samples: Subscriber<Transport, RadioSample, ()>,
+}
+
+impl RadioService {
+    /// Opens `robot`'s planning services in `namespace` for `planner`.
+    pub fn open(
+        node: &IpcNode,
+        namespace: &str,
+        robot: &str,
+        planner: RadioPlanner,
+    ) -> Result<Self, IpcError> {
+        let ends = PlanEndpoints::open(node, namespace, robot)?;
+        let samples =
+            subscriber::<RadioSample>(node, namespace, robot, services::RADIO_SAMPLE, 64)?;
+        log::info!("radio planner serving {namespace}/{robot}");
+        Ok(Self {
+            planner,
+            ends,
+            samples,
+        })
+    }
+
+    /// The planner, once serving is over (so that the caller can write its logs).
+    pub fn into_planner(self) -> RadioPlanner {
+        self.planner
+    }
+}
+
+impl Service for RadioService {
+    fn poll(&mut self) -> bool {
         let mut busy = false;
         // A request is answered only after every sample published before it: the controller
         // publishes a cycle's sample before its request, so once the request is visible the
         // sample is too, and a lock-step run takes them in the same order every time.
-        let latest = ends.latest_request();
-        while let Ok(Some(s)) = samples.receive() {
+        let latest = self.ends.latest_request();
+        while let Ok(Some(s)) = self.samples.receive() {
             busy = true;
-            if let Some(notice) = state.on_sample(&s) {
-                ends.send_plan(notice);
+            if let Some(notice) = self.planner.on_sample(&s) {
+                self.ends.send_plan(notice);
             }
-            ends.acknowledge(state.samples());
+            self.ends.acknowledge(self.planner.samples());
         }
         if let Some(req) = latest {
             busy = true;
-            ends.send_plan(state.answer(&req));
+            self.ends.send_plan(self.planner.answer(&req));
         }
-        busy |= ends.answer_pings(state.samples());
-        if !busy {
-            std::thread::sleep(IDLE_SLEEP);
-        }
+        busy |= self.ends.answer_pings(self.planner.samples());
+        busy
     }
-    Ok(state)
 }
 
 #[cfg(test)]

@@ -1,15 +1,17 @@
-//! The planner's service loop: answers plan requests and pings, takes map updates in, and
+//! The A* planner's service: answers plan requests and pings, takes map updates in, and
 //! replans the current request when the map changes under its path.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
+use iceoryx2::port::subscriber::Subscriber;
 use ipc::node::{IpcError, subscriber};
-use ipc::{IpcNode, MAX_WAYPOINTS, MapUpdate, Plan, PlanRequest, Point2, plan_status, services};
+use ipc::{
+    IpcNode, MAX_WAYPOINTS, MapUpdate, Plan, PlanRequest, Point2, Transport, plan_status, services,
+};
 use settings::world::Circle;
 
 use crate::astar::{PlanOutcome, plan_path};
-use crate::endpoints::{IDLE_SLEEP, PlanEndpoints};
+use crate::endpoints::PlanEndpoints;
 use crate::grid::OccupancyGrid;
+use crate::serve::Service;
 
 /// The planner's state between messages.
 pub struct PlannerState {
@@ -133,36 +135,45 @@ impl PlannerState {
     }
 }
 
-/// Serves `robot`'s planning services in `namespace` until `stop` is set.
-pub fn serve(
-    node: &IpcNode,
-    namespace: &str,
-    robot: &str,
-    mut state: PlannerState,
-    stop: &AtomicBool,
-) -> Result<(), IpcError> {
-    let ends = PlanEndpoints::open(node, namespace, robot)?;
-    let maps = subscriber::<MapUpdate>(node, namespace, robot, services::MAP_UPDATE, 8)?;
-    log::info!("planner serving {namespace}/{robot}");
-    while !stop.load(Ordering::Relaxed) {
+/// The A* planner's service: its state and endpoints, served by [`crate::serve::serve`].
+pub struct AstarService {
+    state: PlannerState,
+    ends: PlanEndpoints,
+    maps: Subscriber<Transport, MapUpdate, ()>,
+}
+
+impl AstarService {
+    /// Opens `robot`'s planning services in `namespace` for `state`.
+    pub fn open(
+        node: &IpcNode,
+        namespace: &str,
+        robot: &str,
+        state: PlannerState,
+    ) -> Result<Self, IpcError> {
+        let ends = PlanEndpoints::open(node, namespace, robot)?;
+        let maps = subscriber::<MapUpdate>(node, namespace, robot, services::MAP_UPDATE, 8)?;
+        log::info!("planner serving {namespace}/{robot}");
+        Ok(Self { state, ends, maps })
+    }
+}
+
+impl Service for AstarService {
+    fn poll(&mut self) -> bool {
         let mut busy = false;
-        while let Ok(Some(update)) = maps.receive() {
+        while let Ok(Some(update)) = self.maps.receive() {
             busy = true;
-            if let Some(plan) = state.apply_map_update(&update) {
-                ends.send_plan(plan);
+            if let Some(plan) = self.state.apply_map_update(&update) {
+                self.ends.send_plan(plan);
             }
             // Acknowledge after any replan is out, so a lock-step runner that waits for this
             // epoch finds the new plan already delivered.
-            ends.acknowledge(state.map_epoch());
+            self.ends.acknowledge(self.state.map_epoch());
         }
-        if let Some(req) = ends.latest_request() {
+        if let Some(req) = self.ends.latest_request() {
             busy = true;
-            ends.send_plan(state.answer(&req));
+            self.ends.send_plan(self.state.answer(&req));
         }
-        busy |= ends.answer_pings(state.map_epoch());
-        if !busy {
-            std::thread::sleep(IDLE_SLEEP);
-        }
+        busy |= self.ends.answer_pings(self.state.map_epoch());
+        busy
     }
-    Ok(())
 }

@@ -1,0 +1,80 @@
+//! The serve skeleton every planner process runs: poll the service, sleep when it was idle, stop
+//! when asked.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// Idle poll period: short enough that a lock-step run waiting on a planner loses little wall
+/// time.
+pub const IDLE_SLEEP: Duration = Duration::from_micros(50);
+
+/// A planner service: its open endpoints and the state it answers from.
+pub trait Service {
+    /// Takes in and answers everything that has arrived (inputs, requests, pings), in the order
+    /// the service's protocol needs; true when there was anything (busy), false when idle.
+    fn poll(&mut self) -> bool;
+}
+
+/// Polls `service` until `stop` is set, sleeping [`IDLE_SLEEP`] after every idle poll.
+pub fn serve(service: &mut impl Service, stop: &AtomicBool) {
+    while !stop.load(Ordering::Relaxed) {
+        if !service.poll() {
+            std::thread::sleep(IDLE_SLEEP);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Busy for its first `busy` polls, then idle; sets the stop flag at poll `stop_at`.
+    struct Fake<'a> {
+        busy: u32,
+        stop_at: u32,
+        polls: u32,
+        stop: &'a AtomicBool,
+    }
+
+    impl<'a> Fake<'a> {
+        fn new(busy: u32, stop_at: u32, stop: &'a AtomicBool) -> Self {
+            Self {
+                busy,
+                stop_at,
+                polls: 0,
+                stop,
+            }
+        }
+    }
+
+    impl Service for Fake<'_> {
+        fn poll(&mut self) -> bool {
+            self.polls += 1;
+            if self.polls == self.stop_at {
+                self.stop.store(true, Ordering::Relaxed);
+            }
+            self.polls <= self.busy
+        }
+    }
+
+    #[test]
+    fn polls_while_busy_sleeps_when_idle_and_stops_on_the_flag() {
+        let stop = AtomicBool::new(false);
+        let mut fake = Fake::new(3, 8, &stop);
+        let started = std::time::Instant::now();
+        serve(&mut fake, &stop);
+        // Three busy polls back to back, then idle ones until the flag: the loop stops right
+        // after the poll that set it.
+        assert_eq!(fake.polls, 8);
+        // Five idle polls, each followed by a sleep.
+        assert!(started.elapsed() >= 5 * IDLE_SLEEP);
+    }
+
+    #[test]
+    fn a_set_flag_stops_before_the_first_poll() {
+        let stop = AtomicBool::new(true);
+        let mut fake = Fake::new(1, 0, &stop);
+        serve(&mut fake, &stop);
+        assert_eq!(fake.polls, 0);
+    }
+}
