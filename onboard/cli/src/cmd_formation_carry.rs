@@ -37,6 +37,7 @@ use hal::clock::{NANOS_PER_SEC, Nanos, nanos_to_secs, secs_to_nanos};
 use hal::{ErrorKind, Reading};
 use ipc::node::{publisher, subscriber};
 use ipc::{FormationPlan, FormationPlanRequest, Ping, Pong, Pose2, services};
+use planners::formation_mission::mission_world;
 use serde::Serialize;
 use settings::MissionConfig;
 use settings::mission::TaskName;
@@ -45,7 +46,6 @@ use sim_hal::points::{PointsFleet, PointsLockstep, PointsSpec, PointsWorld};
 
 use crate::child::{ChildProcess, PLANNER_START_TIMEOUT};
 use crate::error::CliError;
-use crate::formation_planner::mission_world;
 use crate::report::SafeStateLog;
 use crate::{paths, signals};
 

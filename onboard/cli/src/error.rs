@@ -12,6 +12,9 @@ pub enum CliError {
     /// iceoryx2 set-up failed (exit 2).
     #[error("{0}")]
     Ipc(#[from] ipc::IpcError),
+    /// A planner process could not start (exit 2) or failed while running (exit 1).
+    #[error("{0}")]
+    Planners(#[from] planners::PlannersError),
     /// The request cannot be served as asked (exit 2).
     #[error("{0}")]
     Usage(String),
@@ -25,6 +28,7 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             Self::Runtime(_) => 1,
+            Self::Planners(e) if e.is_runtime() => 1,
             _ => 2,
         }
     }

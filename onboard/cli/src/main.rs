@@ -252,8 +252,12 @@ fn parse_variant(s: &str) -> Result<formation::Variant, String> {
 }
 
 fn main() -> ExitCode {
+    // The formation planner's few lines per plan (shortcut, timing, result) are worth seeing;
+    // the A* and radio planners log a line per request, too many for the default.
     env_logger::Builder::from_env(
-        env_logger::Env::default().default_filter_or("warn,onboard=info,controller=info"),
+        env_logger::Env::default().default_filter_or(
+            "warn,onboard=info,controller=info,planners::formation_service=info",
+        ),
     )
     .format_timestamp_millis()
     .init();

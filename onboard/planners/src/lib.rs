@@ -7,16 +7,22 @@
 //!   radius ([`grid`]), plan requests answered with A* ([`astar`]), replans when the map changes.
 //! - [`radio_service`]: WMG + RCAMP (annex B); the same plan protocol, learning the radio map
 //!   from the controller's WiFi samples.
+//! - [`formation_service`]: CBP-RRT (annex A) on the problem of a mission's `[formation]`
+//!   section ([`formation_mission`]), timed and smoothed.
 //! - [`endpoints`]: liveness and plan-protocol endpoints the services share.
 #![warn(missing_docs)]
 
 pub mod astar;
 pub mod astar_service;
 pub mod endpoints;
+pub mod error;
+pub mod formation_mission;
+pub mod formation_service;
 pub mod grid;
 pub mod radio_service;
 pub mod serve;
 
 pub use astar::{PlanOutcome, plan_path};
+pub use error::PlannersError;
 pub use grid::OccupancyGrid;
 pub use serve::{Service, serve};
