@@ -1,7 +1,7 @@
 //! The planner and world child processes: how the controller starts, kills and restarts them,
 //! and their own `main`s.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, ExitCode, Stdio};
 
 use crate::error::CliError;
@@ -125,22 +125,21 @@ pub fn start_planner(
     Ok(planner)
 }
 
-/// `onboard planner`: serves plans until SIGTERM.
-pub fn planner_main(mission_path: &Path, ns: &str) -> Result<ExitCode, CliError> {
+/// `onboard planner`, `radio-planner`, `formation-planner`: runs the planner process's `main`
+/// (one of [`planners::mains`]) until SIGTERM.
+pub fn planner_main(
+    mission: &Path,
+    ns: &str,
+    main: impl FnOnce(&planners::ProcessArgs) -> Result<(), planners::PlannersError>,
+) -> Result<ExitCode, CliError> {
     signals::install();
-    let (mission, robot) = settings::load_mission(mission_path)?;
-    let inflation = robot.geometry.radius_m + mission.planner.inflation_margin_m;
-    let grid = planners::OccupancyGrid::new(
-        mission.world.bounds,
-        mission.planner.resolution_m,
-        inflation,
-        &mission.world.initial_obstacles(),
-    );
-    let cfg: Option<PathBuf> = paths::iceoryx2_config(mission_path);
-    let node = ipc::open_node(&format!("planner-{}", std::process::id()), cfg.as_deref())?;
-    let state = planners::astar_service::PlannerState::new(grid);
-    let mut service = planners::astar_service::AstarService::open(&node, ns, &robot.name, state)?;
-    planners::serve(&mut service, signals::stop_flag());
+    let iox = paths::iceoryx2_config(mission);
+    main(&planners::ProcessArgs {
+        mission,
+        namespace: ns,
+        iceoryx2_config: iox.as_deref(),
+        stop: signals::stop_flag(),
+    })?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -9,7 +9,6 @@ mod cmd_doa_eval;
 mod cmd_formation;
 mod cmd_formation_carry;
 mod cmd_hil;
-mod cmd_radio_planner;
 mod cmd_rcamp;
 mod cmd_replay;
 mod cmd_run;
@@ -17,7 +16,6 @@ mod cmd_sim;
 mod cmd_timing;
 mod cmd_wmg;
 mod error;
-mod formation_planner;
 mod paths;
 mod report;
 mod signals;
@@ -319,14 +317,20 @@ fn main() -> ExitCode {
             out,
             png,
         }),
-        Command::Planner { mission, ns } => child::planner_main(&mission, &ns),
+        Command::Planner { mission, ns } => {
+            child::planner_main(&mission, &ns, planners::mains::astar_planner)
+        }
         Command::RadioPlanner {
             mission,
             ns,
             kind,
             dump,
-        } => cmd_radio_planner::main(&mission, &ns, kind, dump.as_deref()),
-        Command::FormationPlanner { mission, ns } => formation_planner::main(&mission, &ns),
+        } => child::planner_main(&mission, &ns, |p| {
+            planners::mains::radio_planner(p, kind, dump.as_deref())
+        }),
+        Command::FormationPlanner { mission, ns } => {
+            child::planner_main(&mission, &ns, planners::mains::formation_planner)
+        }
         Command::World { mission, ns } => child::world_main(&mission, &ns),
     };
     match result {

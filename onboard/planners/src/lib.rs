@@ -1,12 +1,13 @@
 //! The planner processes (non-real-time, allocate freely), one module per service.
 //!
 //! Every service opens its endpoints and implements [`serve::Service`]; one skeleton
-//! ([`serve::serve`]) polls it until the process is asked to stop.
+//! ([`serve::serve`]) polls it until the process is asked to stop, and [`mains`] holds each
+//! process's `main`.
 //!
 //! - [`astar_service`]: an occupancy grid from the mission's obstacles inflated by the robot's
 //!   radius ([`grid`]), plan requests answered with A* ([`astar`]), replans when the map changes.
 //! - [`radio_service`]: WMG + RCAMP (annex B); the same plan protocol, learning the radio map
-//!   from the controller's WiFi samples.
+//!   from the controller's WiFi samples; [`radio_dump`] writes what it learned.
 //! - [`formation_service`]: CBP-RRT (annex A) on the problem of a mission's `[formation]`
 //!   section ([`formation_mission`]), timed and smoothed.
 //! - [`endpoints`]: liveness and plan-protocol endpoints the services share.
@@ -19,10 +20,13 @@ pub mod error;
 pub mod formation_mission;
 pub mod formation_service;
 pub mod grid;
+pub mod mains;
+pub mod radio_dump;
 pub mod radio_service;
 pub mod serve;
 
 pub use astar::{PlanOutcome, plan_path};
 pub use error::PlannersError;
 pub use grid::OccupancyGrid;
+pub use mains::ProcessArgs;
 pub use serve::{Service, serve};
