@@ -9,7 +9,6 @@ mod cmd_doa_eval;
 mod cmd_formation;
 mod cmd_formation_carry;
 mod cmd_hil;
-mod cmd_radio_planner;
 mod cmd_rcamp;
 mod cmd_replay;
 mod cmd_run;
@@ -17,7 +16,6 @@ mod cmd_sim;
 mod cmd_timing;
 mod cmd_wmg;
 mod error;
-mod formation_planner;
 mod paths;
 mod report;
 mod signals;
@@ -146,7 +144,7 @@ enum Command {
         ns: String,
         /// `rcamp` (communication-aware) or `shortest` (the baseline).
         #[arg(long, value_parser = parse_radio_kind, default_value = "rcamp")]
-        kind: planner::radio_service::RadioPlannerKind,
+        kind: planners::radio_service::RadioPlannerKind,
         /// Write the RSS log and the final radio map into this folder on exit.
         #[arg(long, value_name = "DIR")]
         dump: Option<PathBuf>,
@@ -224,10 +222,10 @@ enum FormationCommand {
     },
 }
 
-fn parse_radio_kind(s: &str) -> Result<planner::radio_service::RadioPlannerKind, String> {
+fn parse_radio_kind(s: &str) -> Result<planners::radio_service::RadioPlannerKind, String> {
     match s {
-        "rcamp" => Ok(planner::radio_service::RadioPlannerKind::Rcamp),
-        "shortest" => Ok(planner::radio_service::RadioPlannerKind::ShortestPath),
+        "rcamp" => Ok(planners::radio_service::RadioPlannerKind::Rcamp),
+        "shortest" => Ok(planners::radio_service::RadioPlannerKind::ShortestPath),
         _ => Err(format!(
             "unknown radio planner {s:?}: use rcamp or shortest"
         )),
@@ -252,8 +250,12 @@ fn parse_variant(s: &str) -> Result<formation::Variant, String> {
 }
 
 fn main() -> ExitCode {
+    // The formation planner's few lines per plan (shortcut, timing, result) are worth seeing;
+    // the A* and radio planners log a line per request, too many for the default.
     env_logger::Builder::from_env(
-        env_logger::Env::default().default_filter_or("warn,onboard=info,controller=info"),
+        env_logger::Env::default().default_filter_or(
+            "warn,onboard=info,controller=info,planners::formation_service=info",
+        ),
     )
     .format_timestamp_millis()
     .init();
@@ -315,14 +317,20 @@ fn main() -> ExitCode {
             out,
             png,
         }),
-        Command::Planner { mission, ns } => child::planner_main(&mission, &ns),
+        Command::Planner { mission, ns } => {
+            child::planner_main(&mission, &ns, planners::mains::astar_planner)
+        }
         Command::RadioPlanner {
             mission,
             ns,
             kind,
             dump,
-        } => cmd_radio_planner::main(&mission, &ns, kind, dump.as_deref()),
-        Command::FormationPlanner { mission, ns } => formation_planner::main(&mission, &ns),
+        } => child::planner_main(&mission, &ns, |p| {
+            planners::mains::radio_planner(p, kind, dump.as_deref())
+        }),
+        Command::FormationPlanner { mission, ns } => {
+            child::planner_main(&mission, &ns, planners::mains::formation_planner)
+        }
         Command::World { mission, ns } => child::world_main(&mission, &ns),
     };
     match result {
