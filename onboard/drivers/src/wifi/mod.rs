@@ -335,6 +335,15 @@ impl LinuxWifi {
     }
 }
 
+impl hal::Device for LinuxWifi {
+    type Error = ErrorKind;
+
+    /// Adapters only listen: nothing to make safe.
+    fn safe_state(&mut self, _now: Nanos) -> Result<(), ErrorKind> {
+        Ok(())
+    }
+}
+
 impl WifiAdapters for LinuxWifi {
     fn adapter_count(&self) -> usize {
         self.count

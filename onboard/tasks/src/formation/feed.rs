@@ -319,7 +319,9 @@ impl SetpointFeed {
         self.shared.error.lock().ok().and_then(|e| e.clone())
     }
 
-    fn pop(&mut self) -> Option<SetpointFrame> {
+    /// The next frame, if the thread has made it (lock-free, no allocation); wakes the thread
+    /// so that it refills the queue. The endpoint's `read` takes frames this way.
+    pub fn pop(&mut self) -> Option<SetpointFrame> {
         let f = self.queue.pop().ok();
         if f.is_some() {
             self.helper.wake();
