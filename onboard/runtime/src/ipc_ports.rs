@@ -32,9 +32,6 @@ use crate::task::Context;
 /// Messages of one service in flight to the publisher thread.
 const QUEUE_PER_SERVICE: usize = 16;
 
-/// Sends in flight, all services together.
-const ORDER_QUEUE: usize = 256;
-
 
 /// Where a run's services live: iceoryx2 configuration, namespace, robot.
 #[derive(Debug, Clone)]
@@ -345,7 +342,8 @@ pub const IPC_PUBLISH: &str = "ipc_publish";
 
 impl IpcOutbound {
     /// Publishes slot `publish[i].1` on service `publish[i].0` (catalogue name); starts the
-    /// publisher thread (start-up). `key_of(i)` names publication `i` in errors.
+    /// publisher thread (start-up). `key_of(i)` names publication `i` in errors (its `.slot`
+    /// and `.service` keys).
     pub fn bind(
         setup: &IpcSetup,
         publish: &[(String, String)],
@@ -367,14 +365,16 @@ impl IpcOutbound {
                     setup,
                     slot,
                     ports: &mut *ports,
-                    key: key_of(i),
+                    key: format!("{}.slot", key_of(i)),
                 },
             )
-            .ok_or_else(|| unknown_service(key_of(i), service))?;
+            .ok_or_else(|| unknown_service(format!("{}.service", key_of(i)), service))?;
             pubs.push(p);
             makers.push(m);
         }
-        let (order, mut order_rx) = RingBuffer::<u8>::new(ORDER_QUEUE);
+        // As long as every service queue together: never full while one of them had room.
+        let (order, mut order_rx) =
+            RingBuffer::<u8>::new(QUEUE_PER_SERVICE * publish.len().max(1));
         let (config, node_name) = (
             setup.config.clone(),
             format!("controller-out-{}", std::process::id()),

@@ -19,6 +19,7 @@
 )]
 
 pub mod alloc_count;
+pub mod assemble;
 pub mod bench;
 pub mod control_loop;
 pub mod endpoint;
