@@ -23,6 +23,7 @@ use hal::clock::nanos_to_secs;
 use hal::wifi::AdapterPlacement;
 use iceoryx2::port::subscriber::Subscriber;
 use ipc::{DoaReport, IpcNode, Transport, services};
+use pictures::{MissionTrace, mission_picture};
 use serde::Serialize;
 use settings::mission::{MissionConfig, TaskName};
 use settings::radio::AdapterFailure;
@@ -34,7 +35,6 @@ use crate::cmd_sim::{CycleObserver, SimLoop, run_lockstep};
 use crate::error::CliError;
 use crate::report::MissionReport;
 use crate::signals;
-use crate::svg::{MissionTrace, write_mission_svg};
 
 /// Speed below which a sample is not scored for sign(<g, v>), m/s (as `sim_radio::eval`).
 const MIN_SPEED_MPS: f64 = 0.05;
@@ -185,9 +185,11 @@ pub fn run(
         }
     }
     if let Some(p) = svg {
-        write_mission_svg(p, &mission, robot.geometry.radius_m, &trace).map_err(|e| {
-            CliError::Runtime(format!("{}: cannot write picture: {e}", p.display()))
-        })?;
+        pictures::write(
+            p,
+            &mission_picture(&mission, robot.geometry.radius_m, &trace),
+        )
+        .map_err(|e| CliError::Runtime(format!("cannot write picture: {e}")))?;
         eprintln!("picture written to {}", p.display());
     }
     let mut it = results.into_iter();

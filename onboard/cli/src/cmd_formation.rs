@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use formation::bench::{Table1Row, compare, reference_row, table1};
-use formation::svg::{SvgOptions, render_svg};
 use formation::{Method, PlanConfig, Variant, World};
+use pictures::{FormationPictureOptions, formation_plan_picture};
 use serde_json::json;
 
 use crate::error::CliError;
@@ -49,9 +49,10 @@ pub fn plan(
         world.clearance,
     );
     if let Some(p) = svg {
-        std::fs::write(p, render_svg(&world, Some(&result), &SvgOptions::default())).map_err(
-            |e| CliError::Runtime(format!("{}: cannot write picture: {e}", p.display())),
-        )?;
+        let picture =
+            formation_plan_picture(&world, Some(&result), &FormationPictureOptions::default());
+        pictures::write(p, &picture)
+            .map_err(|e| CliError::Runtime(format!("cannot write picture: {e}")))?;
         eprintln!("picture written to {}", p.display());
     }
     if json {

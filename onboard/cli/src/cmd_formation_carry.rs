@@ -22,7 +22,6 @@
 //! - time to goal: mission time when every robot has come to rest within
 //!   `formation.goal_tolerance_m` of its final slot.
 
-use std::fmt::Write as _;
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -37,8 +36,8 @@ use hal::clock::{NANOS_PER_SEC, Nanos, nanos_to_secs, secs_to_nanos};
 use hal::{ErrorKind, Reading};
 use ipc::node::{publisher, subscriber};
 use ipc::{FormationPlan, FormationPlanRequest, Ping, Pong, Pose2, services};
+use pictures::carry_picture;
 use serde::Serialize;
-use settings::MissionConfig;
 use settings::mission::TaskName;
 use settings::world::{Circle, Obstacle};
 use sim_hal::points::{PointsFleet, PointsLockstep, PointsSpec, PointsWorld};
@@ -217,9 +216,10 @@ pub fn run(mission_path: &Path, json: bool, svg: Option<&Path>) -> Result<ExitCo
     let report = run_mission(mission_path, &mut trace)?;
     if let Some(p) = svg {
         let (mission, _) = settings::load_mission(mission_path)?;
-        write_svg(p, &mission, &trace).map_err(|e| {
-            CliError::Runtime(format!("{}: cannot write picture: {e}", p.display()))
-        })?;
+        let t = &trace;
+        let picture = carry_picture(&mission, &t.obstacles, t.radius_m, &t.planned, &t.driven);
+        pictures::write(p, &picture)
+            .map_err(|e| CliError::Runtime(format!("cannot write picture: {e}")))?;
         eprintln!("picture written to {}", p.display());
     }
     report.print(json);
@@ -567,64 +567,4 @@ fn handshake(
         }
     }
     false
-}
-
-/// Draws the obstacles, the planned slot paths (dashed), the driven paths and the robots'
-/// discs at the start and the end.
-fn write_svg(path: &Path, mission: &MissionConfig, trace: &Trace) -> std::io::Result<()> {
-    let b = &mission.world.bounds;
-    let scale = 900.0 / (b.max_x - b.min_x).max(b.max_y - b.min_y);
-    let (w, h) = ((b.max_x - b.min_x) * scale, (b.max_y - b.min_y) * scale);
-    let px = |x: f64| (x - b.min_x) * scale;
-    let py = |y: f64| (b.max_y - y) * scale;
-    let colours = [
-        "#c0392b", "#2471a3", "#229954", "#b9770e", "#7d3c98", "#17a589",
-    ];
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.0}" height="{h:.0}" viewBox="0 0 {w:.1} {h:.1}">"#
-    );
-    let _ = writeln!(
-        s,
-        r##"<rect width="100%" height="100%" fill="#f7f7f2" stroke="#333"/>"##
-    );
-    for c in &trace.obstacles {
-        let _ = writeln!(
-            s,
-            r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="#7b7d7d"/>"##,
-            px(c.x),
-            py(c.y),
-            c.r * scale
-        );
-    }
-    let polyline = |s: &mut String, pts: &[[f64; 2]], colour: &str, dash: &str| {
-        let d: Vec<String> = pts
-            .iter()
-            .map(|p| format!("{:.1},{:.1}", px(p[0]), py(p[1])))
-            .collect();
-        let _ = writeln!(
-            s,
-            r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.5" stroke-dasharray="{dash}"/>"#,
-            d.join(" ")
-        );
-    };
-    for (i, p) in trace.planned.iter().enumerate() {
-        polyline(&mut s, p, colours[i % colours.len()], "6,4");
-    }
-    for (i, p) in trace.driven.iter().enumerate() {
-        let colour = colours[i % colours.len()];
-        polyline(&mut s, p, colour, "none");
-        for q in [p.first(), p.last()].into_iter().flatten() {
-            let _ = writeln!(
-                s,
-                r#"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="{colour}"/>"#,
-                px(q[0]),
-                py(q[1]),
-                trace.radius_m * scale
-            );
-        }
-    }
-    let _ = writeln!(s, "</svg>");
-    std::fs::write(path, s)
 }

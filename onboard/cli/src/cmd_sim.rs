@@ -11,6 +11,7 @@ use controller::ugv::{TASK_NAMES, UgvTaskConfig};
 use controller::ugv_loop::UgvLoop;
 use hal::clock::{nanos_to_secs, secs_to_nanos};
 use ipc::{IpcNode, MapUpdate, services};
+use pictures::{MissionTrace, mission_picture};
 use settings::{MissionConfig, RobotConfig};
 use sim_hal::{LockstepClock, LockstepWifi, LockstepWorld, SimBase, UgvWorld};
 
@@ -19,7 +20,6 @@ use crate::error::CliError;
 use crate::report::{
     FinalTruth, MissionReport, RunFacts, SafeStateLog, create_record, finish_record,
 };
-use crate::svg::{MissionTrace, write_mission_svg};
 use crate::{paths, signals};
 
 /// Mission time between progress lines.
@@ -42,9 +42,11 @@ pub fn run(
     let report = run_mission(mission_path, record, &mut trace)?;
     if let Some(p) = svg {
         let (mission, robot) = settings::load_mission(mission_path)?;
-        write_mission_svg(p, &mission, robot.geometry.radius_m, &trace).map_err(|e| {
-            CliError::Runtime(format!("{}: cannot write picture: {e}", p.display()))
-        })?;
+        pictures::write(
+            p,
+            &mission_picture(&mission, robot.geometry.radius_m, &trace),
+        )
+        .map_err(|e| CliError::Runtime(format!("cannot write picture: {e}")))?;
         eprintln!("picture written to {}", p.display());
     }
     report.print(json);

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use pictures::{HeatGrid, NamedPath, RadioMapPicture, palette};
 use radio::tool::{WmgArgs, parse_hyper, run_wmg};
 
 use crate::error::CliError;
@@ -25,7 +26,7 @@ pub struct WmgOptions {
 pub fn run(o: WmgOptions) -> Result<ExitCode, CliError> {
     let mut args = WmgArgs::new(o.log, o.out);
     args.predict = o.predict;
-    args.png = o.png;
+    args.want_map = o.png.is_some();
     if let Some(h) = &o.hyper {
         args.hyper = Some(parse_hyper(h).map_err(|e| CliError::Usage(format!("--hyper: {e}")))?);
     }
@@ -55,5 +56,17 @@ pub fn run(o: WmgOptions) -> Result<ExitCode, CliError> {
         report.points_written,
         args.out.display()
     );
+    if let (Some(png), Some(map)) = (&o.png, &report.map) {
+        let g = map.grid();
+        let mut picture = RadioMapPicture::new(
+            format!("WMG radio map of {}", args.log.display()),
+            HeatGrid::new(g.origin_m, g.resolution_m, g.nx, g.ny),
+            map.mean().to_vec(),
+            map.var().to_vec(),
+        );
+        let log = NamedPath::solid("logged drive", report.log_points.clone(), palette(0));
+        picture.paths.push(log);
+        pictures::write(png, &picture).map_err(|e| CliError::Runtime(e.to_string()))?;
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -21,7 +21,6 @@ mod formation_planner;
 mod paths;
 mod report;
 mod signals;
-mod svg;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

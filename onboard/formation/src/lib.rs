@@ -4,7 +4,6 @@
 //! - [`cbp`]: one QP per 0.2 s step (annex A problem 2.4, eqs. 11-19) and a 5 s run of it.
 //! - [`rrt`]: algorithm 1 with SELECT_INPUT by linear interpolation or CBP; RRT, BiRRT, RRT*.
 //! - [`world`]: obstacle worlds from JSON files or random as in annex A §IV.
-//! - [`svg`]: pictures of worlds, trees and formation snapshots.
 //! - [`bench`](mod@bench): the Table I experiment and the reference's numbers.
 #![warn(missing_docs)]
 
@@ -16,7 +15,6 @@ pub mod kdtree;
 pub mod rrt;
 pub mod scene;
 pub mod state;
-pub mod svg;
 pub mod world;
 
 pub use cbp::{CbpConfig, CbpWorkspace, SpeedLimits, cbp_step, run_cbp};

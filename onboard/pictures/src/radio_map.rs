@@ -31,6 +31,16 @@ pub struct HeatGrid {
 }
 
 impl HeatGrid {
+    /// `nx` × `ny` cells of `cell_m` from `origin_m`.
+    pub fn new(origin_m: Point, cell_m: f64, nx: usize, ny: usize) -> Self {
+        Self {
+            origin_m,
+            cell_m,
+            nx,
+            ny,
+        }
+    }
+
     fn len(&self) -> usize {
         self.nx * self.ny
     }

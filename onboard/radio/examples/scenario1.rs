@@ -6,10 +6,10 @@
 
 use std::path::PathBuf;
 
+use pictures::{HeatGrid, NamedPath, RadioMapPicture, Series, SeriesPicture, palette};
 use radio::geom::{GridSpec, sample_segment};
-use radio::plot::{MapOverlay, PALETTE, Series, write_radio_map_png, write_rss_plot_png};
 use radio::rcamp::{Objective, Rcamp, RcampConfig};
-use radio::scenario::scenario1;
+use radio::scenario::{SCENARIO1_BUILDING, scenario1};
 use radio::wmg::{Wmg, WmgConfig};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -51,11 +51,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             )?,
         ),
     ];
-    let mut overlay = MapOverlay {
-        aps: s.aps.iter().map(|a| a.position).collect(),
-        ..MapOverlay::default()
-    };
-    overlay.add_terrain_obstacles(&s.terrain);
+    let mut picture = RadioMapPicture::new(
+        "annex B scenario 1: WMG radio map",
+        HeatGrid::new(grid.origin_m, grid.resolution_m, grid.nx, grid.ny),
+        map.mean().to_vec(),
+        map.var().to_vec(),
+    );
+    picture.aps = s.aps.iter().map(|a| a.position).collect();
+    let (b0, b1) = SCENARIO1_BUILDING;
+    picture.buildings = vec![vec![b0, [b1[0], b0[1]], b1, [b0[0], b1[1]]]];
     let mut series = Vec::new();
     for (k, (name, p)) in plans.iter().enumerate() {
         let min = rc.path_min_rss(&p.waypoints, &map);
@@ -63,7 +67,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "{name:>6}: {:.1} m, predicted min {min:.1} dBm, {} expansions",
             p.length_m, p.expansions
         );
-        overlay.paths.push((p.waypoints.clone(), PALETTE[k]));
+        picture
+            .paths
+            .push(NamedPath::solid(*name, p.waypoints.clone(), palette(k)));
         // 0.5 m/s, a reading every 0.5 m.
         let pts: Vec<_> = p
             .waypoints
@@ -76,19 +82,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|(i, q)| (i as f64, s.true_rss(*q)))
             .collect();
         series.push(Series {
-            label: name.to_string(),
-            colour: PALETTE[k],
+            name: name.to_string(),
             points: rss,
         });
     }
-    write_radio_map_png(&out.join("scenario1_map.png"), &map, &overlay)?;
-    write_rss_plot_png(
-        &out.join("scenario1_rss.png"),
-        &series,
+    pictures::write(&out.join("scenario1_map.png"), &picture)?;
+    // One reading every 0.5 m at 0.5 m/s: the sample index is the time in seconds.
+    let rss = SeriesPicture::new(
+        "annex B scenario 1: true RSS along each plan",
+        series,
         Some(s.connected_above_dbm),
-        720,
-        360,
-    )?;
+    );
+    pictures::write(&out.join("scenario1_rss.png"), &rss)?;
     println!("pictures in {}", out.display());
     Ok(())
 }

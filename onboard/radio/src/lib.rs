@@ -6,16 +6,15 @@
 //! - [`rcamp`]: the randomized A* with the cost of eqs. 11-12, the hierarchical RSS_min variant,
 //!   global and local planners with replanning, and self-repair on link loss.
 //! - [`tool`]: the offline `onboard wmg` map tool and the RSS log CSV format.
-//! - [`plot`]: PNG pictures of radio maps, paths and RSS over time.
 //! - [`radio_model`] and [`scenario`]: the eq. 1 radio model and synthetic worlds used by tests,
 //!   benchmarks and simulations (never by onboard code as ground truth).
 //!
-//! This crate runs outside the control loop and may allocate.
+//! This crate runs outside the control loop and may allocate. It draws nothing: the `pictures`
+//! crate turns its radio maps and paths into pictures.
 #![warn(missing_docs)]
 
 pub mod geom;
 pub mod kdtree;
-pub mod plot;
 pub mod radio_model;
 pub mod rcamp;
 pub mod scenario;

@@ -2,14 +2,10 @@
 
 use std::path::Path;
 
-use radio::plot::{MapOverlay, Rgb, Series, write_radio_map_png, write_rss_plot_png};
+use ::pictures::{HeatGrid, NamedPath, RadioMapPicture, Series, SeriesPicture, palette};
 use radio::wmg::RadioMap;
 
 use crate::error::CliError;
-
-/// Colours of the two runs in the pictures.
-const RCAMP_COLOUR: Rgb = [40, 200, 60];
-const BASELINE_COLOUR: Rgb = [60, 120, 255];
 
 /// What one run leaves for the pictures.
 #[derive(Default)]
@@ -27,59 +23,40 @@ pub fn draw(
     rcamp: &Trace,
     baseline: &Trace,
 ) -> Result<Vec<String>, CliError> {
-    let mut pictures = Vec::new();
-    let map_csv = out.join("rcamp").join("radio_map.csv");
-    let map = read_map(&map_csv)?;
-    let mut overlay = MapOverlay {
-        paths: vec![
-            (baseline.driven.clone(), BASELINE_COLOUR),
-            (rcamp.driven.clone(), RCAMP_COLOUR),
-        ],
-        ..MapOverlay::default()
-    };
-    if let Some(r) = &mission.radio {
-        overlay.aps = r.aps.iter().map(|a| [a.x_m, a.y_m]).collect();
-    }
-    for o in mission.world.initial_obstacles() {
-        if let settings::world::Obstacle::Polygon(p) = o {
-            let xs = p.points.iter().map(|q| q[0]);
-            let ys = p.points.iter().map(|q| q[1]);
-            overlay.obstacles.push([
-                [
-                    xs.clone().fold(f64::MAX, f64::min),
-                    ys.clone().fold(f64::MAX, f64::min),
-                ],
-                [xs.fold(f64::MIN, f64::max), ys.fold(f64::MIN, f64::max)],
-            ]);
-        }
-    }
-    let map_png = out.join("radio_map.png");
-    write_radio_map_png(&map_png, &map, &overlay)
-        .map_err(|e| CliError::Runtime(format!("{}: {e}", map_png.display())))?;
-    pictures.push(map_png.display().to_string());
-    let rss_png = out.join("rss.png");
-    let threshold = mission.radio.as_ref().map(|r| r.wifi.link.threshold_dbm);
-    write_rss_plot_png(
-        &rss_png,
-        &[
+    let map = read_map(&out.join("rcamp").join("radio_map.csv"))?;
+    let g = map.grid();
+    let mut picture = RadioMapPicture::new(
+        format!("{}: radio map of the RCAMP run", mission.name),
+        HeatGrid::new(g.origin_m, g.resolution_m, g.nx, g.ny),
+        map.mean().to_vec(),
+        map.var().to_vec(),
+    );
+    picture.paths = vec![
+        NamedPath::solid("baseline", baseline.driven.clone(), palette(0)),
+        NamedPath::solid("RCAMP", rcamp.driven.clone(), palette(1)),
+    ];
+    picture.add_mission_world(mission);
+    let rss = SeriesPicture::new(
+        format!("{}: link RSS", mission.name),
+        vec![
             Series {
-                label: "baseline".into(),
-                colour: BASELINE_COLOUR,
+                name: "baseline".into(),
                 points: baseline.rss.clone(),
             },
             Series {
-                label: "rcamp".into(),
-                colour: RCAMP_COLOUR,
+                name: "RCAMP".into(),
                 points: rcamp.rss.clone(),
             },
         ],
-        threshold,
-        800,
-        300,
-    )
-    .map_err(|e| CliError::Runtime(format!("{}: {e}", rss_png.display())))?;
-    pictures.push(rss_png.display().to_string());
-    Ok(pictures)
+        mission.radio.as_ref().map(|r| r.wifi.link.threshold_dbm),
+    );
+    let (map_png, rss_png) = (out.join("radio_map.png"), out.join("rss.png"));
+    ::pictures::write(&map_png, &picture).map_err(|e| CliError::Runtime(e.to_string()))?;
+    ::pictures::write(&rss_png, &rss).map_err(|e| CliError::Runtime(e.to_string()))?;
+    Ok(vec![
+        map_png.display().to_string(),
+        rss_png.display().to_string(),
+    ])
 }
 
 /// Reads the radio planner's dumped map (x,y,mean,var on a regular grid).

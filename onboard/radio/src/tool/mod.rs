@@ -1,6 +1,7 @@
 //! The offline map tool behind
 //! `onboard wmg --log LOG.csv [--predict POINTS.csv] [--hyper C,SIGMA_C,SIGMA_W,SIGMA_N]
-//! --out OUT.csv [--png MAP.png]`: fit the WMG to a recorded RSS log and write predictions.
+//! --out OUT.csv [--png MAP.png]`: fit the WMG to a recorded RSS log and write predictions; the
+//! radio map on the default grid is returned for the command's picture.
 //!
 //! Offline there is no capacity schedule: every row of the log is a candidate, thinned to a
 //! minimum spacing (kept in time order, spacing widened until at most `max_samples` remain) so
@@ -21,7 +22,6 @@ pub use csv::{CsvError, RssLogWriter, parse_points, parse_rss_log, write_predict
 
 use crate::geom::{GridSpec, Point};
 use crate::kdtree::KdTree;
-use crate::plot::{MapOverlay, PlotError, write_radio_map_png};
 use crate::wmg::{
     Grf, GrfError, Hyper, Measurement, OptimiseError, OptimiserConfig, Prediction, RadioMap,
     RssField, optimise,
@@ -73,9 +73,6 @@ pub enum ToolError {
         /// What went wrong.
         source: OptimiseError,
     },
-    /// The picture could not be written.
-    #[error(transparent)]
-    Plot(#[from] PlotError),
 }
 
 /// How the tool fits a log.
@@ -123,8 +120,8 @@ pub struct WmgArgs {
     pub hyper: Option<Hyper>,
     /// `--out OUT.csv`.
     pub out: PathBuf,
-    /// `--png MAP.png`.
-    pub png: Option<PathBuf>,
+    /// Also return the radio map on the default grid (`--png MAP.png` draws it).
+    pub want_map: bool,
     /// Only this BSSID's layer (all layers when None).
     pub bssid: Option<String>,
     /// Fitting settings.
@@ -139,7 +136,7 @@ impl WmgArgs {
             predict: None,
             hyper: None,
             out: out.into(),
-            png: None,
+            want_map: false,
             bssid: None,
             fit: FitConfig::default(),
         }
@@ -170,6 +167,10 @@ pub struct WmgReport {
     pub points_written: usize,
     /// The grid used when no points were given.
     pub grid: Option<GridSpec>,
+    /// The radio map on the default grid, when [`WmgArgs::want_map`].
+    pub map: Option<RadioMap>,
+    /// The log's positions, in time order.
+    pub log_points: Vec<Point>,
 }
 
 /// Parses `C,SIGMA_C,SIGMA_W,SIGMA_N` (dBm, dB, m, dB).
@@ -354,7 +355,7 @@ pub fn default_grid(points: &[Point], cells: usize, margin_frac: f64) -> GridSpe
     GridSpec::covering(lo, hi, nx, ny)
 }
 
-/// Runs the command: read, fit, predict, write OUT.csv (and MAP.png).
+/// Runs the command: read, fit, predict, write OUT.csv (and return the map if wanted).
 pub fn run_wmg(args: &WmgArgs) -> Result<WmgReport, ToolError> {
     let rows = parse_rss_log(&read(&args.log)?, &args.log)?;
     let layers = fit_layers(
@@ -384,28 +385,23 @@ pub fn run_wmg(args: &WmgArgs) -> Result<WmgReport, ToolError> {
         path: args.out.clone(),
         source,
     })?;
-    if let Some(png) = &args.png {
-        let map = match grid_used {
-            Some(g) => {
+    let map = args.want_map.then(|| {
+        grid_used
+            .and_then(|g| {
                 let (mean, var) = predictions
                     .iter()
                     .map(|(_, pr)| (pr.mean_dbm, pr.var_db2))
                     .unzip();
                 RadioMap::from_parts(g, mean, var, field.prior_var())
-            }
-            None => None,
-        }
-        .unwrap_or_else(|| RadioMap::from_field(&field, grid));
-        let overlay = MapOverlay {
-            paths: vec![(log_points, crate::plot::PALETTE[0])],
-            ..MapOverlay::default()
-        };
-        write_radio_map_png(png, &map, &overlay)?;
-    }
+            })
+            .unwrap_or_else(|| RadioMap::from_field(&field, grid))
+    });
     Ok(WmgReport {
         points_written: predictions.len(),
         layers,
         grid: grid_used,
+        map,
+        log_points,
     })
 }
 

@@ -105,7 +105,7 @@ fn given_hyperparameters_are_used_as_they_are_and_the_grid_covers_the_log() {
     write_log(&log, &[("aa", a), ("bb", b)], 2);
     let mut args = WmgArgs::new(&log, d.join("OUT.csv"));
     args.hyper = Some(parse_hyper("-70, 12, 4, 1.5").expect("valid"));
-    args.png = Some(d.join("MAP.png"));
+    args.want_map = true;
     let report = run_wmg(&args).expect("runs");
     assert_eq!(report.layers.len(), 2);
     for l in &report.layers {
@@ -151,10 +151,12 @@ fn given_hyperparameters_are_used_as_they_are_and_the_grid_covers_the_log() {
         (east[2] - b.mean_rss([east[0], east[1]], None)).abs() < 3.0,
         "{east:?}"
     );
-    assert!(fs::metadata(d.join("MAP.png")).expect("png written").len() > 1000);
+    let map = report.map.as_ref().expect("map wanted");
+    assert_eq!(*map.grid(), grid);
+    assert_eq!(report.log_points.len(), 7 * 41 * 2);
     // Selecting one BSSID, and one that is absent.
     args.bssid = Some("bb".into());
-    args.png = None;
+    args.want_map = false;
     assert_eq!(run_wmg(&args).expect("runs").layers.len(), 1);
     args.bssid = Some("cc".into());
     assert!(matches!(run_wmg(&args), Err(ToolError::NoSuchBssid { .. })));

@@ -1,9 +1,9 @@
-//! Plans one random annex A world and writes the picture as SVG.
+//! Plans one random annex A world and draws the plan (SVG or PNG by the extension).
 //!
-//! `cargo run --release -p formation --example draw -- [OBSTACLES] [SEED] [cbp|li] [OUT.svg]`
+//! `cargo run --release -p pictures --example formation_plan -- [OBSTACLES] [SEED] [cbp|li] [OUT.svg]`
 
-use formation::svg::{SvgOptions, render_svg};
 use formation::{Method, PlanConfig, plan, random_world};
+use pictures::{FormationPictureOptions, formation_plan_picture};
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -39,8 +39,9 @@ fn main() {
         r.min_clearance,
         r.path_length_m
     );
-    if let Err(e) = std::fs::write(&out, render_svg(&world, Some(&r), &SvgOptions::default())) {
-        eprintln!("cannot write {out}: {e}");
+    let picture = formation_plan_picture(&world, Some(&r), &FormationPictureOptions::default());
+    if let Err(e) = pictures::write(std::path::Path::new(&out), &picture) {
+        eprintln!("cannot write the picture: {e}");
         std::process::exit(1);
     }
 }
