@@ -1,13 +1,18 @@
 //! The CSV formats of the map tool: RSS logs (`t,x,y,rss_dbm[,bssid]`), query points (`x,y`)
-//! and predictions (`x,y,mean,var`); a strict reader that names file, line and reason, and
-//! writers.
+//! and predictions (`x,y,mean,var`), read and written with the `csv` crate and serde; the reader
+//! is strict and names file, line, column and reason.
 //!
-//! The dialect is plain: one header line, comma-separated, fields trimmed, optional double
-//! quotes around a whole field, blank lines and lines starting with `#` skipped. Numbers must be
-//! finite. Columns may come in any order; unknown or repeated columns are errors.
+//! The dialect: one header line, comma-separated, fields trimmed, RFC 4180 double quotes (a
+//! quoted field may hold commas and quotes, doubled), blank lines and lines starting with `#`
+//! skipped. Numbers must be finite. Columns may come in any order and any letter case; unknown
+//! or repeated columns are errors.
 
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
+
+use ::csv::{ReaderBuilder, StringRecord, Trim, WriterBuilder};
+use serde::Deserialize;
+use serde::de::DeserializeOwned;
 
 use crate::geom::Point;
 use crate::wmg::{Measurement, Prediction};
@@ -20,154 +25,203 @@ pub struct CsvError {
     pub path: PathBuf,
     /// 1-based line number (the header is line 1 unless comments precede it).
     pub line: usize,
-    /// What is wrong.
+    /// The column the problem is in, when it is in one.
+    pub column: Option<String>,
+    /// What is wrong (naming the column, when there is one).
     pub reason: String,
 }
 
-/// Lines that carry data, with their 1-based numbers.
-fn data_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
-    text.lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
-        .filter(|(_, l)| {
-            let t = l.trim();
-            !t.is_empty() && !t.starts_with('#')
-        })
+/// The header and the data records of a file.
+struct Table<'a> {
+    path: &'a Path,
+    /// Column names as read (trimmed, unquoted), for messages.
+    names: StringRecord,
+    /// The same, lower case: the names serde matches.
+    header: StringRecord,
+    header_line: usize,
+    rows: Vec<StringRecord>,
+    lines: Lines<'a>,
 }
 
-fn split(line: &str) -> Result<Vec<&str>, String> {
-    line.split(',')
-        .map(|f| {
-            let f = f.trim();
-            let unq = f
-                .strip_prefix('"')
-                .and_then(|f| f.strip_suffix('"'))
-                .unwrap_or(f);
-            if unq.contains('"') {
-                Err(format!("quotes inside field {f:?} are not supported"))
-            } else {
-                Ok(unq)
+/// 1-based line numbers from byte offsets: the csv crate's own line count, and the offset it
+/// gives a record, include the blank lines skipped before the record.
+struct Lines<'a> {
+    text: &'a [u8],
+    newlines: Vec<usize>,
+}
+
+impl<'a> Lines<'a> {
+    fn of(text: &'a str) -> Self {
+        Self {
+            text: text.as_bytes(),
+            newlines: text.match_indices('\n').map(|(i, _)| i).collect(),
+        }
+    }
+
+    fn at(&self, pos: Option<&::csv::Position>) -> usize {
+        let mut byte = pos.map_or(0, |p| p.byte() as usize);
+        while matches!(self.text.get(byte), Some(b'\n' | b'\r')) {
+            byte += 1;
+        }
+        self.newlines.partition_point(|&nl| nl < byte) + 1
+    }
+}
+
+impl Table<'_> {
+    fn err(&self, line: usize, column: Option<&str>, reason: String) -> CsvError {
+        CsvError {
+            path: self.path.to_path_buf(),
+            line,
+            column: column.map(str::to_string),
+            reason,
+        }
+    }
+
+    /// Record `r` as a `T` by column name; `numeric` columns must hold finite numbers.
+    fn row<T: DeserializeOwned>(&self, r: &StringRecord, numeric: &[&str]) -> Result<T, CsvError> {
+        let line = self.lines.at(r.position());
+        let field = |i: usize| r.get(i).unwrap_or("");
+        for (i, name) in self.header.iter().enumerate() {
+            let text = field(i);
+            let finite = text.parse::<f64>().map(f64::is_finite);
+            if numeric.contains(&name) && finite == Ok(false) {
+                let reason = format!("column {:?}: {text:?} is not finite", &self.names[i]);
+                return Err(self.err(line, Some(name), reason));
+            }
+        }
+        r.deserialize(Some(&self.header)).map_err(|e| {
+            let at = match e.kind() {
+                ::csv::ErrorKind::Deserialize { err, .. } => err.field().map(|i| i as usize),
+                _ => None,
+            };
+            match at {
+                Some(i) if numeric.contains(&&self.header[i]) => self.err(
+                    line,
+                    Some(&self.header[i]),
+                    format!(
+                        "column {:?}: {:?} is not a number",
+                        &self.names[i],
+                        field(i)
+                    ),
+                ),
+                _ => self.err(line, None, e.to_string()),
             }
         })
-        .collect()
-}
-
-/// Maps each `wanted` column to its position in the header; `optional` columns may be missing.
-fn header(
-    path: &Path,
-    line: usize,
-    text: &str,
-    wanted: &[&str],
-    optional: &[&str],
-) -> Result<(Vec<Option<usize>>, usize), CsvError> {
-    let err = |reason: String| CsvError {
-        path: path.to_path_buf(),
-        line,
-        reason,
-    };
-    let names = split(text).map_err(err)?;
-    let mut pos = vec![None; wanted.len() + optional.len()];
-    for (i, name) in names.iter().enumerate() {
-        let lower = name.to_ascii_lowercase();
-        let Some(k) = wanted.iter().chain(optional).position(|w| *w == lower) else {
-            let all: Vec<&str> = wanted.iter().chain(optional).copied().collect();
-            return Err(err(format!(
-                "unknown column {name:?} (expected {})",
-                all.join(", ")
-            )));
-        };
-        if pos[k].is_some() {
-            return Err(err(format!("column {name:?} appears twice")));
-        }
-        pos[k] = Some(i);
-    }
-    if let Some(k) = (0..wanted.len()).find(|&k| pos[k].is_none()) {
-        return Err(err(format!(
-            "missing column {:?} in header {text:?}",
-            wanted[k]
-        )));
-    }
-    Ok((pos, names.len()))
-}
-
-fn number(path: &Path, line: usize, column: &str, field: &str) -> Result<f64, CsvError> {
-    let err = |reason: String| CsvError {
-        path: path.to_path_buf(),
-        line,
-        reason,
-    };
-    let v: f64 = field
-        .parse()
-        .map_err(|_| err(format!("column {column:?}: {field:?} is not a number")))?;
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(err(format!("column {column:?}: {field:?} is not finite")))
     }
 }
 
-/// A data line: its number and fields.
-type Row<'a> = (usize, Vec<&'a str>);
+/// Whether a record is a blank or indented-comment line (the reader skips unindented ones).
+fn skipped(r: &StringRecord) -> bool {
+    let first = r.get(0).unwrap_or("");
+    (r.len() == 1 && first.is_empty()) || first.starts_with('#')
+}
 
-/// Rows of `text` as field lists, after the header; errors carry `path`.
-fn rows<'a>(
+/// Reads `text`: the header must name every `wanted` column and may name `optional` ones.
+fn table<'a>(
     path: &'a Path,
     text: &'a str,
     wanted: &[&str],
     optional: &[&str],
-) -> Result<(Vec<Option<usize>>, Vec<Row<'a>>), CsvError> {
-    let mut lines = data_lines(text);
-    let Some((hline, htext)) = lines.next() else {
+) -> Result<Table<'a>, CsvError> {
+    let mut reader = ReaderBuilder::new()
+        .has_headers(false)
+        .comment(Some(b'#'))
+        .trim(Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let lines = Lines::of(text);
+    let mut records = Vec::new();
+    for r in reader.records() {
+        let r = r.map_err(|e| CsvError {
+            path: path.to_path_buf(),
+            line: lines.at(e.position()),
+            column: None,
+            reason: e.to_string(),
+        })?;
+        if !skipped(&r) {
+            records.push(r);
+        }
+    }
+    let mut records = records.into_iter();
+    let Some(names) = records.next() else {
         return Err(CsvError {
             path: path.to_path_buf(),
             line: 1,
+            column: None,
             reason: "empty file: no header".into(),
         });
     };
-    let (pos, width) = header(path, hline, htext, wanted, optional)?;
-    let mut out = Vec::new();
-    for (line, l) in lines {
-        let fields = split(l).map_err(|reason| CsvError {
-            path: path.to_path_buf(),
-            line,
-            reason,
-        })?;
-        if fields.len() != width {
-            return Err(CsvError {
-                path: path.to_path_buf(),
-                line,
-                reason: format!("{} fields, the header has {width}", fields.len()),
-            });
+    let header: StringRecord = names.iter().map(str::to_ascii_lowercase).collect();
+    let mut t = Table {
+        path,
+        header_line: lines.at(names.position()),
+        names,
+        header,
+        rows: Vec::new(),
+        lines,
+    };
+    let hline = t.header_line;
+    let all: Vec<&str> = wanted.iter().chain(optional).copied().collect();
+    for (i, name) in t.header.iter().enumerate() {
+        let shown = &t.names[i];
+        if !all.contains(&name) {
+            let reason = format!("unknown column {shown:?} (expected {})", all.join(", "));
+            return Err(t.err(hline, Some(shown), reason));
         }
-        out.push((line, fields));
+        if t.header.iter().take(i).any(|n| n == name) {
+            let reason = format!("column {shown:?} appears twice");
+            return Err(t.err(hline, Some(shown), reason));
+        }
     }
-    if out.is_empty() {
-        return Err(CsvError {
-            path: path.to_path_buf(),
-            line: hline,
-            reason: "no data rows after the header".into(),
-        });
+    if let Some(w) = wanted.iter().find(|w| !t.header.iter().any(|n| n == **w)) {
+        let shown: Vec<&str> = t.names.iter().collect();
+        let reason = format!("missing column {w:?} in header {:?}", shown.join(","));
+        return Err(t.err(hline, Some(w), reason));
     }
-    Ok((pos, out))
+    for r in records {
+        if r.len() != t.header.len() {
+            let reason = format!("{} fields, the header has {}", r.len(), t.header.len());
+            return Err(t.err(t.lines.at(r.position()), None, reason));
+        }
+        t.rows.push(r);
+    }
+    if t.rows.is_empty() {
+        return Err(t.err(hline, None, "no data rows after the header".into()));
+    }
+    Ok(t)
+}
+
+/// A row of an RSS log, by column name.
+#[derive(Deserialize)]
+struct RssRow {
+    t: f64,
+    x: f64,
+    y: f64,
+    rss_dbm: f64,
+    #[serde(default)]
+    bssid: Option<String>,
+}
+
+/// A query point, by column name.
+#[derive(Deserialize)]
+struct PointRow {
+    x: f64,
+    y: f64,
 }
 
 /// Parses an RSS log (`t,x,y,rss_dbm` and optionally `bssid`); `path` names it in errors.
 pub fn parse_rss_log(text: &str, path: &Path) -> Result<Vec<Measurement>, CsvError> {
     const COLS: [&str; 4] = ["t", "x", "y", "rss_dbm"];
-    let (pos, rows) = rows(path, text, &COLS, &["bssid"])?;
-    let col = |k: usize| pos[k].unwrap_or(0);
-    rows.into_iter()
-        .map(|(line, f)| {
-            let num = |k: usize| number(path, line, COLS[k], f[col(k)]);
-            let bssid = pos[4]
-                .map(|i| f[i])
-                .filter(|b| !b.is_empty())
-                .map(str::to_string);
+    let t = table(path, text, &COLS, &["bssid"])?;
+    t.rows
+        .iter()
+        .map(|r| {
+            let row: RssRow = t.row(r, &COLS)?;
             Ok(Measurement {
-                t_s: num(0)?,
-                position: [num(1)?, num(2)?],
-                rss_dbm: num(3)?,
-                bssid,
+                t_s: row.t,
+                position: [row.x, row.y],
+                rss_dbm: row.rss_dbm,
+                bssid: row.bssid.filter(|b| !b.is_empty()),
             })
         })
         .collect()
@@ -175,75 +229,64 @@ pub fn parse_rss_log(text: &str, path: &Path) -> Result<Vec<Measurement>, CsvErr
 
 /// Parses query points (`x,y`); `path` names it in errors.
 pub fn parse_points(text: &str, path: &Path) -> Result<Vec<Point>, CsvError> {
-    let (pos, rows) = rows(path, text, &["x", "y"], &[])?;
-    rows.into_iter()
-        .map(|(line, f)| {
-            Ok([
-                number(path, line, "x", f[pos[0].unwrap_or(0)])?,
-                number(path, line, "y", f[pos[1].unwrap_or(1)])?,
-            ])
-        })
+    let t = table(path, text, &["x", "y"], &[])?;
+    t.rows
+        .iter()
+        .map(|r| t.row(r, &["x", "y"]).map(|p: PointRow| [p.x, p.y]))
         .collect()
 }
 
 /// Writes RSS logs in the format [`parse_rss_log`] reads, so missions can record them.
 #[derive(Debug)]
 pub struct RssLogWriter<W: Write> {
-    out: W,
+    out: ::csv::Writer<W>,
     with_bssid: bool,
 }
 
 impl<W: Write> RssLogWriter<W> {
     /// Writes the header; `with_bssid` adds the `bssid` column.
-    pub fn new(mut out: W, with_bssid: bool) -> io::Result<Self> {
-        writeln!(
-            out,
-            "t,x,y,rss_dbm{}",
-            if with_bssid { ",bssid" } else { "" }
-        )?;
+    pub fn new(out: W, with_bssid: bool) -> io::Result<Self> {
+        let mut out = WriterBuilder::new().has_headers(false).from_writer(out);
+        let bssid = if with_bssid { &["bssid"][..] } else { &[] };
+        out.write_record(["t", "x", "y", "rss_dbm"].iter().chain(bssid))?;
         Ok(Self { out, with_bssid })
     }
 
-    /// Appends one reading. Non-finite numbers and BSSIDs with commas, quotes or line breaks
-    /// are refused (InvalidInput), since the reader would not take them back.
+    /// Appends one reading. Non-finite numbers are refused (InvalidInput), since the reader
+    /// would not take them back; a BSSID with commas, quotes or line breaks is quoted.
     pub fn write(&mut self, m: &Measurement) -> io::Result<()> {
-        let nums = [m.t_s, m.position[0], m.position[1], m.rss_dbm];
-        if nums.iter().any(|v| !v.is_finite()) {
+        let nums = (m.t_s, m.position[0], m.position[1], m.rss_dbm);
+        if [nums.0, nums.1, nums.2, nums.3]
+            .iter()
+            .any(|v| !v.is_finite())
+        {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidInput,
                 format!("non-finite value in {m:?}"),
             ));
         }
-        let bssid = m.bssid.as_deref().unwrap_or("");
-        if bssid.contains([',', '"', '\n', '\r']) {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidInput,
-                format!("BSSID {bssid:?} cannot be written as CSV"),
-            ));
-        }
-        write!(
-            self.out,
-            "{},{},{},{}",
-            m.t_s, m.position[0], m.position[1], m.rss_dbm
-        )?;
         if self.with_bssid {
-            write!(self.out, ",{bssid}")?;
+            let bssid = m.bssid.as_deref().unwrap_or("");
+            self.out
+                .serialize((nums.0, nums.1, nums.2, nums.3, bssid))?;
+        } else {
+            self.out.serialize(nums)?;
         }
-        writeln!(self.out)
+        Ok(())
     }
 
     /// Flushes and returns the writer.
-    pub fn into_inner(mut self) -> io::Result<W> {
-        self.out.flush()?;
-        Ok(self.out)
+    pub fn into_inner(self) -> io::Result<W> {
+        self.out.into_inner().map_err(|e| e.into_error())
     }
 }
 
 /// Writes `x,y,mean,var` rows.
-pub fn write_predictions<W: Write>(mut out: W, rows: &[(Point, Prediction)]) -> io::Result<()> {
-    writeln!(out, "x,y,mean,var")?;
+pub fn write_predictions<W: Write>(out: W, rows: &[(Point, Prediction)]) -> io::Result<()> {
+    let mut out = WriterBuilder::new().has_headers(false).from_writer(out);
+    out.write_record(["x", "y", "mean", "var"])?;
     for (p, pr) in rows {
-        writeln!(out, "{},{},{},{}", p[0], p[1], pr.mean_dbm, pr.var_db2)?;
+        out.serialize((p[0], p[1], pr.mean_dbm, pr.var_db2))?;
     }
     out.flush()
 }
@@ -294,8 +337,8 @@ mod tests {
     }
 
     #[test]
-    fn errors_name_file_line_and_reason() {
-        let cases: [(&str, usize, &str); 8] = [
+    fn errors_name_file_line_column_and_reason() {
+        let cases: [(&str, usize, &str); 9] = [
             ("", 1, "empty file"),
             ("t,x,y\n0,1,2\n", 1, "missing column \"rss_dbm\""),
             ("t,x,y,rss\n", 1, "unknown column \"rss\""),
@@ -312,6 +355,11 @@ mod tests {
                 "column \"y\": \"abc\" is not a number",
             ),
             ("t,x,y,rss_dbm\n0,1,2,NaN\n", 2, "not finite"),
+            (
+                "T,X,Y,RSS_DBM,Bssid\n0,1,2,-50,a\n1,2,3,-1e999,b\n",
+                3,
+                "column \"RSS_DBM\": \"-1e999\" is not finite",
+            ),
         ];
         for (text, line, reason) in cases {
             let e = parse_rss_log(text, p()).expect_err("must fail");
@@ -322,32 +370,79 @@ mod tests {
                 "{e}"
             );
         }
-        assert!(
-            parse_points("x,y\n1,\"2\"3\"\n", p())
-                .expect_err("must fail")
-                .reason
-                .contains("quotes")
+        // A stray quote after a quoted field leaves text that is no number.
+        let e = parse_points("x,y\n1,\"2\"3\"\n", p()).expect_err("must fail");
+        assert_eq!((e.line, e.column.as_deref()), (2, Some("y")), "{e}");
+        assert!(e.reason.contains("is not a number"), "{e}");
+        for bad in ["inf", "-infinity", "nan"] {
+            let text = format!("x,y\n1,{bad}\n");
+            let e = parse_points(&text, p()).expect_err("must fail");
+            assert!(
+                e.reason.contains("not finite") && e.column.as_deref() == Some("y"),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn writer_quotes_odd_bssids_and_refuses_non_finite_numbers() {
+        let mut w = RssLogWriter::new(Vec::new(), true).expect("in memory");
+        let odd = Measurement {
+            t_s: 0.0,
+            position: [0.0, 0.0],
+            rss_dbm: -50.0,
+            bssid: Some("a,\"b\"".into()),
+        };
+        w.write(&odd).expect("quoted");
+        let nan = Measurement {
+            rss_dbm: f64::NAN,
+            bssid: None,
+            ..odd.clone()
+        };
+        assert_eq!(
+            w.write(&nan).expect_err("must fail").kind(),
+            io::ErrorKind::InvalidInput
+        );
+        let text = String::from_utf8(w.into_inner().expect("in memory")).expect("utf-8");
+        assert_eq!(
+            text,
+            "t,x,y,rss_dbm,bssid\n0.0,0.0,0.0,-50.0,\"a,\"\"b\"\"\"\n"
+        );
+        assert_eq!(parse_rss_log(&text, p()).expect("reads back"), vec![odd]);
+    }
+
+    #[test]
+    fn writers_write_the_formats_the_readers_read() {
+        let mut w = RssLogWriter::new(Vec::new(), false).expect("in memory");
+        let m = Measurement {
+            t_s: 1.5,
+            position: [2.0, -3.25],
+            rss_dbm: -71.5,
+            bssid: Some("ignored without the column".into()),
+        };
+        w.write(&m).expect("in memory");
+        let text = String::from_utf8(w.into_inner().expect("in memory")).expect("utf-8");
+        assert_eq!(text, "t,x,y,rss_dbm\n1.5,2.0,-3.25,-71.5\n");
+        let back = parse_rss_log(&text, p()).expect("valid");
+        assert_eq!(back[0].bssid, None);
+        let mut out = Vec::new();
+        let pr = Prediction {
+            mean_dbm: -60.0,
+            var_db2: 0.5,
+        };
+        write_predictions(&mut out, &[([1.0, 2.0], pr)]).expect("in memory");
+        assert_eq!(
+            String::from_utf8(out).expect("utf-8"),
+            "x,y,mean,var\n1.0,2.0,-60.0,0.5\n"
         );
     }
 
     #[test]
-    fn writer_refuses_what_cannot_be_read_back() {
-        let mut w = RssLogWriter::new(Vec::new(), true).expect("in memory");
-        let bad = Measurement {
-            t_s: 0.0,
-            position: [0.0, 0.0],
-            rss_dbm: -50.0,
-            bssid: Some("a,b".into()),
-        };
-        assert_eq!(
-            w.write(&bad).expect_err("must fail").kind(),
-            io::ErrorKind::InvalidInput
-        );
-        let nan = Measurement {
-            rss_dbm: f64::NAN,
-            bssid: None,
-            ..bad
-        };
-        assert!(w.write(&nan).is_err());
+    fn indented_comments_and_blank_lines_are_skipped_everywhere() {
+        let text = "\n  # a note\nx,y\n   \n1,2\n  # another\n\n3,4\n";
+        let pts = parse_points(text, p()).expect("valid");
+        assert_eq!(pts, vec![[1.0, 2.0], [3.0, 4.0]]);
+        let e = parse_points("# c\nx,y\n1,2\n5,oops\n", p()).expect_err("must fail");
+        assert_eq!(e.line, 4, "{e}");
     }
 }
