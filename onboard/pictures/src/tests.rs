@@ -15,7 +15,7 @@ fn tmp(name: &str) -> PathBuf {
 
 fn done(file: PathBuf) {
     if std::env::var_os("PICTURES_TEST_OUT").is_none() {
-        done(file);
+        let _ = std::fs::remove_file(file);
     }
 }
 
