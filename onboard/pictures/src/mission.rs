@@ -22,7 +22,7 @@ pub struct MissionTrace {
 
 /// Colours of debris, plans and the driven path.
 const DEBRIS: [u8; 3] = [192, 57, 43];
-const OLD_PLAN: [u8; 3] = [150, 170, 190];
+const OLD_PLAN: [u8; 3] = [120, 140, 165];
 const LAST_PLAN: [u8; 3] = [0, 114, 178];
 const DRIVEN: [u8; 3] = [0, 158, 115];
 
@@ -54,9 +54,9 @@ fn world_of(mission: &MissionConfig, title: String) -> WorldPicture {
     pic
 }
 
-/// The picture of a UGV mission: obstacles (debris that appeared during the run in red), every
-/// plan thin and dashed (the last one darker), the driven path with the robot's footprint as a
-/// translucent band, start and goals.
+/// The picture of a UGV mission: obstacles (debris that appeared during the run in red), the
+/// robot's footprint along the driven path as a pale band, every plan thin and dashed over it
+/// (the last one darker), the driven path, start and goals.
 pub fn mission_picture(
     mission: &MissionConfig,
     robot_radius_m: f64,
@@ -70,6 +70,13 @@ pub fn mission_picture(
                 .labelled("debris (appeared)"),
         );
     }
+    let driven = xy(&trace.driven);
+    let footprint_px = pic.px_per_m() * 2.0 * robot_radius_m;
+    if footprint_px >= 3.0 {
+        let mut band = NamedPath::solid("robot footprint", driven.clone(), [200, 235, 215]);
+        band.style.width_px = footprint_px.round() as u32;
+        pic.paths.push(band);
+    }
     let n = trace.plans.len();
     for (i, plan) in trace.plans.iter().enumerate() {
         pic.paths.push(if i + 1 == n {
@@ -77,13 +84,6 @@ pub fn mission_picture(
         } else {
             NamedPath::dashed("earlier plans", xy(plan), OLD_PLAN)
         });
-    }
-    let driven = xy(&trace.driven);
-    let footprint_px = pic.px_per_m() * 2.0 * robot_radius_m;
-    if footprint_px >= 3.0 {
-        let mut band = NamedPath::solid("", driven.clone(), [200, 235, 215]);
-        band.style.width_px = footprint_px.round() as u32;
-        pic.paths.push(band);
     }
     pic.paths.push(NamedPath::solid("driven", driven, DRIVEN));
     let st = mission.start;

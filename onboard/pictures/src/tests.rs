@@ -74,6 +74,13 @@ fn shows(svg: &str, text: &str) -> bool {
     texts(svg).iter().any(|t| t == text)
 }
 
+/// Asserts that the SVG shows every one of `wanted` as a text element.
+fn assert_shows(svg: &str, wanted: &[&str]) {
+    for text in wanted {
+        assert!(shows(svg, text), "{text:?} missing in {:?}", texts(svg));
+    }
+}
+
 fn is_dark(p: &image::Rgb<u8>) -> bool {
     p.0.iter().all(|&c| c < 90)
 }
@@ -114,20 +121,21 @@ fn radio_map_png_decodes_at_its_size_with_both_colour_maps() {
 fn radio_map_svg_names_runs_units_and_aps() {
     let svg = render_svg(&ramp_map()).expect("draws");
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
-    for text in [
-        "radio map test",
-        "RCAMP",
-        "baseline",
-        "access point",
-        "building",
-        "wall",
-        "mean (dBm)",
-        "variance (dB²)",
-        "x (m)",
-        "y (m)",
-    ] {
-        assert!(shows(&svg, text), "{text:?} missing");
-    }
+    assert_shows(
+        &svg,
+        &[
+            "radio map test",
+            "RCAMP",
+            "baseline",
+            "access point",
+            "building",
+            "wall",
+            "mean (dBm)",
+            "variance (dB²)",
+            "x (m)",
+            "y (m)",
+        ],
+    );
     // 80 × 60 cells per panel, plus the colour bars.
     assert!(svg.matches("<rect").count() >= 2 * 80 * 60);
     assert!(svg.contains("<polyline") || svg.contains("<path"));
@@ -179,16 +187,17 @@ fn rss_series_png_and_svg() {
     let hits = img.pixels().filter(|p| p.0 == c).count();
     assert!(hits > 300, "the RCAMP line is drawn: {hits} px");
     let svg = render_svg(&pic).expect("draws");
-    for text in [
-        "link RSS",
-        "RCAMP",
-        "baseline",
-        "link threshold -85 dBm",
-        "time (s)",
-        "RSS (dBm)",
-    ] {
-        assert!(shows(&svg, text), "{text:?} missing");
-    }
+    assert_shows(
+        &svg,
+        &[
+            "link RSS",
+            "RCAMP",
+            "baseline",
+            "link threshold -85 dBm",
+            "time (s)",
+            "RSS (dBm)",
+        ],
+    );
     assert!(svg.matches("<polyline").count() >= 2);
     done(file);
 }
@@ -235,14 +244,19 @@ fn mission_picture_shows_obstacles_plans_driven_path_start_and_goal() {
     };
     let pic = mission_picture(&mission, 0.3, &trace);
     let labels = pic.legend_labels();
-    for l in ["driven", "last plan", "earlier plans", "start", "goal"] {
+    for l in [
+        "driven",
+        "last plan",
+        "earlier plans",
+        "robot footprint",
+        "start",
+        "goal",
+    ] {
         assert!(labels.iter().any(|x| x == l), "{l:?} not in {labels:?}");
     }
     let svg = render_svg(&pic).expect("draws");
     assert!(shows(&svg, &format!("mission {}", mission.name)));
-    for l in &labels {
-        assert!(shows(&svg, l), "{l:?} missing in the SVG");
-    }
+    assert_shows(&svg, &labels.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(svg.contains("<circle"), "obstacle and goal discs");
     assert!(svg.contains("<polyline"), "paths");
     let file = tmp("mission.svg");
@@ -263,15 +277,16 @@ fn carry_picture_names_every_robot() {
     }];
     let pic = carry_picture(&mission, &obstacles, 0.25, &planned, &driven);
     let svg = render_svg(&pic).expect("draws");
-    for l in [
-        "robot 0 planned",
-        "robot 1 planned",
-        "robot 0 driven",
-        "robot 1 driven",
-        "obstacle",
-    ] {
-        assert!(shows(&svg, l), "{l:?} missing");
-    }
+    assert_shows(
+        &svg,
+        &[
+            "robot 0 planned",
+            "robot 1 planned",
+            "robot 0 driven",
+            "robot 1 driven",
+            "obstacle",
+        ],
+    );
     // Start and end ring per robot, plus the obstacle.
     assert!(svg.matches("<circle").count() >= 5);
 }
@@ -293,15 +308,16 @@ fn formation_plan_picture_has_tree_snapshots_and_slot_paths() {
     );
     assert_eq!(pic.paths.len(), robots + 1);
     let svg = render_svg(&pic).expect("draws");
-    for l in [
-        "RRT tree",
-        "robot 0 slot",
-        "virtual structure",
-        "obstacle",
-        "clearance",
-    ] {
-        assert!(shows(&svg, l), "{l:?} missing");
-    }
+    assert_shows(
+        &svg,
+        &[
+            "RRT tree",
+            "robot 0 slot",
+            "virtual structure",
+            "obstacle",
+            "clearance",
+        ],
+    );
     assert!(svg.matches("<circle").count() >= pic.discs.len());
     let file = tmp("formation.png");
     write(&file, &pic).expect("writes");
