@@ -19,7 +19,6 @@ mod error;
 mod paths;
 mod report;
 mod signals;
-mod svg;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

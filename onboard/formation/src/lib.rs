@@ -6,7 +6,6 @@
 //! - [`world`]: obstacle worlds from JSON files or random as in annex A §IV.
 //! - [`smoothing`]: shortcuts, rounded corners and smoothing of a planned path.
 //! - [`timing`]: the speed profile that times a path for the slots' bounds.
-//! - [`svg`]: pictures of worlds, trees and formation snapshots.
 //! - [`bench`](mod@bench): the Table I experiment and the reference's numbers.
 #![warn(missing_docs)]
 
@@ -19,7 +18,6 @@ pub mod rrt;
 pub mod scene;
 pub mod smoothing;
 pub mod state;
-pub mod svg;
 pub mod timing;
 pub mod world;
 
