@@ -1,7 +1,10 @@
 //! The in-process world paced in real time: the controller sleeps to absolute deadlines on a
-//! real clock and the world catches up when it wakes. Used for loop timing, where the real
-//! sleeping and waking is what is measured. The real clock is handed in (the drivers' monotonic
-//! clock), so the simulator does not depend on the real drivers.
+//! real clock, and the world is stepped to each deadline *before* the sleep. Between the end of a
+//! cycle and the next deadline no command reaches the world, so its state at the deadline is
+//! known early; stepping it after the wake-up instead would add the physics' compute time (tens
+//! of microseconds at 1 kHz) to every measured wake-up latency. Used for loop timing, where the
+//! real sleeping and waking is what is measured. The real clock is handed in (the drivers'
+//! monotonic clock), so the simulator does not depend on the real drivers.
 
 use hal::{Clock, Nanos};
 
@@ -31,10 +34,9 @@ impl<R: Clock> Clock for PacedClock<R> {
     }
 
     fn sleep_until(&mut self, deadline: Nanos) {
+        // The stand-in for physics costs the real robot computer nothing: it runs before the
+        // sleep, outside the next cycle's wake-up.
+        self.world.with((), |w| w.advance_to(deadline));
         self.real.sleep_until(self.t0 + deadline);
-        // The world steps after the wake-up, outside the next cycle's measured window: it is
-        // the stand-in for physics, which costs the real robot computer nothing.
-        let now = self.now();
-        self.world.with((), |w| w.advance_to(now));
     }
 }

@@ -1,40 +1,32 @@
-//! `onboard`: the robot-computer command. Lock-step missions against `sim_hal`, the same in real
-//! time with the world in its own process, loop timing, record replay, and the real hardware.
+//! `onboard`: the robot-computer command. Argument handling only: every command is a function of
+//! the `missions` library (lock-step missions against `sim_hal`, the same in real time with the
+//! world in its own process, loop timing, record replay, the real hardware, the offline tools)
+//! or of the `planners` library (the planner processes a mission starts).
 //!
-//! Exit status: 0 success, 1 mission failed (or replay not identical), 2 bad input (a config
-//! file, a record, a missing driver).
-
-mod child;
-mod cmd_doa_eval;
-mod cmd_formation;
-mod cmd_formation_carry;
-mod cmd_hil;
-mod cmd_rcamp;
-mod cmd_replay;
-mod cmd_run;
-mod cmd_sim;
-mod cmd_timing;
-mod cmd_wmg;
-mod error;
-mod paths;
-mod report;
-mod signals;
+//! Exit status: 0 success, 1 the mission or check failed, 2 bad input (a file, a key, an option
+//! that cannot be honoured, a record that does not read).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use controller::alloc_count::CountingAllocator;
+use missions::MissionError;
+use runtime::alloc_count::CountingAllocator;
 
 /// Every allocation is counted per thread, so cycles can prove they allocate nothing.
 #[global_allocator]
 static ALLOCATOR: CountingAllocator<std::alloc::System> = CountingAllocator(std::alloc::System);
 
+/// Exit codes, as every command's `--help` states them.
+const EXIT_CODES: &str = "Exit status: 0 success, 1 failed (the mission or check did not succeed), \
+                          2 bad input (a file, a key or an option that cannot be honoured).";
+
 #[derive(Parser)]
 #[command(
     name = "onboard",
     version,
-    about = "Onboard software of the collaborative rescue robots"
+    about = "Onboard software of the collaborative rescue robots",
+    after_help = EXIT_CODES
 )]
 struct Cli {
     #[command(subcommand)]
@@ -44,16 +36,17 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run a mission in lock-step against the simulated world (deterministic, faster than real time).
+    #[command(after_help = EXIT_CODES)]
     Sim {
         /// The mission file (TOML).
         mission: PathBuf,
         /// Print one JSON object with the mission's figures as the last line of stdout.
         #[arg(long)]
         json: bool,
-        /// Write a binary record of every cycle's inputs and outputs to this file.
+        /// Write a record of every cycle of every run to this file (`onboard replay` reads it).
         #[arg(long, value_name = "FILE")]
         record: Option<PathBuf>,
-        /// Draw the world, the plans and the driven path into this SVG file.
+        /// Draw the world, the plans and the driven paths into this file (.svg or .png).
         #[arg(long, value_name = "FILE")]
         svg: Option<PathBuf>,
         /// Folder for the pictures and RSS logs of RCAMP missions (default `runs/<mission>`).
@@ -61,17 +54,19 @@ enum Command {
         out: Option<PathBuf>,
     },
     /// Run a mission in real time with the world in its own process (hardware in the loop).
+    #[command(after_help = EXIT_CODES)]
     Hil {
         /// The mission file (TOML).
         mission: PathBuf,
         /// Print one JSON object with the mission's figures as the last line of stdout.
         #[arg(long)]
         json: bool,
-        /// Write a binary record of every cycle's inputs and outputs to this file.
+        /// Write a record of every cycle to this file.
         #[arg(long, value_name = "FILE")]
         record: Option<PathBuf>,
     },
-    /// Run the real-time loop with the UGV task set against sim_hal and report its timing.
+    /// Run the real-time loop of a mission's robot against sim_hal and report its timing.
+    #[command(after_help = EXIT_CODES)]
     Timing {
         /// Loop rate, Hz.
         #[arg(long, default_value_t = 1000.0)]
@@ -82,11 +77,16 @@ enum Command {
         /// The mission whose world and robot to use.
         #[arg(long, default_value = "config/missions/demo.toml")]
         mission: PathBuf,
+        /// Run the loop thread under SCHED_FIFO with mlockall and the PM QoS latency request
+        /// (each refused with a warning where the OS says no).
+        #[arg(long)]
+        realtime: bool,
         /// Print one JSON object as the last line of stdout.
         #[arg(long)]
         json: bool,
     },
     /// Replay a record through the same tasks and check every output is bit-identical.
+    #[command(after_help = EXIT_CODES)]
     Replay {
         /// The record file.
         record: PathBuf,
@@ -95,6 +95,7 @@ enum Command {
         json: bool,
     },
     /// Run on the real hardware backends named by a robot file.
+    #[command(after_help = EXIT_CODES)]
     Run {
         /// The robot file (TOML).
         robot: PathBuf,
@@ -103,6 +104,7 @@ enum Command {
     #[command(subcommand)]
     Formation(FormationCommand),
     /// Fit a wireless map (GRF, annex B) to a logged RSS trace and predict mean and variance.
+    #[command(after_help = EXIT_CODES)]
     Wmg {
         /// The log: CSV with columns t,x,y,rss_dbm (and optionally bssid).
         #[arg(long, value_name = "LOG.csv")]
@@ -124,7 +126,7 @@ enum Command {
         #[arg(long, value_name = "MAP.png")]
         png: Option<PathBuf>,
     },
-    /// The planner process (started by `sim`, `hil` and `timing`).
+    /// The A* planner process (started by `sim`, `hil` and `timing`).
     #[command(hide = true)]
     Planner {
         /// The mission file.
@@ -171,6 +173,7 @@ enum Command {
 #[derive(Subcommand)]
 enum FormationCommand {
     /// Plan a formation motion on a world file.
+    #[command(after_help = EXIT_CODES)]
     Plan {
         /// The world (JSON: obstacles, start, goal, formation, clearance).
         #[arg(long, value_name = "WORLD.json")]
@@ -187,11 +190,12 @@ enum FormationCommand {
         /// Print one JSON object as the last line of stdout.
         #[arg(long)]
         json: bool,
-        /// Draw the world, the tree and formation snapshots into this SVG file.
+        /// Draw the world, the tree and formation snapshots into this file (.svg or .png).
         #[arg(long, value_name = "OUT.svg")]
         svg: Option<PathBuf>,
     },
     /// The variants of remark 3.1 (RRT, BiRRT, RRT*) for both methods on the same random worlds.
+    #[command(after_help = EXIT_CODES)]
     Variants {
         /// Obstacle counts, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "50,150,250")]
@@ -204,6 +208,7 @@ enum FormationCommand {
         json: bool,
     },
     /// The Table I experiment: both methods on the same random worlds.
+    #[command(after_help = EXIT_CODES)]
     Bench {
         /// Obstacle counts, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "0,25,50,100,150,200,250")]
@@ -222,12 +227,11 @@ enum FormationCommand {
 }
 
 fn parse_radio_kind(s: &str) -> Result<planners::radio_service::RadioPlannerKind, String> {
+    use planners::radio_service::RadioPlannerKind;
     match s {
-        "rcamp" => Ok(planners::radio_service::RadioPlannerKind::Rcamp),
-        "shortest" => Ok(planners::radio_service::RadioPlannerKind::ShortestPath),
-        _ => Err(format!(
-            "unknown radio planner {s:?}: use rcamp or shortest"
-        )),
+        "rcamp" => Ok(RadioPlannerKind::Rcamp),
+        "shortest" => Ok(RadioPlannerKind::ShortestPath),
+        _ => Err(format!("unknown radio planner {s:?}: use rcamp or shortest")),
     }
 }
 
@@ -248,42 +252,55 @@ fn parse_variant(s: &str) -> Result<formation::Variant, String> {
     }
 }
 
-fn main() -> ExitCode {
-    // The formation planner's few lines per plan (shortcut, timing, result) are worth seeing;
-    // the A* and radio planners log a line per request, too many for the default.
-    env_logger::Builder::from_env(
-        env_logger::Env::default().default_filter_or(
-            "warn,onboard=info,controller=info,planners::formation_service=info",
-        ),
-    )
-    .format_timestamp_millis()
-    .init();
-    let cli = Cli::parse();
-    let result = match cli.command {
+/// Runs a command that ends with success or failure.
+fn outcome(r: Result<bool, MissionError>) -> Result<ExitCode, MissionError> {
+    r.map(|ok| {
+        if ok {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::from(1)
+        }
+    })
+}
+
+fn run(command: Command) -> Result<ExitCode, MissionError> {
+    use missions::tools;
+    match command {
         Command::Sim {
             mission,
             json,
             record,
             svg,
             out,
-        } => match cmd_rcamp::is_rcamp(&mission) {
-            Ok(true) => cmd_rcamp::run(&mission, json, out.as_deref()),
-            Ok(false) => cmd_sim::run(&mission, json, record.as_deref(), svg.as_deref()),
-            Err(e) => Err(e),
-        },
+        } => outcome(missions::run_sim::run(
+            &mission,
+            &missions::run_sim::SimOptions {
+                json,
+                record,
+                svg,
+                out,
+            },
+        )),
         Command::Hil {
             mission,
             json,
             record,
-        } => cmd_hil::run(&mission, json, record.as_deref()),
+        } => outcome(missions::hil::run(&mission, json, record.as_deref())),
         Command::Timing {
             rate,
             seconds,
             mission,
+            realtime,
             json,
-        } => cmd_timing::run(rate, seconds, &mission, json),
-        Command::Replay { record, json } => cmd_replay::run(&record, json),
-        Command::Run { robot } => cmd_run::run(&robot),
+        } => outcome(missions::timing::run(&missions::timing::TimingOptions {
+            rate_hz: rate,
+            seconds,
+            mission,
+            realtime,
+            json,
+        })),
+        Command::Replay { record, json } => outcome(missions::replay::run(&record, json)),
+        Command::Run { robot } => outcome(missions::real::run(&robot)),
         Command::Formation(FormationCommand::Plan {
             world,
             method,
@@ -291,48 +308,72 @@ fn main() -> ExitCode {
             seed,
             json,
             svg,
-        }) => cmd_formation::plan(&world, method, variant, seed, json, svg.as_deref()),
+        }) => outcome(tools::formation::plan(
+            &world,
+            method,
+            variant,
+            seed,
+            json,
+            svg.as_deref(),
+        )),
         Command::Formation(FormationCommand::Variants {
             obstacles,
             runs,
             json,
-        }) => cmd_formation::variants(&obstacles, runs, json),
+        }) => outcome(tools::formation::variants(&obstacles, runs, json)),
         Command::Formation(FormationCommand::Bench {
             obstacles,
             runs,
             sample_margin,
             json,
-        }) => cmd_formation::bench(&obstacles, runs, sample_margin, json),
+        }) => outcome(tools::formation::bench(
+            &obstacles,
+            runs,
+            sample_margin,
+            json,
+        )),
         Command::Wmg {
             log,
             predict,
             hyper,
             out,
             png,
-        } => cmd_wmg::run(cmd_wmg::WmgOptions {
+        } => outcome(tools::wmg::run(tools::wmg::WmgOptions {
             log,
             predict,
             hyper,
             out,
             png,
-        }),
+        })),
         Command::Planner { mission, ns } => {
-            child::planner_main(&mission, &ns, planners::mains::astar_planner)
+            outcome(missions::children::planner_main(&mission, &ns, |a| {
+                planners::mains::astar_planner(a)
+            }))
         }
         Command::RadioPlanner {
             mission,
             ns,
             kind,
             dump,
-        } => child::planner_main(&mission, &ns, |p| {
-            planners::mains::radio_planner(p, kind, dump.as_deref())
-        }),
+        } => outcome(missions::children::planner_main(&mission, &ns, |a| {
+            planners::mains::radio_planner(a, kind, dump.as_deref())
+        })),
         Command::FormationPlanner { mission, ns } => {
-            child::planner_main(&mission, &ns, planners::mains::formation_planner)
+            outcome(missions::children::planner_main(&mission, &ns, |a| {
+                planners::mains::formation_planner(a)
+            }))
         }
-        Command::World { mission, ns } => child::world_main(&mission, &ns),
-    };
-    match result {
+        Command::World { mission, ns } => outcome(missions::hil::world_main(&mission, &ns)),
+    }
+}
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(
+        "warn,onboard=info,missions=info,runtime=info,tasks=info,planners::formation_service=info",
+    ))
+    .format_timestamp_millis()
+    .init();
+    match run(Cli::parse().command) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");

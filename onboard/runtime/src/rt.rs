@@ -1,15 +1,36 @@
-//! Real-time set-up of the controller thread: `SCHED_FIFO`, `mlockall`, CPU affinity. Each
-//! falls back with a warning when the OS refuses (no privilege, no such CPU).
+//! Real-time set-up of the controller thread: timer slack, `SCHED_FIFO`, `mlockall`, CPU
+//! affinity, and a PM QoS request for zero wake-up latency. Each falls back with a warning when
+//! the OS refuses (no privilege, no such CPU, no such device).
+
+use std::fs::File;
+use std::io::Write;
 
 use settings::robot::Realtime;
 
+/// A held PM QoS request: while this is alive the kernel keeps the CPUs out of idle states whose
+/// exit latency exceeds 0 µs (`/dev/cpu_dma_latency`, as `cyclictest` holds it). Dropping it
+/// releases the request.
+#[derive(Debug)]
+pub struct PmQosGuard {
+    _file: File,
+}
+
 /// What was applied, and what was refused and why.
-#[derive(Debug, Default, Clone, PartialEq)]
+#[derive(Debug, Default)]
 pub struct RealtimeReport {
     /// Options in effect.
     pub applied: Vec<String>,
     /// Options refused, with the reason.
     pub refused: Vec<String>,
+    /// The PM QoS request, held while the loop runs.
+    pub guard: Option<PmQosGuard>,
+}
+
+/// Opens `/dev/cpu_dma_latency` and writes the latency asked for (0 µs, as a binary `i32`).
+fn pm_qos_request() -> std::io::Result<PmQosGuard> {
+    let mut f = File::options().write(true).open("/dev/cpu_dma_latency")?;
+    f.write_all(&0i32.to_ne_bytes())?;
+    Ok(PmQosGuard { _file: f })
 }
 
 /// Applies `opts` to the calling thread (start-up).
@@ -34,6 +55,19 @@ pub fn apply(opts: &Realtime) -> RealtimeReport {
             }
         };
         note(&mut r, ok, format!("cpu affinity {cpu}"));
+    }
+    if opts.pm_qos {
+        match pm_qos_request() {
+            Ok(g) => {
+                log::info!("real-time: PM QoS 0 us wake-up latency applied");
+                r.applied.push("PM QoS 0 us".into());
+                r.guard = Some(g);
+            }
+            Err(e) => {
+                log::warn!("real-time: PM QoS 0 us refused ({e}); running without it");
+                r.refused.push(format!("PM QoS 0 us: {e}"));
+            }
+        }
     }
     if opts.sched_fifo {
         let param = libc::sched_param {

@@ -104,6 +104,11 @@ pub struct Realtime {
     /// Pin the controller thread to this CPU.
     #[serde(default)]
     pub cpu: Option<usize>,
+    /// Hold a PM QoS request for zero wake-up latency (`/dev/cpu_dma_latency` open at 0, as
+    /// `cyclictest` does) while the loop runs, so the CPU does not sink into deep idle states
+    /// between cycles.
+    #[serde(default)]
+    pub pm_qos: bool,
 }
 
 impl Default for Realtime {
@@ -114,6 +119,7 @@ impl Default for Realtime {
             priority: default_priority(),
             mlockall: false,
             cpu: None,
+            pm_qos: false,
         }
     }
 }

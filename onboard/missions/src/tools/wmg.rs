@@ -1,12 +1,11 @@
 //! `onboard wmg`: the offline wireless map tool (annex B WMG on a logged RSS trace).
 
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 use pictures::{HeatGrid, NamedPath, RadioMapPicture, palette};
 use radio::tool::{WmgArgs, parse_hyper, run_wmg};
 
-use crate::error::CliError;
+use crate::error::MissionError;
 
 /// The tool's options, as given on the command line.
 pub struct WmgOptions {
@@ -23,14 +22,14 @@ pub struct WmgOptions {
 }
 
 /// Fits the map and writes the predictions.
-pub fn run(o: WmgOptions) -> Result<ExitCode, CliError> {
+pub fn run(o: WmgOptions) -> Result<bool, MissionError> {
     let mut args = WmgArgs::new(o.log, o.out);
     args.predict = o.predict;
     args.want_map = o.png.is_some();
     if let Some(h) = &o.hyper {
-        args.hyper = Some(parse_hyper(h).map_err(|e| CliError::Usage(format!("--hyper: {e}")))?);
+        args.hyper = Some(parse_hyper(h).map_err(|e| MissionError::Usage(format!("--hyper: {e}")))?);
     }
-    let report = run_wmg(&args).map_err(|e| CliError::Usage(e.to_string()))?;
+    let report = run_wmg(&args).map_err(|e| MissionError::Usage(e.to_string()))?;
     for l in &report.layers {
         let h = l.grf.hyper();
         eprintln!(
@@ -66,7 +65,7 @@ pub fn run(o: WmgOptions) -> Result<ExitCode, CliError> {
         );
         let log = NamedPath::solid("logged drive", report.log_points.clone(), palette(0));
         picture.paths.push(log);
-        pictures::write(png, &picture).map_err(|e| CliError::Runtime(e.to_string()))?;
+        pictures::write(png, &picture).map_err(|e| MissionError::Runtime(e.to_string()))?;
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(true)
 }

@@ -2,33 +2,32 @@
 //! needs has no real driver yet.
 
 use std::path::Path;
-use std::process::ExitCode;
 
 use settings::robot::{Backend, RobotKind};
 
-use crate::error::CliError;
+use crate::error::MissionError;
 
 /// Checks the robot file against the drivers that exist and starts what can start.
-pub fn run(robot_path: &Path) -> Result<ExitCode, CliError> {
+pub fn run(robot_path: &Path) -> Result<bool, MissionError> {
     let robot = settings::load_robot(robot_path)?;
     if robot.backend != Backend::Real {
-        return Err(CliError::Usage(format!(
+        return Err(MissionError::Usage(format!(
             "{}: backend = \"sim\"; `onboard run` drives real hardware (use `onboard sim MISSION.toml` for the simulator)",
             robot_path.display()
         )));
     }
     let missing = missing_drivers(&robot);
     if let Some(first) = missing.first() {
-        return Err(CliError::Usage(format!(
+        return Err(MissionError::Usage(format!(
             "{}: {first}",
             robot_path.display()
         )));
     }
     // Every device has a driver: open what exists so a wrong interface name is reported now.
     if let Some(can) = &robot.devices.can {
-        drivers::can::open(can).map_err(|e| CliError::Usage(e.to_string()))?;
+        drivers::can::open(can).map_err(|e| MissionError::Usage(e.to_string()))?;
     }
-    Err(CliError::Usage(format!(
+    Err(MissionError::Usage(format!(
         "{}: no real drive base driver exists yet, so the UGV task set cannot run",
         robot_path.display()
     )))

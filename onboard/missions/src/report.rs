@@ -1,36 +1,38 @@
-//! The mission report: what `--json` prints, and the human summary.
+//! The report of a UGV mission: what `--json` prints, and the one-line human summary.
 
-use std::path::Path;
-
-use controller::record::{RecordHeader, RecordSink};
-use controller::runtime::StatsSummary;
-use controller::ugv::UgvTaskConfig;
+use runtime::stats::StatsSummary;
 use serde::Serialize;
 
-use crate::error::CliError;
-
 /// Safe-state bookkeeping over a run.
-#[derive(Debug, Default, Clone, Copy, Serialize)]
+#[derive(Debug, Default, Clone, Serialize)]
 pub struct SafeStateLog {
     /// Times the safe state was entered.
     pub entries: u64,
     /// Mission time spent in it, s.
     pub time_s: f64,
-    /// Reasons seen (`ipc::safe_reason` bits, or-ed).
+    /// Reasons seen (`ipc::SafeReason` bits, or-ed).
     pub reasons_seen: u32,
+    /// The same by name.
+    pub reasons: Vec<&'static str>,
     #[serde(skip)]
     last: u32,
 }
 
 impl SafeStateLog {
-    /// Takes one cycle's safe-state bits.
+    /// Takes one cycle's safe-state bits (outside the cycle).
     pub fn observe(&mut self, reasons: u32, period_s: f64) {
         if reasons != 0 {
             if self.last == 0 {
                 self.entries += 1;
             }
             self.time_s += period_s;
-            self.reasons_seen |= reasons;
+            if reasons & !self.reasons_seen != 0 {
+                self.reasons_seen |= reasons;
+                self.reasons = ipc::SafeReasons(self.reasons_seen)
+                    .iter()
+                    .map(ipc::SafeReason::name)
+                    .collect();
+            }
         }
         self.last = reasons;
     }
@@ -79,6 +81,8 @@ pub struct MissionReport {
     pub plans_received: u64,
     /// Times the planner process was restarted (fault injection).
     pub planner_restarts: u32,
+    /// A stop was asked for (SIGINT, SIGTERM) before the mission was over.
+    pub interrupted: bool,
     /// Loop statistics.
     pub stats: StatsSummary,
     /// The record, when one was written.
@@ -95,17 +99,20 @@ pub struct RecordInfo {
     pub frames: u64,
     /// Frames dropped (a writer that fell behind; 0 in lock-step).
     pub dropped: u64,
+    /// Sections (runs and phases) in the file.
+    pub sections: u64,
 }
 
 impl MissionReport {
     /// Prints the report: a short summary on stderr, and the JSON line on stdout when asked.
     pub fn print(&self, json: bool) {
         eprintln!(
-            "{} {}: {} — goals {}/{}, collisions {}, min clearance {:.2} m, path {:.1} m, {:.1} s mission in {:.2} s wall, \
-             {} cycles, {} deadline misses, {} allocations/cycle max, safe state {}x ({:.1} s)",
+            "{} {}: {}{} — goals {}/{}, collisions {}, min clearance {:.2} m, path {:.1} m, {:.1} s mission in {:.2} s wall, \
+             {} cycles, {} deadline misses, {} allocations/cycle max, safe state {}x ({:.1} s: {})",
             self.mode,
             self.mission,
             if self.success { "SUCCESS" } else { "FAILED" },
+            if self.interrupted { " (interrupted)" } else { "" },
             self.goals_reached,
             self.goals_total,
             self.collisions,
@@ -118,6 +125,7 @@ impl MissionReport {
             self.alloc_per_cycle_max,
             self.safe_state.entries,
             self.safe_state.time_s,
+            ipc::SafeReasons(self.safe_state.reasons_seen),
         );
         if json {
             match serde_json::to_string(self) {
@@ -164,6 +172,8 @@ pub struct RunFacts {
     pub plans_received: u64,
     /// Planner restarts.
     pub planner_restarts: u32,
+    /// A stop was asked for before the mission was over.
+    pub interrupted: bool,
 }
 
 impl MissionReport {
@@ -181,7 +191,7 @@ impl MissionReport {
             .last()
             .map_or((truth.x_m, truth.y_m), |g| (g.x, g.y));
         Self {
-            success: facts.reached_goal && truth.collisions == 0,
+            success: facts.reached_goal && truth.collisions == 0 && !facts.interrupted,
             mission: mission.name.clone(),
             mode: facts.mode,
             seed: mission.seed,
@@ -201,42 +211,10 @@ impl MissionReport {
             safe_state: facts.safe_state,
             plans_received: facts.plans_received,
             planner_restarts: facts.planner_restarts,
+            interrupted: facts.interrupted,
             stats,
             record,
         }
     }
 }
 
-/// Flushes a run's record and says what it holds.
-pub fn finish_record(
-    sink: Option<RecordSink>,
-    path: Option<&Path>,
-) -> Result<Option<RecordInfo>, CliError> {
-    match (sink, path) {
-        (Some(s), Some(p)) => {
-            let dropped = s.dropped();
-            let frames = s.finish()?;
-            Ok(Some(RecordInfo {
-                path: p.display().to_string(),
-                frames,
-                dropped,
-            }))
-        }
-        _ => Ok(None),
-    }
-}
-
-/// Starts a record of the run at `path`, if one was asked for.
-pub fn create_record(
-    path: Option<&Path>,
-    mission: &settings::MissionConfig,
-    tasks: &UgvTaskConfig,
-) -> Result<Option<RecordSink>, CliError> {
-    let Some(p) = path else { return Ok(None) };
-    let header = RecordHeader {
-        mission: mission.name.clone(),
-        seed: mission.seed,
-        tasks: tasks.clone(),
-    };
-    Ok(Some(RecordSink::create(p, &header)?))
-}

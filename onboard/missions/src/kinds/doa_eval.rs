@@ -12,29 +12,31 @@
 //! of the filtered centre adapter over the last second (as table 1 did) and against the true
 //! local-mean change.
 
-use std::path::Path;
-use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use controller::ports::RADIO_BUFFER;
 use doa::EstimatorKind;
 use doa::ewma::Ewma;
 use hal::clock::nanos_to_secs;
 use hal::wifi::AdapterPlacement;
 use iceoryx2::port::subscriber::Subscriber;
-use ipc::{DoaReport, IpcNode, Transport, services};
-use pictures::{MissionTrace, mission_picture};
+use ipc::{DoaReport, RadioSample, Transport};
+use runtime::SlotRef;
 use serde::Serialize;
-use settings::mission::{MissionConfig, TaskName};
+use settings::mission::MissionConfig;
 use settings::radio::AdapterFailure;
 use settings::{ConfigError, RobotConfig};
+use sim_hal::{LockstepClock, Truth};
 use sim_radio::SimWifi;
 use sim_radio::eval::metrics::{Figures, Tally};
 
-use crate::cmd_sim::{CycleObserver, SimLoop, run_lockstep};
-use crate::error::CliError;
+use super::navigation::{NavigationRun, run_lockstep};
+use super::ugv::{CycleObserver, MissionFiles, need_slot};
+use runtime::ipc_ports::IpcSetup;
+use crate::driver::Loop;
+use crate::error::MissionError;
 use crate::report::MissionReport;
-use crate::signals;
+use crate::run_sim::{PictureTarget, SimOptions};
+use crate::sim::SharedWifi;
 
 /// Speed below which a sample is not scored for sign(<g, v>), m/s (as `sim_radio::eval`).
 const MIN_SPEED_MPS: f64 = 0.05;
@@ -47,28 +49,6 @@ const FAILED_PLACEMENT: AdapterPlacement = AdapterPlacement::FrontLeft;
 const TARGET_ERROR_REDUCTION: f64 = 0.20;
 const TARGET_TRUE: [f64; 4] = [0.74, 0.83, 0.82, 0.78];
 const TARGET_FAILED_RATIO: f64 = 1.5;
-
-/// The simulated WiFi adapters of a mission (none without `[radio]`); a bad radio section is a
-/// configuration error naming the mission file.
-pub fn mission_wifi(
-    mission_path: &Path,
-    mission: &MissionConfig,
-    robot: &RobotConfig,
-) -> Result<Option<SimWifi>, CliError> {
-    SimWifi::from_mission(mission, robot).map_err(|e| {
-        CliError::Config(ConfigError::Invalid {
-            path: mission_path.to_path_buf(),
-            key: e.key,
-            reason: e.reason,
-        })
-    })
-}
-
-/// Whether the mission at `mission_path` is a DoA evaluation.
-pub fn is_doa_eval(mission_path: &Path) -> Result<bool, CliError> {
-    let (mission, _) = settings::load_mission(mission_path)?;
-    Ok(mission.tasks.contains(&TaskName::DoaEvaluation))
-}
 
 /// One estimator's figures in the mission.
 #[derive(Debug, Clone, Serialize)]
@@ -132,37 +112,38 @@ struct DoaEvalReport {
 }
 
 struct Variant {
+    run: &'static str,
     estimator: EstimatorKind,
     fail: bool,
 }
 
-/// Runs the three variants and prints the report; exit 0 when every run succeeded.
+/// Runs the three variants and prints the report; true when every run succeeded.
 pub fn run(
-    mission_path: &Path,
-    json: bool,
-    record: Option<&Path>,
-    svg: Option<&Path>,
-) -> Result<ExitCode, CliError> {
-    signals::install();
-    let (mission, robot) = settings::load_mission(mission_path)?;
+    files: &MissionFiles,
+    o: &SimOptions,
+    picture: Option<&PictureTarget>,
+) -> Result<bool, MissionError> {
     let variants = [
         Variant {
+            run: "doa",
             estimator: EstimatorKind::WorldFit,
             fail: false,
         },
         Variant {
+            run: "doa_reference",
             estimator: EstimatorKind::FiniteDifference,
             fail: false,
         },
         Variant {
+            run: "doa_one_adapter_failed",
             estimator: EstimatorKind::WorldFit,
             fail: true,
         },
     ];
+    let mut record = crate::recording::create(o.record.as_deref(), &files.mission)?;
     let mut results = Vec::with_capacity(3);
-    let mut trace = MissionTrace::default();
     for (i, v) in variants.iter().enumerate() {
-        let (m, r) = variant_configs(mission_path, &mission, &robot, v)?;
+        let (m, r) = variant_configs(files, v)?;
         log::info!(
             "doa evaluation run {}: {:?}{}",
             i + 1,
@@ -173,36 +154,47 @@ pub fn run(
                 ""
             }
         );
-        let mut t = MissionTrace::default();
-        let rec = if i == 0 { record } else { None };
-        let out = run_once(mission_path, &m, &r, rec, &mut t, v)?;
-        if i == 0 {
-            trace = t;
-        }
+        let out = run_once(files, &m, &r, record.as_mut(), v)?;
+        let interrupted = out.0.report.interrupted;
         results.push(out);
-        if signals::stop_requested() {
-            return Err(CliError::Runtime("stopped".into()));
+        if interrupted {
+            break;
         }
     }
-    if let Some(p) = svg {
-        pictures::write(
-            p,
-            &mission_picture(&mission, robot.geometry.radius_m, &trace),
-        )
-        .map_err(|e| CliError::Runtime(format!("cannot write picture: {e}")))?;
-        eprintln!("picture written to {}", p.display());
+    let record_info = record.map(|r| r.finish()).transpose()?;
+    if results.len() < 3 {
+        // Interrupted: report what was observed, and nothing more.
+        let (mut run, figures) = results.remove(0);
+        run.report.record = record_info;
+        run.report.success = false;
+        run.report.print(o.json);
+        eprintln!(
+            "interrupted after {} of 3 runs (mean DoA error {:.3} rad in the first)",
+            results.len() + 1,
+            figures.figures.mean_abs_doa_error_rad
+        );
+        return Ok(false);
+    }
+    if let Some(p) = picture {
+        p.write(&pictures::mission_picture(
+            &files.mission,
+            files.robot.geometry.radius_m,
+            &results[0].0.trace,
+        ))?;
     }
     let mut it = results.into_iter();
-    let (Some((mut report, ours)), Some((_, reference)), Some((_, failed))) =
+    let (Some((ours_run, ours)), Some((ref_run, reference)), Some((failed_run, failed))) =
         (it.next(), it.next(), it.next())
     else {
-        return Err(CliError::Runtime("a run is missing".into()));
+        return Err(MissionError::Runtime("a run is missing".into()));
     };
+    let mut report = ours_run.report;
     report.success = ours.success && reference.success && failed.success;
-    report.alloc_per_cycle_max = ours
+    report.alloc_per_cycle_max = report
         .alloc_per_cycle_max
-        .max(reference.alloc_per_cycle_max)
-        .max(failed.alloc_per_cycle_max);
+        .max(ref_run.report.alloc_per_cycle_max)
+        .max(failed_run.report.alloc_per_cycle_max);
+    report.record = record_info;
     let targets = targets(&ours.figures, &reference.figures, &failed.figures);
     eprintln!(
         "doa: mean error ours {:.3} rad, reference {:.3} rad ({:+.1} %), FL failed {:.3} rad (x{:.2}); \
@@ -219,7 +211,7 @@ pub fn run(
     );
     let success = report.success;
     report.print(false);
-    if json {
+    if o.json {
         let full = DoaEvalReport {
             mission: report,
             doa: ours,
@@ -229,28 +221,46 @@ pub fn run(
         };
         match serde_json::to_string(&full) {
             Ok(s) => println!("{s}"),
-            Err(e) => return Err(CliError::Runtime(format!("report not serialisable: {e}"))),
+            Err(e) => return Err(MissionError::Runtime(format!("report not serialisable: {e}"))),
         }
     }
-    Ok(crate::error::outcome(success))
+    Ok(success)
 }
 
+/// The mission and robot of a variant: the radio task's estimator, and a failed front-left
+/// adapter from the start.
 fn variant_configs(
-    mission_path: &Path,
-    mission: &MissionConfig,
-    robot: &RobotConfig,
+    files: &MissionFiles,
     v: &Variant,
-) -> Result<(MissionConfig, RobotConfig), CliError> {
-    let mut r = robot.clone();
-    let mut radio = robot.radio_or_default();
-    radio.doa.estimator = v.estimator;
-    let failed_index = radio.adapter_at(FAILED_PLACEMENT);
-    r.radio = Some(radio);
-    let mut m = mission.clone();
+) -> Result<(MissionConfig, RobotConfig), MissionError> {
+    let mut r = files.robot.clone();
+    let radio_task = r
+        .graph
+        .tasks
+        .iter_mut()
+        .find(|t| t.kind == "radio")
+        .ok_or_else(|| {
+            MissionError::Usage(format!(
+                "{}: a doa_evaluation mission needs a radio task in the robot's graph",
+                files.robot_path.display()
+            ))
+        })?;
+    radio_task.config.insert(
+        "estimator".into(),
+        toml::Value::String(
+            match v.estimator {
+                EstimatorKind::WorldFit => "world_fit",
+                EstimatorKind::FiniteDifference => "finite_difference",
+            }
+            .into(),
+        ),
+    );
+    let failed_index = r.radio_or_default().adapter_at(FAILED_PLACEMENT);
+    let mut m = files.mission.clone();
     if v.fail {
         let (Some(index), Some(mr)) = (failed_index, m.radio.as_mut()) else {
-            return Err(CliError::Config(ConfigError::Invalid {
-                path: mission_path.to_path_buf(),
+            return Err(MissionError::Config(ConfigError::Invalid {
+                path: files.mission_path.clone(),
                 key: "radio".into(),
                 reason: "the DoA evaluation needs a front-left adapter and a [radio] section"
                     .into(),
@@ -298,13 +308,13 @@ struct Scorer {
 }
 
 impl Scorer {
-    fn new(robot: &RobotConfig, sample_rate_hz: f64) -> Self {
+    fn new(robot: &RobotConfig, ewma_alpha: f64, sample_rate_hz: f64) -> Self {
         let radio = robot.radio_or_default();
         Self {
             tally: Tally::default(),
             los: 0,
             distance_sum: 0.0,
-            centre: Ewma::new(radio.doa.ewma_alpha),
+            centre: Ewma::new(ewma_alpha),
             history: Vec::new(),
             span: ((OBSERVED_SPAN_S * sample_rate_hz).round() as usize).max(1),
             link: radio.link_adapter().unwrap_or(0),
@@ -316,7 +326,7 @@ impl Scorer {
     fn sample(
         &mut self,
         wifi: &SimWifi,
-        sample: &ipc::RadioSample,
+        sample: &RadioSample,
         report: Option<&DoaReport>,
         pose: [f64; 3],
         speed: f64,
@@ -381,7 +391,9 @@ fn placement_name(p: AdapterPlacement) -> &'static str {
 
 /// The operator station and the scoring beside the lock-step loop.
 struct DoaObserver {
-    operator: Option<Subscriber<Transport, DoaReport, ()>>,
+    /// The operator station's end of the DoA service, and its node.
+    operator: Option<(Subscriber<Transport, DoaReport, ()>, ipc::IpcNode)>,
+    slots: Option<(SlotRef<Option<RadioSample>>, SlotRef<Option<DoaReport>>)>,
     scorer: Scorer,
     period_s: f64,
     last_pose: Option<[f64; 3]>,
@@ -392,46 +404,15 @@ struct DoaObserver {
 
 impl DoaObserver {
     fn drain(&mut self) {
-        if let Some(op) = &self.operator {
+        if let Some((op, _)) = &self.operator {
             while let Ok(Some(_)) = op.receive() {
                 self.received += 1;
             }
         }
     }
-}
 
-impl CycleObserver for DoaObserver {
-    fn open(&mut self, node: &IpcNode, namespace: &str, robot: &str) -> Result<(), CliError> {
-        // The operator station's end of the DoA service.
-        self.operator = Some(ipc::node::subscriber::<DoaReport>(
-            node,
-            namespace,
-            robot,
-            services::DOA,
-            RADIO_BUFFER,
-        )?);
-        Ok(())
-    }
-
-    fn after_cycle(&mut self, lp: &SimLoop, t: &sim_hal::Truth) {
-        let pose = [t.x_m, t.y_m, t.yaw_rad];
-        let speed = self.last_pose.map_or(0.0, |p| {
-            ((pose[0] - p[0]) * p[2].cos() + (pose[1] - p[1]) * p[2].sin()) / self.period_s
-        });
-        self.last_pose = Some(pose);
-        let out = lp.outputs();
-        if out.doa.is_some() {
-            self.published += 1;
-        }
-        if let (Some(s), Some(wifi)) = (out.radio_sample.as_ref(), lp.wifi().sim()) {
-            self.samples += 1;
-            self.scorer.sample(wifi, s, out.doa.as_ref(), pose, speed);
-        }
-        self.drain();
-    }
-
+    /// The operator station drains what is still in flight (after the run).
     fn after_run(&mut self) {
-        // The operator station drains what is still in flight.
         let until = Instant::now() + Duration::from_millis(300);
         while Instant::now() < until && self.received < self.published {
             self.drain();
@@ -440,14 +421,57 @@ impl CycleObserver for DoaObserver {
     }
 }
 
+impl CycleObserver for DoaObserver {
+    fn start(
+        &mut self,
+        lp: &Loop<LockstepClock>,
+        files: &MissionFiles,
+        setup: &IpcSetup,
+    ) -> Result<(), MissionError> {
+        self.slots = Some((
+            need_slot(lp, files, "radio.sample", "radio samples (a radio task)")?,
+            need_slot(lp, files, "radio.doa", "DoA reports (a radio task)")?,
+        ));
+        let node = ipc::open_node(
+            &format!("operator-{}", std::process::id()),
+            setup.config.as_deref(),
+        )?;
+        let sub = ipc::catalogue::DOA.subscriber(&node, &setup.namespace, &setup.robot)?;
+        self.operator = Some((sub, node));
+        Ok(())
+    }
+
+    fn after_cycle(&mut self, lp: &Loop<LockstepClock>, t: &Truth, wifi: &SharedWifi) {
+        let Some((sample_slot, doa_slot)) = self.slots else {
+            return;
+        };
+        let pose = [t.x_m, t.y_m, t.yaw_rad];
+        let speed = self.last_pose.map_or(0.0, |p| {
+            ((pose[0] - p[0]) * p[2].cos() + (pose[1] - p[1]) * p[2].sin()) / self.period_s
+        });
+        self.last_pose = Some(pose);
+        let doa = lp.read(doa_slot).and_then(|d| *d);
+        if doa.is_some() {
+            self.published += 1;
+        }
+        let sample = lp.read(sample_slot).and_then(|s| *s);
+        if let (Some(s), Some(w)) = (sample, wifi.get())
+            && let Some(sim) = w.sim()
+        {
+            self.samples += 1;
+            self.scorer.sample(sim, &s, doa.as_ref(), pose, speed);
+        }
+        self.drain();
+    }
+}
+
 fn run_once(
-    mission_path: &Path,
+    files: &MissionFiles,
     mission: &MissionConfig,
     robot: &RobotConfig,
-    record: Option<&Path>,
-    trace: &mut MissionTrace,
+    record: Option<&mut crate::recording::Recording>,
     variant: &Variant,
-) -> Result<(MissionReport, DoaFigures), CliError> {
+) -> Result<(NavigationRun, DoaFigures), MissionError> {
     let sample_rate = mission
         .radio
         .as_ref()
@@ -461,17 +485,21 @@ fn run_once(
             .filter_map(|f| adapters.get(f.adapter).map(|a| placement_name(a.placement)))
             .collect()
     });
+    let ewma_alpha = radio_section(robot)?.ewma_alpha;
     let mut obs = DoaObserver {
         operator: None,
-        scorer: Scorer::new(robot, sample_rate),
+        slots: None,
+        scorer: Scorer::new(robot, ewma_alpha, sample_rate),
         period_s: nanos_to_secs(robot.period_ns()),
         last_pose: None,
         published: 0,
         received: 0,
         samples: 0,
     };
-    let report = run_lockstep(mission_path, mission, robot, record, trace, &mut obs)?;
+    let run = run_lockstep(files, mission, robot, variant.run, record, &mut obs)?;
+    obs.after_run();
     let scored = obs.scorer.history.len().max(1) as f64;
+    let report = &run.report;
     let figures = DoaFigures {
         estimator: match variant.estimator {
             EstimatorKind::WorldFit => "world_fit",
@@ -495,5 +523,17 @@ fn run_once(
                 [t.compute_us.p50, t.compute_us.p99, t.compute_us.max]
             }),
     };
-    Ok((report, figures))
+    Ok((run, figures))
+}
+
+/// The radio task's DoA settings in `robot`'s graph.
+fn radio_section(robot: &RobotConfig) -> Result<doa::DoaConfig, MissionError> {
+    let t = robot
+        .graph
+        .tasks
+        .iter()
+        .find(|t| t.kind == "radio")
+        .ok_or_else(|| MissionError::Usage("the robot's graph has no radio task".into()))?;
+    runtime::task::read_section(&t.config)
+        .map_err(|e| MissionError::Usage(format!("the radio task's config: {}: {}", e.key, e.reason)))
 }

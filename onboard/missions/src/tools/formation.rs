@@ -3,7 +3,6 @@
 
 use std::io::Write as _;
 use std::path::Path;
-use std::process::ExitCode;
 use std::time::Instant;
 
 use formation::bench::{Table1Row, compare, reference_row, table1};
@@ -11,7 +10,7 @@ use formation::{Method, PlanConfig, Variant, World};
 use pictures::{FormationPictureOptions, formation_plan_picture};
 use serde_json::json;
 
-use crate::error::CliError;
+use crate::error::MissionError;
 
 /// Plans on `world_path` and reports; exit 0 when a plan was found, 1 when not.
 pub fn plan(
@@ -21,8 +20,8 @@ pub fn plan(
     seed: u64,
     json: bool,
     svg: Option<&Path>,
-) -> Result<ExitCode, CliError> {
-    let world = World::load(world_path).map_err(|e| CliError::Usage(e.to_string()))?;
+) -> Result<bool, MissionError> {
+    let world = World::load(world_path).map_err(|e| MissionError::Usage(e.to_string()))?;
     let cfg = PlanConfig {
         method,
         variant,
@@ -30,7 +29,7 @@ pub fn plan(
         ..PlanConfig::default()
     };
     let result = formation::plan(&world, &cfg)
-        .map_err(|e| CliError::Usage(format!("{}: {e}", world_path.display())))?;
+        .map_err(|e| MissionError::Usage(format!("{}: {e}", world_path.display())))?;
     eprintln!(
         "{} {:?} on {}: {} — {} nodes, {} samples, {:.3} s, path {:.1} m, min clearance {:.3} m (required {:.2} m)",
         method.name(),
@@ -52,7 +51,7 @@ pub fn plan(
         let picture =
             formation_plan_picture(&world, Some(&result), &FormationPictureOptions::default());
         pictures::write(p, &picture)
-            .map_err(|e| CliError::Runtime(format!("cannot write picture: {e}")))?;
+            .map_err(|e| MissionError::Runtime(format!("cannot write picture: {e}")))?;
         eprintln!("picture written to {}", p.display());
     }
     if json {
@@ -82,7 +81,7 @@ pub fn plan(
         });
         println!("{v}");
     }
-    Ok(crate::error::outcome(result.success))
+    Ok(result.success)
 }
 
 fn progress_bar(start: Instant) -> impl FnMut(usize, usize) {
@@ -108,9 +107,9 @@ fn variant_name(v: Variant) -> &'static str {
 }
 
 /// The variants of remark 3.1 for both methods on the same generated worlds.
-pub fn variants(counts: &[usize], runs: usize, json: bool) -> Result<ExitCode, CliError> {
+pub fn variants(counts: &[usize], runs: usize, json: bool) -> Result<bool, MissionError> {
     if runs == 0 || counts.is_empty() {
-        return Err(CliError::Usage(
+        return Err(MissionError::Usage(
             "--runs must be at least 1 and --obstacles must list at least one count".into(),
         ));
     }
@@ -159,7 +158,7 @@ pub fn variants(counts: &[usize], runs: usize, json: bool) -> Result<ExitCode, C
             .collect();
         println!("{}", json!({ "rows": rows }));
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(true)
 }
 
 /// The Table I experiment: both methods on the same generated worlds.
@@ -168,9 +167,9 @@ pub fn bench(
     runs: usize,
     sample_margin_m: Option<f64>,
     json: bool,
-) -> Result<ExitCode, CliError> {
+) -> Result<bool, MissionError> {
     if runs == 0 || counts.is_empty() {
-        return Err(CliError::Usage(
+        return Err(MissionError::Usage(
             "--runs must be at least 1 and --obstacles must list at least one count".into(),
         ));
     }
@@ -179,7 +178,7 @@ pub fn bench(
         ..PlanConfig::default()
     };
     base.validate()
-        .map_err(|e| CliError::Usage(format!("--sample-margin: {e}")))?;
+        .map_err(|e| MissionError::Usage(format!("--sample-margin: {e}")))?;
     let start = Instant::now();
     let rows = table1(counts, runs, &base, progress_bar(start));
     eprintln!();
@@ -235,5 +234,5 @@ pub fn bench(
             .collect();
         println!("{}", json!({ "rows": rows }));
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(true)
 }

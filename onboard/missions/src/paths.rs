@@ -1,4 +1,4 @@
-//! Finding the project's configuration files.
+//! Finding the project's configuration files, and naming a run's services.
 
 use std::path::{Path, PathBuf};
 
