@@ -257,18 +257,7 @@ fn integrate_unicycle(x: &mut f64, y: &mut f64, yaw: &mut f64, v: f64, w: f64, d
         *y -= v / w * (yaw1.cos() - yaw.cos());
         *yaw = yaw1;
     }
-    *yaw = wrap_angle(*yaw);
-}
-
-/// Wraps an angle into (-pi, pi].
-pub fn wrap_angle(a: f64) -> f64 {
-    let mut a = a % std::f64::consts::TAU;
-    if a <= -std::f64::consts::PI {
-        a += std::f64::consts::TAU;
-    } else if a > std::f64::consts::PI {
-        a -= std::f64::consts::TAU;
-    }
-    a
+    *yaw = hal::angle::wrap(*yaw);
 }
 
 #[cfg(test)]
@@ -399,9 +388,4 @@ circles = [{ x = 3.0, y = 0.0, r = 0.5 }]
         assert!((w.clearance() - 0.4).abs() < 1e-9);
     }
 
-    #[test]
-    fn wraps_angles() {
-        assert!((wrap_angle(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
-        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-12);
-    }
 }

@@ -1,22 +1,11 @@
-//! Angle helpers: wrapping to (-pi, pi] and the angle between two directions.
+//! Angle helpers of the estimator: the angle between two directions, a rotation (wrapping is
+//! `hal::angle::wrap`).
 
-use core::f64::consts::{PI, TAU};
-
-/// Wraps an angle to (-pi, pi]; a non-finite angle stays non-finite.
-pub fn wrap_pi(a: f64) -> f64 {
-    if !a.is_finite() {
-        return a;
-    }
-    let mut w = libm::fmod(a + PI, TAU);
-    if w <= 0.0 {
-        w += TAU;
-    }
-    w - PI
-}
+use hal::angle::wrap;
 
 /// The absolute angle between two directions, in [0, pi].
 pub fn angle_between(a: f64, b: f64) -> f64 {
-    libm::fabs(wrap_pi(a - b))
+    libm::fabs(wrap(a - b))
 }
 
 /// Rotates a 2-vector by `yaw` (counter-clockwise, REP-103).
@@ -28,16 +17,7 @@ pub fn rotate(v: [f64; 2], yaw: f64) -> [f64; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn wraps_into_half_open_interval() {
-        assert!((wrap_pi(3.0 * PI) - PI).abs() < 1e-12);
-        assert!((wrap_pi(-PI) - PI).abs() < 1e-12);
-        assert!((wrap_pi(0.5) - 0.5).abs() < 1e-12);
-        assert!((wrap_pi(-0.5 - TAU) + 0.5).abs() < 1e-12);
-        assert!(wrap_pi(f64::NAN).is_nan());
-        assert!((angle_between(3.1, -3.1) - (TAU - 6.2)).abs() < 1e-12);
-    }
+    use core::f64::consts::PI;
 
     #[test]
     fn rotation_is_counter_clockwise() {

@@ -4,7 +4,7 @@ use hal::Nanos;
 use hal::base::Odometry;
 use hal::wifi::{MAX_ADAPTERS, WifiReadings};
 
-use crate::angle::wrap_pi;
+use hal::angle::wrap as wrap_pi;
 use crate::config::{ConfigError, DoaConfig};
 use crate::estimate::{Estimate, confidence};
 use crate::finite_diff::FiniteDifference;

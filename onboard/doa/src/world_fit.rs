@@ -17,7 +17,8 @@ use hal::Nanos;
 use hal::base::Odometry;
 use hal::wifi::MAX_ADAPTERS;
 
-use crate::angle::{rotate, wrap_pi};
+use crate::angle::rotate;
+use hal::angle::wrap as wrap_pi;
 use crate::config::{DoaConfig, WorldFitConfig};
 use crate::estimate::{Estimate, angle_std};
 use crate::input::Ingested;

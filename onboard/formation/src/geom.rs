@@ -1,7 +1,6 @@
 //! Planar geometry shared by the planners: poses, angle wrapping and the (x, y, θ) metric.
 
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 
 /// A planar pose: position in metres and heading in radians (world frame, REP-103).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -59,22 +58,13 @@ impl Point {
     }
 }
 
-/// Wraps an angle to (-π, π].
-pub fn wrap_angle(a: f64) -> f64 {
-    let mut w = a.rem_euclid(2.0 * PI);
-    if w > PI {
-        w -= 2.0 * PI;
-    }
-    w
-}
-
 /// Distance between two virtual-structure poses: the Euclidean norm of (Δx, Δy, Δθ) with Δθ
 /// wrapped to (-π, π], so 1 rad weighs as 1 m (annex A §IV: "the norm of the difference of the
 /// target state and the virtual structure state").
 pub fn pose_distance(a: &Pose, b: &Pose) -> f64 {
     let dx = a.x - b.x;
     let dy = a.y - b.y;
-    let dt = wrap_angle(a.theta - b.theta);
+    let dt = hal::angle::wrap(a.theta - b.theta);
     (dx * dx + dy * dy + dt * dt).sqrt()
 }
 
@@ -100,20 +90,7 @@ pub fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn wrap_stays_in_half_open_interval() {
-        for k in -20..20 {
-            let a = f64::from(k) * 0.7;
-            let w = wrap_angle(a);
-            assert!(w > -PI - 1e-12 && w <= PI + 1e-12, "{a} -> {w}");
-            assert!(
-                ((a - w) / (2.0 * PI)).fract().abs() < 1e-9
-                    || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-9
-            );
-        }
-        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
-    }
+    use std::f64::consts::PI;
 
     #[test]
     fn metric_wraps_heading() {

@@ -5,7 +5,6 @@
 //! descends the tree; whenever the tree has doubled since the last rebuild it is rebuilt
 //! balanced (median splits), which keeps the depth logarithmic at amortised O(log n) per insert.
 
-use crate::geom::wrap_angle;
 use std::f64::consts::PI;
 
 const NONE: u32 = u32::MAX;
@@ -40,7 +39,7 @@ impl Default for KdTree {
 pub fn metric2(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     let dx = a[0] - b[0];
     let dy = a[1] - b[1];
-    let dt = wrap_angle(a[2] - b[2]);
+    let dt = hal::angle::wrap(a[2] - b[2]);
     dx * dx + dy * dy + dt * dt
 }
 
@@ -49,7 +48,7 @@ fn arc_distance(q: f64, lo: f64, hi: f64) -> f64 {
     if q >= lo && q <= hi {
         0.0
     } else {
-        wrap_angle(q - lo).abs().min(wrap_angle(q - hi).abs())
+        hal::angle::wrap(q - lo).abs().min(hal::angle::wrap(q - hi).abs())
     }
 }
 
@@ -76,7 +75,7 @@ impl KdTree {
 
     /// Adds point `p` (θ wrapped on the way in) with identifier `id`.
     pub fn insert(&mut self, p: [f64; 3], id: u32) {
-        let p = [p[0], p[1], wrap_angle(p[2])];
+        let p = [p[0], p[1], hal::angle::wrap(p[2])];
         let idx = self.nodes.len() as u32;
         if self.root == NONE {
             self.nodes.push(Node {
@@ -159,7 +158,7 @@ impl KdTree {
         if self.root == NONE {
             return;
         }
-        let q = [q[0], q[1], wrap_angle(q[2])];
+        let q = [q[0], q[1], hal::angle::wrap(q[2])];
         self.stack.clear();
         self.stack.push((self.root, 0.0, -PI, PI));
         while let Some((idx, lb, lo, hi)) = self.stack.pop() {

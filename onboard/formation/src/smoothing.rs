@@ -6,7 +6,7 @@
 //! [`round_corners`] rounds what is left, and after [`crate::timing::time_path`] has timed it,
 //! [`smooth`] bounds the slots' acceleration and jerk with moving averages in time.
 
-use crate::geom::{Pose, wrap_angle};
+use crate::geom::Pose;
 use crate::timing::{TIMED_STEP_S, TimedPose};
 use crate::world::World;
 
@@ -56,7 +56,7 @@ pub fn shortcut(world: &World, poses: &[Pose]) -> Vec<Pose> {
     let mut unwrapped: Vec<Pose> = Vec::with_capacity(poses.len());
     for p in poses {
         let theta = match unwrapped.last() {
-            Some(q) => q.theta + wrap_angle(p.theta - q.theta),
+            Some(q) => q.theta + hal::angle::wrap(p.theta - q.theta),
             None => p.theta,
         };
         unwrapped.push(Pose::new(p.x, p.y, theta));

@@ -10,7 +10,7 @@
 //! the lateral acceleration stays within the same rate; then the timed path is resampled at
 //! 0.2 s steps. A follower reads p_vs(t), θ_vs(t) off it.
 
-use crate::geom::{Pose, wrap_angle};
+use crate::geom::Pose;
 
 /// Spacing of the timed path's states, s (annex A §IV: the CBP step).
 pub const TIMED_STEP_S: f64 = 0.2;
@@ -44,7 +44,7 @@ pub fn time_path(
     let mut knots: Vec<[f64; 3]> = Vec::with_capacity(poses.len());
     for p in poses {
         let theta = match knots.last() {
-            Some(prev) => prev[2] + wrap_angle(p.theta - prev[2]),
+            Some(prev) => prev[2] + hal::angle::wrap(p.theta - prev[2]),
             None => p.theta,
         };
         let k = [p.x, p.y, theta];

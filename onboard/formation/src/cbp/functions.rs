@@ -3,19 +3,19 @@
 // Some are used only by the tests, which hold the QP rows to them.
 #![cfg_attr(not(test), allow(dead_code))]
 
-use crate::geom::{Point, Pose, rotate, rotate_perp, wrap_angle};
+use crate::geom::{Point, Pose, rotate, rotate_perp};
 use crate::state::{THETA, robot_index};
 
 /// f_A(q) = ‖p_vs − p_goal‖² + (θ_vs − θ_goal)², annex A eq. 14; the heading difference is
 /// wrapped to (-π, π] so the formation turns the short way.
 pub(crate) fn f_a(q: &[f64], goal: &Pose) -> f64 {
-    let dt = wrap_angle(q[THETA] - goal.theta);
+    let dt = hal::angle::wrap(q[THETA] - goal.theta);
     (q[0] - goal.x).powi(2) + (q[1] - goal.y).powi(2) + dt * dt
 }
 
 /// ḟ_A = 2(p_vs − p_goal)ᵀu_vs + 2(θ_vs − θ_goal)ω_vs, annex A eq. 17.
 pub(crate) fn f_a_dot(q: &[f64], u: &[f64], goal: &Pose) -> f64 {
-    let dt = wrap_angle(q[THETA] - goal.theta);
+    let dt = hal::angle::wrap(q[THETA] - goal.theta);
     2.0 * (q[0] - goal.x) * u[0] + 2.0 * (q[1] - goal.y) * u[1] + 2.0 * dt * u[THETA]
 }
 

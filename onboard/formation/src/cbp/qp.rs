@@ -3,7 +3,7 @@
 
 use super::functions::{f_b, f_c};
 use super::{CbpConfig, FormationConstraint};
-use crate::geom::{Pose, rotate_perp, wrap_angle};
+use crate::geom::{Pose, rotate_perp};
 use crate::scene::Scene;
 use crate::state::{formation_error, robot_of, state_len};
 use clarabel::algebra::CscMatrix;
@@ -316,7 +316,7 @@ fn assemble(
     ws.q.resize(n, 0.0);
     ws.q[0] = 2.0 * (q[0] - target.x);
     ws.q[1] = 2.0 * (q[1] - target.y);
-    ws.q[2] = 2.0 * wrap_angle(theta - target.theta);
+    ws.q[2] = 2.0 * hal::angle::wrap(theta - target.theta);
 
     let CbpWorkspace {
         colptr,

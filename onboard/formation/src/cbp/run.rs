@@ -3,7 +3,7 @@
 
 use super::CbpConfig;
 use super::qp::{CbpWorkspace, QpError, cbp_step};
-use crate::geom::{Pose, pose_distance, wrap_angle};
+use crate::geom::{Pose, pose_distance};
 use crate::scene::Scene;
 use crate::state::{State, THETA, pose_of, state_len};
 
@@ -132,7 +132,7 @@ pub(crate) fn run_cbp_flat(
         for ((nx, c), v) in next.iter_mut().zip(cur).zip(u) {
             *nx = c + cfg.dt * v;
         }
-        next[THETA] = wrap_angle(next[THETA]);
+        next[THETA] = hal::angle::wrap(next[THETA]);
         if let Some((robot, obstacle)) = scene.state_collision(&next) {
             stop = CbpStop::Interrupted(CbpFailure::Collision {
                 step,

@@ -54,7 +54,7 @@ fn formation_keeps_its_shape_without_obstacles() {
         let (a, b) = (w[0].pose(), w[1].pose());
         assert!((b.x - a.x).hypot(b.y - a.y) <= cfg.limits.v_max * cfg.dt * (1.0 + 1e-5));
         assert!(
-            crate::geom::wrap_angle(b.theta - a.theta).abs()
+            hal::angle::wrap(b.theta - a.theta).abs()
                 <= cfg.limits.omega_max * cfg.dt * (1.0 + 1e-5)
         );
         assert!(

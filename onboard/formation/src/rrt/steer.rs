@@ -2,7 +2,7 @@
 //! CBP-RRT, linear interpolation first with CBP as the fallback (annex A §III).
 
 use crate::cbp::{CbpConfig, CbpFailure, CbpWorkspace, run_cbp_flat};
-use crate::geom::{Pose, pose_distance, wrap_angle};
+use crate::geom::{Pose, pose_distance};
 use crate::scene::Scene;
 use crate::state::{formation_error, pose_of, robot_index, write_in_formation};
 
@@ -47,7 +47,7 @@ pub(crate) struct SteerStats {
 /// A planned linear interpolation: `n` samples, `s_max` of the way to the target.
 fn li_plan(from: &Pose, to: &Pose, cfg: &CbpConfig) -> Option<(f64, u32)> {
     let dxy = (to.x - from.x).hypot(to.y - from.y);
-    let dth = wrap_angle(to.theta - from.theta).abs();
+    let dth = hal::angle::wrap(to.theta - from.theta).abs();
     // Time at the speed limits; the slower of translation and rotation sets the pace.
     let t = (dxy / cfg.limits.v_max).max(dth / cfg.limits.omega_max);
     if !(t.is_finite() && t > 1e-12) {
@@ -74,11 +74,11 @@ pub(crate) fn li_sample(
     let p0 = pose_of(from);
     let frac = f64::from(t) / f64::from(n);
     let s = s_max * frac;
-    let dth = wrap_angle(to.theta - p0.theta);
+    let dth = hal::angle::wrap(to.theta - p0.theta);
     let pose = Pose::new(
         p0.x + s * (to.x - p0.x),
         p0.y + s * (to.y - p0.y),
-        wrap_angle(p0.theta + s * dth),
+        hal::angle::wrap(p0.theta + s * dth),
     );
     write_in_formation(out, pose, formation);
     for i in 0..formation.len() {

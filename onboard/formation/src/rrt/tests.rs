@@ -1,7 +1,7 @@
 //! Tests of the planners.
 
 use super::*;
-use crate::geom::{pose_distance, wrap_angle};
+use crate::geom::pose_distance;
 use crate::state::State;
 use crate::world::{Obstacle, random_world};
 
@@ -39,7 +39,7 @@ fn check_path(world: &World, cfg: &PlanConfig, r: &PlanResult) {
                 "step {k} too long"
             );
             assert!(
-                wrap_angle(b.theta - a.theta).abs() <= lim.omega_max * dt + slack,
+                hal::angle::wrap(b.theta - a.theta).abs() <= lim.omega_max * dt + slack,
                 "turn {k} too fast"
             );
         }

@@ -118,7 +118,7 @@ impl Driver {
                 angular_radps: 0.0,
             };
         }
-        let err = doa::angle::wrap_pi(dy.atan2(dx) - yaw);
+        let err = hal::angle::wrap(dy.atan2(dx) - yaw);
         let w_max = self.cfg.max_yaw_rate_radps;
         let (v, w) = if err.abs() > self.cfg.turn_in_place_rad {
             (0.0, w_max * err.signum())
@@ -129,7 +129,7 @@ impl Driver {
         self.pose = [
             x + v * dt * mid.cos(),
             y + v * dt * mid.sin(),
-            doa::angle::wrap_pi(yaw + w * dt),
+            hal::angle::wrap(yaw + w * dt),
         ];
         Motion {
             pose: self.pose,
