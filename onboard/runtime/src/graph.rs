@@ -296,11 +296,17 @@ impl<T: TaskSet> GraphBuilder<T> {
                 slot_of_output[i] = Some(s);
             }
         }
+        // Telemetry (the loop's wall-clock statistics) is the one slot not recorded: no task
+        // reads it, and it would make the records of two runs of one seed differ.
+        let recorded = |o: &crate::ports::OutputDecl| o.slot != LOOP_TELEMETRY;
         let mut sinks = Vec::new();
         for (inp, &p) in decls.inputs.iter().zip(&input_producer) {
             if let Some(s) = slot_of_output[p] {
                 slots.bind_port(inp.port, s);
-                if matches!(inp.owner, Owner::Endpoint(_)) && !sinks.contains(&s) {
+                if matches!(inp.owner, Owner::Endpoint(_))
+                    && recorded(&decls.outputs[p])
+                    && !sinks.contains(&s)
+                {
                     sinks.push(s);
                 }
             }
@@ -309,7 +315,7 @@ impl<T: TaskSet> GraphBuilder<T> {
             .outputs
             .iter()
             .zip(&slot_of_output)
-            .filter(|(o, _)| !matches!(o.owner, Owner::Task(_)))
+            .filter(|(o, _)| !matches!(o.owner, Owner::Task(_)) && recorded(o))
             .filter_map(|(_, s)| *s)
             .collect();
 

@@ -224,7 +224,7 @@ fn tasks_run_in_dependency_order() {
     assert_eq!(g.task_names(), ["double", "triple", "total"]);
     let d = g.description();
     let sources: Vec<&str> = d.sources.iter().map(|s| s.slot.as_str()).collect();
-    assert_eq!(sources, ["loop.health", "loop.telemetry", "ramp.value"]);
+    assert_eq!(sources, ["loop.health", "ramp.value"]);
     assert_eq!(d.sinks[0].slot, "total.sum");
 }
 

@@ -1,0 +1,240 @@
+//! The figures of one RCAMP run, accumulated cycle by cycle from ground truth and the
+//! controller's outputs (outside the measured cycle).
+
+use runtime::stats::LoopStats;
+use serde::Serialize;
+
+/// Figures of one run's autonomous phase.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunFigures {
+    /// Share of the autonomous phase's time with the link up (ground truth link state).
+    pub connected_fraction: f64,
+    /// Lowest RSS the link adapter read in the autonomous phase, dBm (null if none).
+    pub min_rss_dbm: Option<f64>,
+    /// Distance driven in the autonomous phase, m (ground truth).
+    pub path_length_m: f64,
+    /// Every goal reached.
+    pub reached_goal: bool,
+    /// Mission time of the autonomous phase until the goal (or the time limit), s.
+    pub time_s: f64,
+    /// From the first loss of the link (in the survey's last moment or later) to its return:
+    /// distance driven, m.
+    pub reconnect_distance_m: Option<f64>,
+    /// The same in time, s.
+    pub reconnect_time_s: Option<f64>,
+    /// Times the link was lost in the autonomous phase (or ended the survey).
+    pub link_losses: u32,
+    /// Every change of the link's AP over the whole run (ground truth): mission time, s, and the
+    /// AP (1-based, as the mission lists them) or null when the link is lost.
+    pub link_changes: Vec<(f64, Option<usize>)>,
+    /// Collisions over the whole run (ground truth).
+    pub collisions: u64,
+    /// Smallest clearance over the whole run, m.
+    pub min_clearance_m: f64,
+    /// Plans received over the whole run.
+    pub plans_received: u64,
+    /// Most allocations in one control cycle over the whole run.
+    pub alloc_per_cycle_max: u64,
+    /// Control cycles over the whole run.
+    pub cycles: u64,
+    /// The survey phase.
+    pub survey: SurveyFigures,
+    /// The RSS log the radio planner trained on (`onboard wmg --log` format).
+    pub rss_log: String,
+}
+
+/// Figures of the survey phase.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct SurveyFigures {
+    /// Mission time spent, s.
+    pub time_s: f64,
+    /// Share of it with the link up.
+    pub connected_fraction: f64,
+    /// Survey waypoints reached.
+    pub waypoints_reached: u32,
+    /// Whether teleoperation ended because the link was lost.
+    pub ended_by_link_loss: bool,
+}
+
+/// One cycle as the metrics see it.
+#[derive(Debug, Clone, Copy)]
+pub struct CycleView {
+    /// Mission time, s.
+    pub t_s: f64,
+    /// True distance driven so far, m.
+    pub path_m: f64,
+    /// Ground-truth link state.
+    pub connected: bool,
+    /// The link adapter's RSS in this cycle's radio sample, dBm.
+    pub link_rss_dbm: Option<f64>,
+}
+
+/// Running totals of one run.
+#[derive(Debug, Default)]
+pub struct RunMetrics {
+    survey: SurveyFigures,
+    survey_cycles: u64,
+    survey_connected: u64,
+    auto_cycles: u64,
+    auto_connected: u64,
+    auto_start: Option<(f64, f64)>,
+    auto_end_s: Option<f64>,
+    min_rss: Option<f64>,
+    losses: u32,
+    lost_at: Option<(f64, f64)>,
+    reconnect: Option<(f64, f64)>,
+    was_connected: bool,
+    last_ap: Option<usize>,
+    link_changes: Vec<(f64, Option<usize>)>,
+    plans_received: u64,
+    alloc_max: u64,
+    cycles: u64,
+    reached_goal: bool,
+}
+
+impl RunMetrics {
+    /// Notes the AP the link is with; returns true when it changed.
+    pub fn link_ap(&mut self, t_s: f64, ap: Option<usize>) -> bool {
+        let changed = ap != self.last_ap;
+        if changed {
+            self.last_ap = ap;
+            self.link_changes.push((t_s, ap.map(|i| i + 1)));
+        }
+        changed
+    }
+
+    /// Counts a plan received.
+    pub fn plan_received(&mut self) {
+        self.plans_received += 1;
+    }
+
+    /// A survey cycle; returns whether the link was lost in it.
+    pub fn survey_cycle(&mut self, c: CycleView, waypoints_reached: u32) -> bool {
+        self.survey_cycles += 1;
+        self.survey_connected += u64::from(c.connected);
+        self.survey.waypoints_reached = waypoints_reached;
+        let lost = self.was_connected && !c.connected;
+        self.was_connected = c.connected;
+        lost
+    }
+
+    /// The survey ends at `c` (`by_link_loss`: teleoperation lost its link).
+    pub fn end_survey(&mut self, c: CycleView, by_link_loss: bool) {
+        self.survey.time_s = c.t_s;
+        self.survey.ended_by_link_loss = by_link_loss;
+        if by_link_loss {
+            self.losses += 1;
+            self.lost_at = Some((c.t_s, c.path_m));
+        }
+    }
+
+    /// An autonomous cycle; `goal_reached` once every goal is.
+    pub fn autonomous_cycle(&mut self, c: CycleView, goal_reached: bool) {
+        self.auto_start.get_or_insert((c.t_s, c.path_m));
+        self.auto_cycles += 1;
+        self.auto_connected += u64::from(c.connected);
+        if let Some(r) = c.link_rss_dbm {
+            self.min_rss = Some(self.min_rss.map_or(r, |m| m.min(r)));
+        }
+        if self.was_connected && !c.connected {
+            self.losses += 1;
+            self.lost_at.get_or_insert((c.t_s, c.path_m));
+        }
+        if !self.was_connected
+            && c.connected
+            && self.reconnect.is_none()
+            && let Some((t0, d0)) = self.lost_at
+        {
+            self.reconnect = Some((c.t_s - t0, c.path_m - d0));
+        }
+        self.was_connected = c.connected;
+        self.reached_goal |= goal_reached;
+    }
+
+    /// The autonomous phase ends at `t_s`.
+    pub fn end_autonomous(&mut self, t_s: f64) {
+        let s0 = self.auto_start.map_or(t_s, |a| a.0);
+        self.auto_end_s = Some(t_s - s0);
+    }
+
+    /// Adds a finished loop's statistics.
+    pub fn end_loop(&mut self, stats: &LoopStats) {
+        self.alloc_max = self.alloc_max.max(stats.alloc_per_cycle_max);
+        self.cycles += stats.cycles;
+    }
+
+    /// The figures, with the run's final ground truth.
+    pub fn finish(mut self, truth: &sim_hal::Truth, rss_log: String) -> RunFigures {
+        let ratio = |a: u64, n: u64| if n > 0 { a as f64 / n as f64 } else { 0.0 };
+        self.survey.connected_fraction = ratio(self.survey_connected, self.survey_cycles);
+        RunFigures {
+            connected_fraction: ratio(self.auto_connected, self.auto_cycles),
+            min_rss_dbm: self.min_rss,
+            path_length_m: truth.path_length_m - self.auto_start.map_or(0.0, |a| a.1),
+            reached_goal: self.reached_goal,
+            time_s: self.auto_end_s.unwrap_or(0.0),
+            reconnect_distance_m: self.reconnect.map(|r| r.1),
+            reconnect_time_s: self.reconnect.map(|r| r.0),
+            link_losses: self.losses,
+            link_changes: self.link_changes,
+            collisions: truth.collisions,
+            min_clearance_m: truth.min_clearance_m,
+            plans_received: self.plans_received,
+            alloc_per_cycle_max: self.alloc_max,
+            cycles: self.cycles,
+            survey: self.survey,
+            rss_log,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(t_s: f64, connected: bool) -> CycleView {
+        CycleView {
+            t_s,
+            path_m: t_s,
+            connected,
+            link_rss_dbm: connected.then_some(-70.0 - t_s),
+        }
+    }
+
+    #[test]
+    fn a_loss_and_its_return_give_the_reconnection_figures() {
+        let mut m = RunMetrics::default();
+        for k in 0..10 {
+            assert!(!m.survey_cycle(at(f64::from(k), true), 1));
+        }
+        m.end_survey(at(9.0, true), false);
+        for k in 10..40 {
+            let up = !(20..30).contains(&k);
+            m.autonomous_cycle(at(f64::from(k), up), k == 39);
+        }
+        m.end_autonomous(39.0);
+        let f = m.finish(&sim_hal::Truth::default(), String::new());
+        assert_eq!(f.link_losses, 1);
+        assert_eq!(f.reconnect_time_s, Some(10.0));
+        assert_eq!(f.reconnect_distance_m, Some(10.0));
+        assert!((f.connected_fraction - 20.0 / 30.0).abs() < 1e-12);
+        assert_eq!(f.min_rss_dbm, Some(-109.0));
+        assert!(f.reached_goal);
+        assert_eq!(f.survey.connected_fraction, 1.0);
+        assert_eq!(f.time_s, 29.0);
+    }
+
+    #[test]
+    fn teleoperation_ending_on_link_loss_starts_the_reconnection_clock() {
+        let mut m = RunMetrics::default();
+        m.survey_cycle(at(0.0, true), 0);
+        assert!(m.survey_cycle(at(1.0, false), 0));
+        m.end_survey(at(1.0, false), true);
+        m.autonomous_cycle(at(2.0, false), false);
+        m.autonomous_cycle(at(5.0, true), false);
+        let f = m.finish(&sim_hal::Truth::default(), String::new());
+        assert_eq!(f.reconnect_time_s, Some(4.0));
+        assert!(f.survey.ended_by_link_loss);
+        assert!(!f.reached_goal);
+    }
+}
