@@ -125,11 +125,18 @@ fn doa_evaluation_scores_three_runs_of_the_same_mission() {
     }
     assert_eq!(t["failed_error_ratio_met"], true);
 
-    // The first run (ours) was recorded with its WiFi readings: the replay is bit-identical.
+    // All three runs were recorded with their WiFi readings, one section each: the replay is
+    // bit-identical.
     assert_eq!(v["record"]["dropped"], 0, "{v}");
+    assert_eq!(v["record"]["sections"], 3, "{v}");
     let out = run(&["replay", record, "--json"]);
     let r = last_json(&out);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert_eq!(r["identical"], true, "{r}");
-    assert_eq!(num(&r, "cycles"), num(&v, "cycles"));
+    let sections = r["sections"].as_array().expect("sections");
+    let runs: Vec<&str> = sections.iter().map(|s| s["run"].as_str().expect("run")).collect();
+    assert_eq!(runs, ["doa", "doa_reference", "doa_one_adapter_failed"]);
+    for s in sections {
+        assert_eq!(s["cycles"].as_f64(), Some(num(&v, "cycles")), "{s}");
+    }
 }

@@ -13,7 +13,13 @@ fn num(v: &serde_json::Value, key: &str) -> f64 {
 
 #[test]
 fn five_robots_carry_in_formation_without_collision_or_allocation() {
-    let out = run(&["sim", MISSION, "--json"]);
+    let record = mission_tests::scratch("formation_carry.rec");
+    let out = run(&["sim", MISSION, "--json", "--record", record.to_str().expect("utf-8")]);
+    // The run replays bit for bit.
+    let r = run(&["replay", record.to_str().expect("utf-8"), "--json"]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    assert_eq!(last_json(&r)["identical"], true);
+    let _ = std::fs::remove_file(&record);
     let v = last_json(&out);
     assert!(out.status.success(), "{}", stderr(&out));
     assert_eq!(v["success"], true, "{v}");
@@ -38,7 +44,7 @@ fn five_robots_carry_in_formation_without_collision_or_allocation() {
     assert!(planned > 20.0 && t >= planned && t < planned + 5.0, "{v}");
     assert!(num(&v, "final_slot_error_max_m") < 0.05, "{v}");
     assert!(v["plan_states"].as_u64().is_some_and(|n| n > 100));
-    // One tracker per robot, between the setpoint and safety tasks.
+    // One tracker per robot, between the guard and the goal (the graph of formation_team.toml).
     let tasks: Vec<&str> = v["stats"]["tasks"]
         .as_array()
         .expect("tasks")
@@ -47,16 +53,9 @@ fn five_robots_carry_in_formation_without_collision_or_allocation() {
         .collect();
     assert_eq!(
         tasks,
-        [
-            "setpoints",
-            "slot_0",
-            "slot_1",
-            "slot_2",
-            "slot_3",
-            "slot_4",
-            "safety"
-        ]
+        ["setpoints", "guard", "slot_0", "slot_1", "slot_2", "slot_3", "slot_4", "goal"]
     );
+
 }
 
 #[test]
@@ -79,9 +78,9 @@ fn the_same_seed_gives_the_same_figures() {
 fn variant(name: &str, from: &str, to: &str) -> std::path::PathBuf {
     let text = std::fs::read_to_string(root().join(MISSION)).expect("mission");
     assert!(text.contains(from), "{from:?} not in the mission");
-    let robot = root().join("config/robots/ugv.toml");
+    let robot = root().join("config/robots/formation_team.toml");
     let text = text
-        .replace("../robots/ugv.toml", &robot.display().to_string())
+        .replace("../robots/formation_team.toml", &robot.display().to_string())
         .replace(from, to);
     let p = scratch(name);
     std::fs::write(&p, text).expect("write mission");

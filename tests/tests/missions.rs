@@ -59,20 +59,17 @@ fn same_seed_gives_the_same_record_and_replay_is_bit_identical() {
     assert_eq!(v["identical"], true, "{v}");
     assert!(num(&v, "cycles") > 1000.0);
 
-    // A changed output byte is found, at the right cycle; a cut-off file still replays its start.
+    // A flipped bit in the last frame is found by its checksum and named (exit 2); a cut-off
+    // file still replays its start. (An output that differs under a valid checksum is found at
+    // its cycle and slot: the runtime's record tests.)
     let mut tampered = ra.clone();
     let n = tampered.len();
-    tampered[n - 30] ^= 0x40; // inside the last frame's outputs
+    tampered[n - 30] ^= 0x40;
     std::fs::write(&b, &tampered).expect("write");
     let out = run(&["replay", b.to_str().expect("utf-8"), "--json"]);
-    let v = last_json(&out);
-    assert_eq!(out.status.code(), Some(1));
-    assert_eq!(v["identical"], false);
-    assert_eq!(
-        v["first_differing_cycle"].as_f64(),
-        Some(num(&v, "cycles") - 1.0),
-        "{v}"
-    );
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let e = stderr(&out);
+    assert!(e.contains("checksum") && e.contains("byte"), "{e}");
 
     std::fs::write(&b, &ra[..ra.len() - 7]).expect("write");
     let v = last_json(&run(&["replay", b.to_str().expect("utf-8"), "--json"]));

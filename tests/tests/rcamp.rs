@@ -5,9 +5,32 @@ use mission_tests::{last_json, run, scratch, stderr};
 fn mission(n: u32) -> serde_json::Value {
     let out = scratch(&format!("rcamp_scenario{n}"));
     let path = format!("config/missions/rcamp_scenario{n}.toml");
-    let o = run(&["sim", &path, "--json", "--out", &out.display().to_string()]);
+    let record = scratch(&format!("rcamp_scenario{n}.rec"));
+    let o = run(&[
+        "sim",
+        &path,
+        "--json",
+        "--out",
+        &out.display().to_string(),
+        "--record",
+        &record.display().to_string(),
+    ]);
     assert!(o.status.success(), "scenario {n} failed:\n{}", stderr(&o));
     let j = last_json(&o);
+    // Both runs, each in its phases, replay bit for bit.
+    let r = run(&["replay", &record.display().to_string(), "--json"]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let rj = last_json(&r);
+    assert_eq!(rj["identical"], true, "{rj}");
+    let runs: Vec<String> = rj["sections"]
+        .as_array()
+        .expect("sections")
+        .iter()
+        .map(|s| s["run"].as_str().expect("run").to_string())
+        .collect();
+    assert!(runs.iter().any(|r| r.starts_with("rcamp/")), "{runs:?}");
+    assert!(runs.iter().any(|r| r == "baseline/autonomous"), "{runs:?}");
+    let _ = std::fs::remove_file(&record);
     for run in ["rcamp", "baseline"] {
         let r = &j[run];
         for key in [

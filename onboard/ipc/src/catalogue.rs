@@ -261,7 +261,7 @@ pub const NAMES: [&str; 16] = [
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::services::service_name;
+    use crate::node::service_name;
 
     struct Topic;
     impl ServiceVisitor for Topic {

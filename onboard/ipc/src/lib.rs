@@ -1,5 +1,6 @@
-//! The iceoryx2 side of the onboard stack: every message the processes exchange, every service
-//! name, and the node set-up that loads `config/iceoryx2.toml`.
+//! The iceoryx2 side of the onboard stack: every message the processes exchange, the typed
+//! catalogue of every service ([`catalogue`]), the node set-up that loads `config/iceoryx2.toml`,
+//! and the helper threads that own nodes of their own.
 //!
 //! Messages are plain `#[repr(C)]` data of fixed size, so they travel zero-copy through shared
 //! memory and can be copied into the controller's cycle inputs without allocation. A message's
@@ -13,7 +14,6 @@ pub mod node;
 pub mod outbox;
 pub mod radio_messages;
 pub mod safe;
-pub mod services;
 
 pub use formation_messages::*;
 pub use messages::*;

@@ -3,11 +3,8 @@
 use std::path::Path;
 
 use iceoryx2::config::Config;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
-use crate::services::service_name;
 
 /// The iceoryx2 service variant used everywhere: inter-process shared memory.
 pub type Transport = iceoryx2::service::ipc::Service;
@@ -80,45 +77,6 @@ fn load_config(path: &Path) -> Result<Config, IpcError> {
     })
 }
 
-/// Opens (or creates) the publish-subscribe service `topic` and a publisher on it.
-///
-/// `history` samples are kept for late subscribers; subscribers buffer up to `buffer` samples.
-pub fn publisher<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
-    node: &Node<ipc::Service>,
-    namespace: &str,
-    robot: &str,
-    topic: &str,
-    buffer: usize,
-) -> Result<Publisher<ipc::Service, T, ()>, IpcError> {
-    let service = open_port_factory::<T>(node, namespace, robot, topic, buffer)?;
-    service
-        .publisher_builder()
-        .create()
-        .map_err(|e| IpcError::Setup {
-            what: format!("publisher on {topic}"),
-            reason: format!("{e:?}"),
-        })
-}
-
-/// Opens (or creates) the publish-subscribe service `topic` and a subscriber on it.
-pub fn subscriber<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
-    node: &Node<ipc::Service>,
-    namespace: &str,
-    robot: &str,
-    topic: &str,
-    buffer: usize,
-) -> Result<Subscriber<ipc::Service, T, ()>, IpcError> {
-    let service = open_port_factory::<T>(node, namespace, robot, topic, buffer)?;
-    service
-        .subscriber_builder()
-        .buffer_size(buffer)
-        .create()
-        .map_err(|e| IpcError::Setup {
-            what: format!("subscriber on {topic}"),
-            reason: format!("{e:?}"),
-        })
-}
-
 /// Opens (or creates) the publish-subscribe service `topic` with the sizes every endpoint agrees
 /// on (start-up).
 pub(crate) fn open_port_factory<T: ZeroCopySend + std::fmt::Debug + Copy + 'static>(
@@ -145,4 +103,14 @@ pub(crate) fn open_port_factory<T: ZeroCopySend + std::fmt::Debug + Copy + 'stat
             what: format!("service {name}"),
             reason: format!("{e:?}"),
         })
+}
+
+/// The full name of `topic` for `robot` in `namespace`: `<namespace>/<robot>/<topic>`. The
+/// namespace keeps concurrent runs (parallel tests, several robots in one simulation) apart.
+pub fn service_name(namespace: &str, robot: &str, topic: &str) -> Result<ServiceName, IpcError> {
+    let full = format!("{namespace}/{robot}/{topic}");
+    ServiceName::new(&full).map_err(|e| IpcError::Name {
+        name: full,
+        reason: format!("{e:?}"),
+    })
 }

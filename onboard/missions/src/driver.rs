@@ -215,12 +215,7 @@ pub fn drive<C: Clock>(
         }
         hooks.before_cycle(lp, waiter)?;
         lp.wait_for_record_room();
-        // Take in what has arrived before the cycle does: a subscriber connects to a publisher
-        // it has not seen yet (a planner that came up or restarted) on its first receive, and
-        // that allocates; here it does so between cycles, never inside one.
-        if let Some(inbound) = lp.endpoint::<IpcInbound>(settings::graph::IPC_PRODUCER) {
-            inbound.poll();
-        }
+        lp.between_cycles();
         let now = lp.clock().now();
         lp.cycle();
         outcome.cycles += 1;

@@ -116,6 +116,7 @@ pub fn run(o: &TimingOptions) -> Result<bool, MissionError> {
         .map_err(|e| MissionError::Runtime(e.to_string()))?;
     let cycles = (o.seconds * o.rate_hz).round() as u64;
     let mut interrupted = false;
+    lp.between_cycles();
     for _ in 0..cycles {
         if crate::signals::stop_requested() {
             interrupted = true;
@@ -124,6 +125,7 @@ pub fn run(o: &TimingOptions) -> Result<bool, MissionError> {
         lp.cycle();
         // Events are rare here; logging them allocates, so it stays out of the measured cycle.
         lp.log_events();
+        lp.between_cycles();
         lp.sleep();
     }
     let s = lp.summary();

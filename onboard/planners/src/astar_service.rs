@@ -2,9 +2,9 @@
 //! replans the current request when the map changes under its path.
 
 use iceoryx2::port::subscriber::Subscriber;
-use ipc::node::{IpcError, subscriber};
+use ipc::node::IpcError;
 use ipc::{
-    IpcNode, MAX_WAYPOINTS, MapUpdate, Plan, PlanRequest, Point2, Transport, plan_status, services,
+    IpcNode, MAX_WAYPOINTS, MapUpdate, Plan, PlanRequest, Point2, Transport, plan_status,
 };
 use settings::world::Circle;
 
@@ -151,7 +151,7 @@ impl AstarService {
         state: PlannerState,
     ) -> Result<Self, IpcError> {
         let ends = PlanEndpoints::open(node, namespace, robot)?;
-        let maps = subscriber::<MapUpdate>(node, namespace, robot, services::MAP_UPDATE, 8)?;
+        let maps = ipc::catalogue::MAP_UPDATE.subscriber(node, namespace, robot)?;
         log::info!("planner serving {namespace}/{robot}");
         Ok(Self { state, ends, maps })
     }

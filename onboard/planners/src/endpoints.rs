@@ -4,8 +4,9 @@
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use ipc::node::{IpcError, publisher, subscriber};
-use ipc::{IpcNode, Ping, Plan, PlanRequest, Pong, Transport, services};
+use ipc::catalogue::{self, Service};
+use ipc::node::IpcError;
+use ipc::{IpcNode, Ping, Plan, PlanRequest, Pong, Transport};
 
 /// A planner's liveness endpoints for one robot: pings in, pongs out.
 pub struct Liveness {
@@ -19,12 +20,12 @@ impl Liveness {
         node: &IpcNode,
         namespace: &str,
         robot: &str,
-        ping: &str,
-        pong: &str,
+        ping: &'static Service<Ping>,
+        pong: &'static Service<Pong>,
     ) -> Result<Self, IpcError> {
         Ok(Self {
-            pings: subscriber(node, namespace, robot, ping, 8)?,
-            pongs: publisher(node, namespace, robot, pong, 8)?,
+            pings: ping.subscriber(node, namespace, robot)?,
+            pongs: pong.publisher(node, namespace, robot)?,
         })
     }
 
@@ -69,9 +70,15 @@ impl PlanEndpoints {
     /// Opens them for `robot` in `namespace`.
     pub fn open(node: &IpcNode, namespace: &str, robot: &str) -> Result<Self, IpcError> {
         Ok(Self {
-            requests: subscriber(node, namespace, robot, services::PLAN_REQUEST, 8)?,
-            liveness: Liveness::open(node, namespace, robot, services::PING, services::PONG)?,
-            plans: publisher(node, namespace, robot, services::PLAN, 8)?,
+            requests: catalogue::PLAN_REQUEST.subscriber(node, namespace, robot)?,
+            liveness: Liveness::open(
+                node,
+                namespace,
+                robot,
+                &catalogue::PLANNER_PING,
+                &catalogue::PLANNER_PONG,
+            )?,
+            plans: catalogue::PLAN.publisher(node, namespace, robot)?,
         })
     }
 

@@ -99,7 +99,7 @@ name = "t"
 robot = "r.toml"
 seed = 1
 duration_s = 10
-tasks = ["formation_carry"]
+kind = "formation_carry"
 start = {{ x = -4.0, y = 0.0 }}
 goals = [{{ x = 4.0, y = 0.0 }}]
 [world]

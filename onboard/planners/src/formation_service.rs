@@ -9,10 +9,11 @@ use formation::timing::{TIMED_STEP_S, max_slot_speed, time_path};
 use formation::{PlanConfig, Pose, World};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use ipc::node::{IpcError, publisher, subscriber};
+use ipc::catalogue;
+use ipc::node::IpcError;
 use ipc::{
     FormationPlan, FormationPlanRequest, FormationState, IpcNode, MAX_FORMATION_STATES, Transport,
-    formation_status, services,
+    formation_status,
 };
 
 use crate::endpoints::Liveness;
@@ -203,15 +204,15 @@ impl FormationService {
     ) -> Result<Self, IpcError> {
         let (ns, rb) = (namespace, robot);
         Ok(Self {
-            requests: subscriber(node, ns, rb, services::FORMATION_PLAN_REQUEST, 4)?,
+            requests: catalogue::FORMATION_PLAN_REQUEST.subscriber(node, ns, rb)?,
             liveness: Liveness::open(
                 node,
                 ns,
                 rb,
-                services::FORMATION_PING,
-                services::FORMATION_PONG,
+                &catalogue::FORMATION_PING,
+                &catalogue::FORMATION_PONG,
             )?,
-            plans: publisher(node, ns, rb, services::FORMATION_PLAN, 2)?,
+            plans: catalogue::FORMATION_PLAN.publisher(node, ns, rb)?,
             base,
             cfg,
             plan_seq: 0,

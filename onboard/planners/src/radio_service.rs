@@ -11,10 +11,9 @@
 use std::time::Instant;
 
 use iceoryx2::port::subscriber::Subscriber;
-use ipc::node::{IpcError, subscriber};
+use ipc::node::IpcError;
 use ipc::{
     IpcNode, MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, Transport, plan_status,
-    services,
 };
 use radio::Point;
 use radio::rcamp::{Objective, PlanError, Rcamp, RcampConfig, RepairConfig, self_repair};
@@ -631,7 +630,7 @@ impl RadioService {
     ) -> Result<Self, IpcError> {
         let ends = PlanEndpoints::open(node, namespace, robot)?;
         let samples =
-            subscriber::<RadioSample>(node, namespace, robot, services::RADIO_SAMPLE, 64)?;
+            ipc::catalogue::RADIO_SAMPLE.subscriber(node, namespace, robot)?;
         log::info!("radio planner serving {namespace}/{robot}");
         Ok(Self {
             planner,

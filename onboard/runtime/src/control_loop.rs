@@ -310,6 +310,14 @@ impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
         }
     }
 
+    /// Lets every endpoint do its between-cycles work (outside the measured cycle; it may
+    /// allocate): call it once before the first cycle and between cycles, before sleeping.
+    pub fn between_cycles(&mut self) {
+        for e in &mut self.endpoints {
+            e.between_cycles();
+        }
+    }
+
     /// Sleeps until the next cycle's deadline (in lock-step: advances the world to it).
     pub fn sleep(&mut self) {
         self.clock.sleep_until(self.deadline);

@@ -44,6 +44,11 @@ pub trait Endpoint {
     /// End of a cycle: take the endpoint's input slots out. Never allocates, blocks or panics.
     fn write(&mut self, cx: &mut Context<'_>, io: &Io<'_>);
 
+    /// Between cycles, outside the measured cycle: work that may allocate and cannot wait for
+    /// start-up (an iceoryx2 subscriber connects to a publisher that appeared later, on its
+    /// first receive). The default does nothing.
+    fn between_cycles(&mut self) {}
+
     /// Puts what the endpoint drives in its safe state.
     fn safe_state(&mut self, now: Nanos);
 

@@ -194,6 +194,12 @@ impl Endpoint for IpcInbound {
         settings::graph::IPC_PRODUCER
     }
 
+    /// Takes in what has arrived, so that connecting to a new publisher (a planner that came up
+    /// or restarted), which allocates, happens here and not inside a cycle.
+    fn between_cycles(&mut self) {
+        self.poll();
+    }
+
     fn read(&mut self, _cx: &mut Context<'_>, io: &Io<'_>) {
         for s in &mut self.subs {
             s.deliver(io);
