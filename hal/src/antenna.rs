@@ -165,8 +165,7 @@ impl TryFrom<PatternRepr> for AntennaPattern {
 }
 
 /// One adapter's mounting: offset from the robot centre and antenna boresight, robot frame (REP-103).
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AdapterGeometry {
     /// Where the adapter sits (names the corner for eq. 2).

@@ -10,7 +10,9 @@ use crate::reading::Reading;
 pub const MAX_ADAPTERS: usize = 8;
 
 /// A 48-bit access-point identity (BSSID).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, PartialOrd, Ord, Serialize, Deserialize,
+)]
 pub struct Bssid(pub [u8; 6]);
 
 /// Whether the adapter is associated with an access point.

@@ -352,7 +352,8 @@ impl PointRobot for SimPointRobot {
 
     fn command(&mut self, accel: [f64; 2], _now: Nanos) -> Result<(), ErrorKind> {
         let i = self.index;
-        self.world.with(Err(ErrorKind::Busy), |w| w.command(i, accel))
+        self.world
+            .with(Err(ErrorKind::Busy), |w| w.command(i, accel))
     }
 }
 
@@ -459,10 +460,13 @@ mod tests {
         assert!(a.is_fresh());
         assert!(a.value.p[0] != 1.025, "noise was added");
         assert!((a.value.p[0] - 1.025).abs() < 0.06);
-        assert!(PointsLockstep::new(PointsWorld::new(spec(vec![[0.0, 0.0]], vec![])))
-            .robot(3)
-            .read_state(0)
-            .status
-            != hal::Status::Fresh, "a robot that is not there fails");
+        assert!(
+            PointsLockstep::new(PointsWorld::new(spec(vec![[0.0, 0.0]], vec![])))
+                .robot(3)
+                .read_state(0)
+                .status
+                != hal::Status::Fresh,
+            "a robot that is not there fails"
+        );
     }
 }

@@ -387,5 +387,4 @@ circles = [{ x = 3.0, y = 0.0, r = 0.5 }]
         assert!(w.clearance() < before);
         assert!((w.clearance() - 0.4).abs() < 1e-9);
     }
-
 }

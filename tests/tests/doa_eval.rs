@@ -134,7 +134,10 @@ fn doa_evaluation_scores_three_runs_of_the_same_mission() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert_eq!(r["identical"], true, "{r}");
     let sections = r["sections"].as_array().expect("sections");
-    let runs: Vec<&str> = sections.iter().map(|s| s["run"].as_str().expect("run")).collect();
+    let runs: Vec<&str> = sections
+        .iter()
+        .map(|s| s["run"].as_str().expect("run"))
+        .collect();
     assert_eq!(runs, ["doa", "doa_reference", "doa_one_adapter_failed"]);
     for s in sections {
         assert_eq!(s["cycles"].as_f64(), Some(num(&v, "cycles")), "{s}");

@@ -14,7 +14,13 @@ fn num(v: &serde_json::Value, key: &str) -> f64 {
 #[test]
 fn five_robots_carry_in_formation_without_collision_or_allocation() {
     let record = mission_tests::scratch("formation_carry.rec");
-    let out = run(&["sim", MISSION, "--json", "--record", record.to_str().expect("utf-8")]);
+    let out = run(&[
+        "sim",
+        MISSION,
+        "--json",
+        "--record",
+        record.to_str().expect("utf-8"),
+    ]);
     // The run replays bit for bit.
     let r = run(&["replay", record.to_str().expect("utf-8"), "--json"]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
@@ -53,9 +59,17 @@ fn five_robots_carry_in_formation_without_collision_or_allocation() {
         .collect();
     assert_eq!(
         tasks,
-        ["setpoints", "guard", "slot_0", "slot_1", "slot_2", "slot_3", "slot_4", "goal"]
+        [
+            "setpoints",
+            "guard",
+            "slot_0",
+            "slot_1",
+            "slot_2",
+            "slot_3",
+            "slot_4",
+            "goal"
+        ]
     );
-
 }
 
 #[test]
@@ -80,7 +94,10 @@ fn variant(name: &str, from: &str, to: &str) -> std::path::PathBuf {
     assert!(text.contains(from), "{from:?} not in the mission");
     let robot = root().join("config/robots/formation_team.toml");
     let text = text
-        .replace("../robots/formation_team.toml", &robot.display().to_string())
+        .replace(
+            "../robots/formation_team.toml",
+            &robot.display().to_string(),
+        )
         .replace(from, to);
     let p = scratch(name);
     std::fs::write(&p, text).expect("write mission");

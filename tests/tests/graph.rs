@@ -109,9 +109,18 @@ fn options_a_mission_cannot_honour_are_refused_before_it_runs() {
     assert!(stderr(&out).contains("--out"), "{}", stderr(&out));
     // A picture that cannot be written is found at once, not after the mission.
     let start = std::time::Instant::now();
-    let out = run(&["sim", "config/missions/demo.toml", "--svg", "/no/such/dir/p.svg"]);
+    let out = run(&[
+        "sim",
+        "config/missions/demo.toml",
+        "--svg",
+        "/no/such/dir/p.svg",
+    ]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("/no/such/dir/p.svg"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("/no/such/dir/p.svg"),
+        "{}",
+        stderr(&out)
+    );
     let out = run(&["sim", "config/missions/demo.toml", "--svg", "/tmp/p.jpeg"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(start.elapsed().as_secs() < 30);

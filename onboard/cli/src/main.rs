@@ -231,7 +231,9 @@ fn parse_radio_kind(s: &str) -> Result<planners::radio_service::RadioPlannerKind
     match s {
         "rcamp" => Ok(RadioPlannerKind::Rcamp),
         "shortest" => Ok(RadioPlannerKind::ShortestPath),
-        _ => Err(format!("unknown radio planner {s:?}: use rcamp or shortest")),
+        _ => Err(format!(
+            "unknown radio planner {s:?}: use rcamp or shortest"
+        )),
     }
 }
 

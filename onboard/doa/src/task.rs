@@ -4,7 +4,6 @@ use hal::Nanos;
 use hal::base::Odometry;
 use hal::wifi::{MAX_ADAPTERS, WifiReadings};
 
-use hal::angle::wrap as wrap_pi;
 use crate::config::{ConfigError, DoaConfig};
 use crate::estimate::{Estimate, confidence};
 use crate::finite_diff::FiniteDifference;
@@ -12,6 +11,7 @@ use crate::geometry::corner_index;
 use crate::input::FrontEnd;
 use crate::output::{DoaOutput, DoaStatus, EstimatorKind};
 use crate::world_fit::WorldFit;
+use hal::angle::wrap as wrap_pi;
 
 /// The DoA task of the controller: filters every adapter and runs the selected estimator.
 ///

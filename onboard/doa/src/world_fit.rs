@@ -18,7 +18,6 @@ use hal::base::Odometry;
 use hal::wifi::MAX_ADAPTERS;
 
 use crate::angle::rotate;
-use hal::angle::wrap as wrap_pi;
 use crate::config::{DoaConfig, WorldFitConfig};
 use crate::estimate::{Estimate, angle_std};
 use crate::input::Ingested;
@@ -26,6 +25,7 @@ use crate::output::DoaStatus;
 use crate::pattern::GainTable;
 use crate::plane_fit::{Prior, Rel, Solved, normal_matrix, refine, solve_bearing};
 use crate::window::{FitSample, SampleWindow, WINDOW_CAPACITY};
+use hal::angle::wrap as wrap_pi;
 
 /// Coarse bearings tried before refining (our choice: 10 degree steps).
 const COARSE_STEPS: usize = 36;

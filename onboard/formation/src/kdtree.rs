@@ -48,7 +48,9 @@ fn arc_distance(q: f64, lo: f64, hi: f64) -> f64 {
     if q >= lo && q <= hi {
         0.0
     } else {
-        hal::angle::wrap(q - lo).abs().min(hal::angle::wrap(q - hi).abs())
+        hal::angle::wrap(q - lo)
+            .abs()
+            .min(hal::angle::wrap(q - hi).abs())
     }
 }
 

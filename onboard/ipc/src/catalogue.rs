@@ -179,8 +179,7 @@ pub const TELEMETRY: Service<Telemetry> = Service::new("telemetry", "telemetry/v
 pub const HIL_BASE_COMMAND: Service<HilBaseCommand> =
     Service::new("hil_base_command", "hil/base_command/v1", 4);
 /// Odometry, a world in another process -> controller.
-pub const HIL_ODOMETRY: Service<HilOdometry> =
-    Service::new("hil_odometry", "hil/odometry/v1", 4);
+pub const HIL_ODOMETRY: Service<HilOdometry> = Service::new("hil_odometry", "hil/odometry/v1", 4);
 /// Ground truth, a world in another process -> mission metrics.
 pub const HIL_TRUTH: Service<HilTruth> = Service::new("hil_truth", "hil/truth/v1", 4);
 /// WiFi samples with poses, controller -> radio planner and operator station.
@@ -295,7 +294,10 @@ mod tests {
             stamp_ns: 0,
             map_epoch: 7,
         };
-        assert_eq!((p.answers(), p.acknowledges(), p.delivered()), (Some(3), Some(7), true));
+        assert_eq!(
+            (p.answers(), p.acknowledges(), p.delivered()),
+            (Some(3), Some(7), true)
+        );
         let ack = Pong { seq: 0, ..p };
         assert_eq!((ack.answers(), ack.delivered()), (None, false));
     }

@@ -15,9 +15,9 @@ pub mod outbox;
 pub mod radio_messages;
 pub mod safe;
 
+pub use catalogue::{Message, Service};
 pub use formation_messages::*;
 pub use messages::*;
 pub use node::{IpcError, IpcNode, Transport, open_node};
 pub use radio_messages::*;
-pub use catalogue::{Message, Service};
 pub use safe::{SafeReason, SafeReasons};

@@ -5,7 +5,6 @@ use std::path::Path;
 use iceoryx2::config::Config;
 use iceoryx2::prelude::*;
 
-
 /// The iceoryx2 service variant used everywhere: inter-process shared memory.
 pub type Transport = iceoryx2::service::ipc::Service;
 

@@ -85,7 +85,9 @@ impl SafeReasons {
 
     /// The reasons that hold, in bit order.
     pub fn iter(self) -> impl Iterator<Item = SafeReason> {
-        SafeReason::ALL.into_iter().filter(move |r| self.contains(*r))
+        SafeReason::ALL
+            .into_iter()
+            .filter(move |r| self.contains(*r))
     }
 }
 
@@ -110,7 +112,11 @@ impl core::fmt::Display for SafeReasons {
         }
         let unknown = self.0 & !SafeReason::ALL.iter().fold(0, |a, r| a | r.bit());
         if unknown != 0 {
-            write!(f, "{}unknown bits {unknown:#x}", if first { "" } else { ", " })?;
+            write!(
+                f,
+                "{}unknown bits {unknown:#x}",
+                if first { "" } else { ", " }
+            )?;
         }
         Ok(())
     }

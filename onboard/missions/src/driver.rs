@@ -172,7 +172,11 @@ fn wait<C: Clock>(lp: &mut Loop<C>, timeout: Duration, done: impl Fn(&IpcInbound
 pub trait Hooks<C: Clock> {
     /// Before each cycle (in lock-step the world is frozen here): fault injection, map updates,
     /// waiting for a helper thread.
-    fn before_cycle(&mut self, _lp: &mut Loop<C>, _waiter: &mut Waiter) -> Result<(), MissionError> {
+    fn before_cycle(
+        &mut self,
+        _lp: &mut Loop<C>,
+        _waiter: &mut Waiter,
+    ) -> Result<(), MissionError> {
         Ok(())
     }
 

@@ -48,7 +48,11 @@ impl DeviceFactory for HilDevices {
                 }),
             },
             WIFI => WifiEndpoint::bind(NoWifi, ports),
-            _ => Err(unknown_device(spec, "hardware-in-the-loop", &[DRIVE_BASE, WIFI])),
+            _ => Err(unknown_device(
+                spec,
+                "hardware-in-the-loop",
+                &[DRIVE_BASE, WIFI],
+            )),
         }
     }
 }

@@ -112,7 +112,11 @@ impl MissionReport {
             self.mode,
             self.mission,
             if self.success { "SUCCESS" } else { "FAILED" },
-            if self.interrupted { " (interrupted)" } else { "" },
+            if self.interrupted {
+                " (interrupted)"
+            } else {
+                ""
+            },
             self.goals_reached,
             self.goals_total,
             self.collisions,
@@ -217,4 +221,3 @@ impl MissionReport {
         }
     }
 }
-

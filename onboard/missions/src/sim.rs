@@ -13,7 +13,9 @@ use std::rc::Rc;
 use hal::wifi::{AdapterPlacement, WifiAdapters, WifiReadings};
 use hal::{Device, ErrorKind, Nanos};
 use runtime::assemble::{DeviceFactory, unknown_device};
-use runtime::hardware::{DRIVE_BASE, DriveBaseEndpoint, POINT_ROBOT, PointRobotEndpoint, WIFI, WifiEndpoint};
+use runtime::hardware::{
+    DRIVE_BASE, DriveBaseEndpoint, POINT_ROBOT, PointRobotEndpoint, WIFI, WifiEndpoint,
+};
 use runtime::ipc_ports::IpcSetup;
 use runtime::{Endpoint, GraphError, PortBinder};
 use settings::graph::{DeviceSpec, GraphSpec};
@@ -117,7 +119,10 @@ impl DeviceFactory for TeamDevices {
                     .filter(|i| (0..robots as i64).contains(i))
                     .ok_or_else(|| GraphError {
                         key,
-                        reason: format!("must be a robot index from 0 to {}", robots.saturating_sub(1)),
+                        reason: format!(
+                            "must be a robot index from 0 to {}",
+                            robots.saturating_sub(1)
+                        ),
                     })?;
                 PointRobotEndpoint::bind(self.world.robot(index as usize), ports)
             }

@@ -110,8 +110,8 @@ pub fn run(o: &TimingOptions) -> Result<bool, MissionError> {
     }
     let rt_report = rt::apply(&opts);
     let clock = PacedClock::new(devices.world.clone(), MonotonicClock);
-    let mut lp = ControlLoop::new(clock, graph, true)
-        .map_err(|e| MissionError::Runtime(e.to_string()))?;
+    let mut lp =
+        ControlLoop::new(clock, graph, true).map_err(|e| MissionError::Runtime(e.to_string()))?;
     lp.activate()
         .map_err(|e| MissionError::Runtime(e.to_string()))?;
     let cycles = (o.seconds * o.rate_hz).round() as u64;

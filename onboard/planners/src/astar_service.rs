@@ -3,9 +3,7 @@
 
 use iceoryx2::port::subscriber::Subscriber;
 use ipc::node::IpcError;
-use ipc::{
-    IpcNode, MAX_WAYPOINTS, MapUpdate, Plan, PlanRequest, Point2, Transport, plan_status,
-};
+use ipc::{IpcNode, MAX_WAYPOINTS, MapUpdate, Plan, PlanRequest, Point2, Transport, plan_status};
 use settings::world::Circle;
 
 use crate::astar::{PlanOutcome, plan_path};

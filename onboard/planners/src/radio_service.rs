@@ -12,9 +12,7 @@ use std::time::Instant;
 
 use iceoryx2::port::subscriber::Subscriber;
 use ipc::node::IpcError;
-use ipc::{
-    IpcNode, MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, Transport, plan_status,
-};
+use ipc::{IpcNode, MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, Transport, plan_status};
 use radio::Point;
 use radio::rcamp::{Objective, PlanError, Rcamp, RcampConfig, RepairConfig, self_repair};
 use radio::terrain::{CellClass, Primitive, Terrain, TerrainSpec};
@@ -629,8 +627,7 @@ impl RadioService {
         planner: RadioPlanner,
     ) -> Result<Self, IpcError> {
         let ends = PlanEndpoints::open(node, namespace, robot)?;
-        let samples =
-            ipc::catalogue::RADIO_SAMPLE.subscriber(node, namespace, robot)?;
+        let samples = ipc::catalogue::RADIO_SAMPLE.subscriber(node, namespace, robot)?;
         log::info!("radio planner serving {namespace}/{robot}");
         Ok(Self {
             planner,

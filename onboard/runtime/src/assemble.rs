@@ -57,7 +57,14 @@ pub fn build_graph<T: TaskSet>(
             settings::graph::IPC_PRODUCER,
             "graph.subscribe".into(),
             &none,
-            |p| IpcInbound::bind(ipc, &services, |i| format!("graph.subscribe[{i}].service"), p),
+            |p| {
+                IpcInbound::bind(
+                    ipc,
+                    &services,
+                    |i| format!("graph.subscribe[{i}].service"),
+                    p,
+                )
+            },
         )?;
     }
     for t in &graph.tasks {

@@ -79,11 +79,16 @@ impl<T: TaskSet> TaskBench<T> {
             b.add_task(t, ctx)?;
         }
         let missing = b.unproduced_inputs();
-        b.add_endpoint("bench", "bench".into(), &BTreeMap::new(), |p: &mut PortBinder<'_>| {
-            Ok(Box::new(Inputs(
-                missing.iter().map(|s| p.untyped_output(s)).collect(),
-            )))
-        })?;
+        b.add_endpoint(
+            "bench",
+            "bench".into(),
+            &BTreeMap::new(),
+            |p: &mut PortBinder<'_>| {
+                Ok(Box::new(Inputs(
+                    missing.iter().map(|s| p.untyped_output(s)).collect(),
+                )))
+            },
+        )?;
         let graph = b.finish()?;
         let lp = ControlLoop::new(StepClock(0), graph, false).map_err(|e| GraphError {
             key: "bench".into(),
@@ -112,7 +117,10 @@ impl<T: TaskSet> TaskBench<T> {
     #[allow(clippy::panic)]
     pub fn get<S: Signal>(&self, slot: &str) -> S {
         let r = self.lp.slot::<S>(slot).unwrap_or_else(|e| panic!("{e}"));
-        self.lp.read(r).map(|v| *v).unwrap_or_else(|| panic!("{slot} busy"))
+        self.lp
+            .read(r)
+            .map(|v| *v)
+            .unwrap_or_else(|| panic!("{slot} busy"))
     }
 
     /// Runs one cycle, then advances the clock one period.

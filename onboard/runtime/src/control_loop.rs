@@ -32,17 +32,28 @@ pub(crate) struct Running<T> {
     pub activated: bool,
 }
 
+/// When a cycle runs.
+#[derive(Clone, Copy)]
+pub(crate) struct CycleTime {
+    pub now_ns: Nanos,
+    pub cycle: u64,
+    pub period_ns: Nanos,
+}
+
 /// Runs every due task once in order (shared by the loop and replay); returns the faulted bits.
 pub(crate) fn run_tasks<T: TaskSet>(
     tasks: &mut [Running<T>],
     io: &Io<'_>,
-    now_ns: Nanos,
-    cycle: u64,
-    period_ns: Nanos,
+    at: CycleTime,
     events: &mut EventBuffer,
     stats: &mut LoopStats,
     watch: &impl Stopwatch,
 ) -> u64 {
+    let CycleTime {
+        now_ns,
+        cycle,
+        period_ns,
+    } = at;
     let mut faulted = 0u64;
     for (i, t) in tasks.iter_mut().enumerate() {
         let due = t.s.divisor <= 1 || cycle.is_multiple_of(u64::from(t.s.divisor));
@@ -250,9 +261,11 @@ impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
         self.faulted = run_tasks(
             &mut self.tasks,
             &io,
-            wake,
-            cycle,
-            self.period_ns,
+            CycleTime {
+                now_ns: wake,
+                cycle,
+                period_ns: self.period_ns,
+            },
             &mut self.events,
             &mut self.stats,
             &self.watch,

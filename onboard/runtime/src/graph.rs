@@ -395,7 +395,10 @@ fn task_order(
                         inp.owner == Owner::Task(stuck)
                             && matches!(decls.outputs[**p].owner, Owner::Task(f) if !done[f])
                     })
-                    .map_or_else(|| format!("graph.tasks[{stuck}]"), |(inp, _)| inp.key.clone());
+                    .map_or_else(
+                        || format!("graph.tasks[{stuck}]"),
+                        |(inp, _)| inp.key.clone(),
+                    );
                 return Err(GraphError {
                     key,
                     reason: "the tasks depend on each other in a circle".into(),

@@ -25,13 +25,12 @@ use rtrb::{Consumer, Producer, RingBuffer};
 
 use crate::endpoint::{Endpoint, EndpointError};
 use crate::graph::GraphError;
-use ipc::helper::{Helper, Step, StopRequest};
 use crate::ports::{Input, Io, Output, PortBinder};
 use crate::task::Context;
+use ipc::helper::{Helper, Step, StopRequest};
 
 /// Messages of one service in flight to the publisher thread.
 const QUEUE_PER_SERVICE: usize = 16;
-
 
 /// Where a run's services live: iceoryx2 configuration, namespace, robot.
 #[derive(Debug, Clone)]
@@ -379,8 +378,7 @@ impl IpcOutbound {
             makers.push(m);
         }
         // As long as every service queue together: never full while one of them had room.
-        let (order, mut order_rx) =
-            RingBuffer::<u8>::new(QUEUE_PER_SERVICE * publish.len().max(1));
+        let (order, mut order_rx) = RingBuffer::<u8>::new(QUEUE_PER_SERVICE * publish.len().max(1));
         let (config, node_name) = (
             setup.config.clone(),
             format!("controller-out-{}", std::process::id()),

@@ -183,7 +183,10 @@ impl<'a> PortBinder<'a> {
     }
 
     /// The input `port` if the robot file binds it; `None` otherwise.
-    pub fn optional_input<T: Signal>(&mut self, port: &str) -> Result<Option<Input<T>>, GraphError> {
+    pub fn optional_input<T: Signal>(
+        &mut self,
+        port: &str,
+    ) -> Result<Option<Input<T>>, GraphError> {
         if self.bindings.contains_key(port) {
             self.input(port).map(Some)
         } else {
@@ -294,7 +297,10 @@ impl<'a> Io<'a> {
 
     /// Reads slot `k` of list input `list`.
     pub fn read_at<T: Signal>(&self, list: &InputList<T>, k: usize) -> Result<Ref<'a, T>, Fault> {
-        let port = *list.ports.get(k).ok_or(Fault::Task("list index out of range"))?;
+        let port = *list
+            .ports
+            .get(k)
+            .ok_or(Fault::Task("list index out of range"))?;
         self.slots.port::<T>(port)
     }
 

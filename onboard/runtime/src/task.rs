@@ -97,7 +97,12 @@ pub fn read_section<C: DeserializeOwned>(section: &toml::Table) -> Result<C, Con
         let key = e.path().to_string();
         ConfigIssue {
             key: if key == "." { String::new() } else { key },
-            reason: e.into_inner().message().replace('\n', " ").trim().to_string(),
+            reason: e
+                .into_inner()
+                .message()
+                .replace('\n', " ")
+                .trim()
+                .to_string(),
         }
     })
 }
@@ -111,7 +116,10 @@ pub trait Task: Sized {
 
     /// Resolves the task's section and the context into its configuration (start-up; may
     /// allocate).
-    fn configure(section: &toml::Table, ctx: &BuildContext<'_>) -> Result<Self::Config, ConfigIssue>;
+    fn configure(
+        section: &toml::Table,
+        ctx: &BuildContext<'_>,
+    ) -> Result<Self::Config, ConfigIssue>;
 
     /// Builds the task and declares its ports (start-up; may allocate).
     fn new(config: &Self::Config, ports: &mut PortBinder<'_>) -> Result<Self, GraphError>;

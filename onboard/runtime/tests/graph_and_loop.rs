@@ -10,8 +10,8 @@ use runtime::alloc_count::{CountingAllocator, thread_allocations};
 use runtime::graph::GraphBuilder;
 use runtime::record::{RecordReader, RecordSink, SectionHeader, replay};
 use runtime::{
-    BuildContext, ConfigIssue, Context, ControlLoop, Endpoint, Fault, GraphError, Input,
-    InputList, Io, LoopHealth, Output, PortBinder, Task,
+    BuildContext, ConfigIssue, Context, ControlLoop, Endpoint, Fault, GraphError, Input, InputList,
+    Io, LoopHealth, Output, PortBinder, Task,
 };
 use serde::{Deserialize, Serialize};
 use settings::graph::{GraphSpec, SlotBinding};
@@ -138,7 +138,8 @@ impl Endpoint for Ramp {
     fn write(&mut self, _: &mut Context<'_>, io: &Io<'_>) {
         // Within capacity: no allocation.
         if self.commands.len() < self.commands.capacity() {
-            self.commands.push(io.read(self.command).map_or(None, |c| *c));
+            self.commands
+                .push(io.read(self.command).map_or(None, |c| *c));
         }
     }
     fn safe_state(&mut self, _: Nanos) {}
@@ -232,7 +233,10 @@ fn tasks_run_in_dependency_order() {
 fn graph_errors_name_the_key() {
     let e = error_of(&GRAPH.replace("\"triple.y\", ", "\"quad.y\", "));
     assert_eq!(e.key, "graph.tasks.total.inputs.xs");
-    assert!(e.reason.contains("no producer") && e.reason.contains("quad.y"), "{e}");
+    assert!(
+        e.reason.contains("no producer") && e.reason.contains("quad.y"),
+        "{e}"
+    );
 
     let e = error_of(&GRAPH.replace("health = \"loop.health\"", "health = \"ramp.value\""));
     assert_eq!(e.key, "graph.tasks.total.inputs.health");
@@ -246,7 +250,10 @@ fn graph_errors_name_the_key() {
     assert_eq!(e.key, "graph.tasks.double.kind");
     assert!(e.reason.contains("kinds: scale, sum"), "{e}");
 
-    let e = error_of(&GRAPH.replace("inputs = { x = \"ramp.value\" }", "inputs = { x = \"ramp.value\", z = \"ramp.value\" }"));
+    let e = error_of(&GRAPH.replace(
+        "inputs = { x = \"ramp.value\" }",
+        "inputs = { x = \"ramp.value\", z = \"ramp.value\" }",
+    ));
     assert_eq!(e.key, "graph.tasks.double.inputs.z");
 
     let e = error_of(&GRAPH.replace("inputs = { x = \"double.y\" }", "inputs = {}"));
@@ -265,7 +272,8 @@ fn ramp_commands(lp: &mut ControlLoop<StepClock, Toy>) -> Vec<Option<f64>> {
 
 #[test]
 fn a_fault_writes_the_safe_output_and_the_loop_reports_it_next_cycle() {
-    let mut lp = ControlLoop::new(StepClock(0), build(GRAPH).expect("builds"), false).expect("starts");
+    let mut lp =
+        ControlLoop::new(StepClock(0), build(GRAPH).expect("builds"), false).expect("starts");
     lp.activate().expect("activates");
     let faults = lp.slot::<u64>("total.seen_faults").expect("slot");
     let mut seen = Vec::new();
@@ -279,13 +287,23 @@ fn a_fault_writes_the_safe_output_and_the_loop_reports_it_next_cycle() {
     assert_eq!(c[..6], [6.0, 12.0, 18.0, 24.0, 30.0, 36.0].map(Some));
     assert_eq!(c[6], Some(-1.0));
     assert_eq!(seen[6], 0, "the cycle of the fault does not see it yet");
-    assert_eq!(seen[7], 1 << 2, "the next cycle sees task 2 (total) faulted");
-    assert!(lp.events().as_slice().iter().any(|e| matches!(e.kind, runtime::EventKind::TaskFault { .. })));
+    assert_eq!(
+        seen[7],
+        1 << 2,
+        "the next cycle sees task 2 (total) faulted"
+    );
+    assert!(
+        lp.events()
+            .as_slice()
+            .iter()
+            .any(|e| matches!(e.kind, runtime::EventKind::TaskFault { .. }))
+    );
 }
 
 #[test]
 fn cycles_after_start_up_never_allocate() {
-    let mut lp = ControlLoop::new(StepClock(0), build(GRAPH).expect("builds"), false).expect("starts");
+    let mut lp =
+        ControlLoop::new(StepClock(0), build(GRAPH).expect("builds"), false).expect("starts");
     lp.activate().expect("activates");
     lp.cycle();
     let before = thread_allocations();
@@ -296,8 +314,8 @@ fn cycles_after_start_up_never_allocate() {
     assert_eq!(thread_allocations() - before, 0);
     assert_eq!(lp.stats().alloc_per_cycle_max, 0);
     // The counter counts: this allocates once.
-    let v = vec![1u8; 3];
-    assert!(thread_allocations() > before && v.len() == 3);
+    let v = Box::new(3u8);
+    assert!(thread_allocations() > before && *v == 3);
 }
 
 fn section(run: &str) -> SectionHeader {
@@ -330,10 +348,15 @@ fn record(path: &std::path::Path, runs: usize, cycles: usize) {
         sink = lp.shut_down();
     }
     let s = sink.expect("sink").finish().expect("written");
-    assert_eq!((s.frames, s.dropped, s.sections), ((runs * cycles) as u64, 0, runs as u64));
+    assert_eq!(
+        (s.frames, s.dropped, s.sections),
+        ((runs * cycles) as u64, 0, runs as u64)
+    );
 }
 
-fn replay_bytes(bytes: Vec<u8>) -> Result<runtime::record::ReplayReport, runtime::record::RecordReadError> {
+fn replay_bytes(
+    bytes: Vec<u8>,
+) -> Result<runtime::record::ReplayReport, runtime::record::RecordReadError> {
     let mut r = RecordReader::from_bytes(std::path::Path::new("rec.bin"), bytes)?;
     replay::<Toy>(&mut r)
 }
@@ -357,18 +380,24 @@ fn records_replay_bit_for_bit_and_corruption_is_found() {
     let mut flipped = bytes.clone();
     let at = bytes.len() / 2;
     flipped[at] ^= 0x10;
-    let e = replay_bytes(flipped).err().expect("corrupt").to_string();
-    assert!(e.contains("block") && e.contains("byte") && e.contains("checksum"), "{e}");
+    let e = replay_bytes(flipped).expect_err("corrupt").to_string();
+    assert!(
+        e.contains("block") && e.contains("byte") && e.contains("checksum"),
+        "{e}"
+    );
 
     // A cut-off tail is an interrupted recording: a warning, the frames before it replayed.
     let rep = replay_bytes(bytes[..bytes.len() - 5].to_vec()).expect("replays");
-    assert!(rep.truncated.is_some() && rep.identical && rep.cycles == 39, "{rep:?}");
+    assert!(
+        rep.truncated.is_some() && rep.identical && rep.cycles == 39,
+        "{rep:?}"
+    );
 
     // A bad length in the middle is corruption, not a short record.
     let mut bad_len = bytes.clone();
     let second_block = 8 + 9 + u32::from_le_bytes(bytes[9..13].try_into().expect("4")) as usize;
     bad_len[second_block + 1..second_block + 5].copy_from_slice(&u32::MAX.to_le_bytes());
-    let e = replay_bytes(bad_len).err().expect("corrupt").to_string();
+    let e = replay_bytes(bad_len).expect_err("corrupt").to_string();
     assert!(e.contains("block 1") && e.contains("length"), "{e}");
 
     // A changed sink value with a valid checksum (a different build, say) is a difference, found
@@ -400,9 +429,14 @@ fn records_replay_bit_for_bit_and_corruption_is_found() {
     };
     assert!(!rep.identical);
     assert_eq!(rep.sections[0].first_differing_cycle, Some(5));
-    assert_eq!(rep.sections[0].first_differing_slot.as_deref(), Some("total.sum"));
+    assert_eq!(
+        rep.sections[0].first_differing_slot.as_deref(),
+        Some("total.sum")
+    );
     assert_eq!(rep.sections[0].differing_cycles, 1);
 
-    let e = replay_bytes(b"NOTREC00".to_vec()).err().expect("not a record").to_string();
+    let e = replay_bytes(b"NOTREC00".to_vec())
+        .expect_err("not a record")
+        .to_string();
     assert!(e.contains("not an onboard record"), "{e}");
 }

@@ -212,15 +212,15 @@ impl GraphSpec {
             }
             producers.push(&t.name);
             if t.rate_divisor == 0 {
-                v.check(format!("{key}.rate_divisor"), Err("must be at least 1".into()));
+                v.check(
+                    format!("{key}.rate_divisor"),
+                    Err("must be at least 1".into()),
+                );
             }
             if !(t.budget_us.is_finite() && t.budget_us >= 0.0) {
                 v.check(
                     format!("{key}.budget_us"),
-                    Err(format!(
-                        "must be a finite number >= 0, got {}",
-                        t.budget_us
-                    )),
+                    Err(format!("must be a finite number >= 0, got {}", t.budget_us)),
                 );
             }
         }
@@ -243,11 +243,7 @@ impl GraphSpec {
         };
         for d in &self.devices {
             for (port, b) in &d.inputs {
-                check_binding(
-                    format!("{}.inputs.{port}", Self::device_key(&d.name)),
-                    b,
-                    v,
-                );
+                check_binding(format!("{}.inputs.{port}", Self::device_key(&d.name)), b, v);
             }
         }
         for t in &self.tasks {

@@ -74,7 +74,11 @@ const BASE_KEY: &str = "base";
 /// Bases of bases are followed this deep (a loop is refused, not followed for ever).
 const MAX_BASE_DEPTH: usize = 4;
 
-fn resolve_base(path: &Path, mut table: toml::Table, depth: usize) -> Result<toml::Table, ConfigError> {
+fn resolve_base(
+    path: &Path,
+    mut table: toml::Table,
+    depth: usize,
+) -> Result<toml::Table, ConfigError> {
     let Some(base) = table.remove(BASE_KEY) else {
         return Ok(table);
     };
@@ -119,7 +123,12 @@ fn from_table<T: DeserializeOwned>(path: &Path, table: toml::Table) -> Result<T,
             path: path.to_path_buf(),
             key,
             line: None,
-            reason: e.into_inner().message().replace('\n', " ").trim().to_string(),
+            reason: e
+                .into_inner()
+                .message()
+                .replace('\n', " ")
+                .trim()
+                .to_string(),
         }
     })
 }
@@ -213,7 +222,10 @@ mod tests {
         let tmp = std::env::temp_dir().join(format!("robot-base-{}.toml", std::process::id()));
         std::fs::write(
             &tmp,
-            format!("base = {:?}\n[limits]\nmax_linear = 1.0\n", dir.join("ugv.toml")),
+            format!(
+                "base = {:?}\n[limits]\nmax_linear = 1.0\n",
+                dir.join("ugv.toml")
+            ),
         )
         .expect("write");
         let e = load_robot(&tmp).expect_err("unknown key").to_string();

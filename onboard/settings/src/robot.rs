@@ -204,7 +204,10 @@ impl RobotConfig {
             "limits.max_angular_accel_radps2",
             positive(self.limits.max_angular_accel_radps2),
         );
-        v.check("control.rate_hz", within(self.control.rate_hz, 1.0, 20_000.0));
+        v.check(
+            "control.rate_hz",
+            within(self.control.rate_hz, 1.0, 20_000.0),
+        );
         if let Some(r) = &self.radio
             && let Err((key, reason)) = r.validate()
         {

@@ -7,7 +7,9 @@ pub fn positive(key: &str, v: f64) -> Result<(), ConfigIssue> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(ConfigIssue::new(key, format!("must be a finite number > 0, got {v}")))
+        Err(ConfigIssue::new(
+            key,
+            format!("must be a finite number > 0, got {v}"),
+        ))
     }
 }
-

@@ -13,7 +13,9 @@ use hal::wifi::{Bssid, LinkState, MAX_ADAPTERS, RssSample, WifiReadings};
 use hal::{ErrorKind, Nanos, Reading, Status};
 use ipc::{BssidBytes, DoaReport, Point2, Pose2, RADIO_MAX_ADAPTERS, RadioSample, link_code};
 use runtime::task::read_section;
-use runtime::{BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task};
+use runtime::{
+    BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::ugv::EstimatedState;
@@ -57,7 +59,10 @@ impl Task for RadioTask {
     const KIND: &'static str = "radio";
     type Config = RadioTaskConfig;
 
-    fn configure(section: &toml::Table, ctx: &BuildContext<'_>) -> Result<RadioTaskConfig, ConfigIssue> {
+    fn configure(
+        section: &toml::Table,
+        ctx: &BuildContext<'_>,
+    ) -> Result<RadioTaskConfig, ConfigIssue> {
         if section.contains_key("adapters") {
             return Err(ConfigIssue::new(
                 "adapters",
@@ -67,7 +72,8 @@ impl Task for RadioTask {
         let mut doa: DoaConfig = read_section(section)?;
         let radio = ctx.robot.radio_or_default();
         doa.adapters = radio.adapters.iter().take(MAX_ADAPTERS).copied().collect();
-        doa.validate().map_err(|e| ConfigIssue::new(e.key, e.reason))?;
+        doa.validate()
+            .map_err(|e| ConfigIssue::new(e.key, e.reason))?;
         Ok(RadioTaskConfig {
             doa,
             link_adapter: radio.link_adapter().unwrap_or(0) as u32,

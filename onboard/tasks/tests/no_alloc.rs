@@ -186,10 +186,16 @@ fn scripted_planner(setup: IpcSetup, stop: Arc<AtomicBool>) -> std::thread::Join
     std::thread::spawn(move || {
         let node = ipc::open_node("noalloc-planner", setup.config.as_deref()).expect("node");
         let (ns, rb) = (&setup.namespace, &setup.robot);
-        let requests = catalogue::PLAN_REQUEST.subscriber(&node, ns, rb).expect("sub");
-        let pings = catalogue::PLANNER_PING.subscriber(&node, ns, rb).expect("sub");
+        let requests = catalogue::PLAN_REQUEST
+            .subscriber(&node, ns, rb)
+            .expect("sub");
+        let pings = catalogue::PLANNER_PING
+            .subscriber(&node, ns, rb)
+            .expect("sub");
         let plans = catalogue::PLAN.publisher(&node, ns, rb).expect("pub");
-        let pongs = catalogue::PLANNER_PONG.publisher(&node, ns, rb).expect("pub");
+        let pongs = catalogue::PLANNER_PONG
+            .publisher(&node, ns, rb)
+            .expect("pub");
         let mut n = 0u64;
         while !stop.load(Ordering::Relaxed) {
             while let Ok(Some(r)) = requests.receive() {
@@ -237,10 +243,11 @@ fn wait_for_answers(lp: &mut ControlLoop<StepClock, AnyTask>) {
             return;
         };
         inbound.poll();
-        if sent
-            .iter()
-            .all(|r| inbound.seen(r.replied_by).is_some_and(|s| s.answered >= r.id))
-        {
+        if sent.iter().all(|r| {
+            inbound
+                .seen(r.replied_by)
+                .is_some_and(|s| s.answered >= r.id)
+        }) {
             return;
         }
         std::thread::sleep(Duration::from_micros(20));
@@ -280,9 +287,15 @@ fn the_ugv_graph_never_allocates_even_under_faults() {
         let stop = Arc::new(AtomicBool::new(false));
         let planner = scripted_planner(setup, stop.clone());
         let safe = lp.slot::<ipc::SafeReasons>("safety.reasons").expect("slot");
-        let sample = lp.slot::<Option<ipc::RadioSample>>("radio.sample").expect("slot");
-        let doa = lp.slot::<Option<ipc::DoaReport>>("radio.doa").expect("slot");
-        let accepted = lp.slot::<tasks::ugv::ActivePlan>("plan_client.plan").expect("slot");
+        let sample = lp
+            .slot::<Option<ipc::RadioSample>>("radio.sample")
+            .expect("slot");
+        let doa = lp
+            .slot::<Option<ipc::DoaReport>>("radio.doa")
+            .expect("slot");
+        let accepted = lp
+            .slot::<tasks::ugv::ActivePlan>("plan_client.plan")
+            .expect("slot");
         // Start-up: the first cycles may touch lazily initialised state.
         for _ in 0..5 {
             lp.cycle();
@@ -290,7 +303,8 @@ fn the_ugv_graph_never_allocates_even_under_faults() {
             wait_for_answers(&mut lp);
             lp.sleep();
         }
-        let (mut safe_seen, mut samples, mut reports, mut valid, mut plans) = (0, 0u64, 0u64, 0u64, 0);
+        let (mut safe_seen, mut samples, mut reports, mut valid, mut plans) =
+            (0, 0u64, 0u64, 0u64, 0);
         for _ in 0..20_000 {
             lp.cycle();
             let alloc_free = thread_allocations();
@@ -308,7 +322,11 @@ fn the_ugv_graph_never_allocates_even_under_faults() {
             wait_for_answers(&mut lp);
             lp.sleep();
         }
-        assert_eq!(lp.stats().alloc_per_cycle_max, 0, "a cycle allocated ({estimator})");
+        assert_eq!(
+            lp.stats().alloc_per_cycle_max,
+            0,
+            "a cycle allocated ({estimator})"
+        );
         assert_eq!(lp.stats().cycles, 20_005);
         // The scripted faults drove the safe state, plans were followed, and every radio sample
         // (200 s at 5 Hz) went out with DoA reports on them.
@@ -344,7 +362,10 @@ impl Device for ScriptedRobot {
 impl PointRobot for ScriptedRobot {
     fn read_state(&mut self, now: Nanos) -> Reading<PointState> {
         self.n += 1;
-        let s = PointState { p: self.p, v: self.v };
+        let s = PointState {
+            p: self.p,
+            v: self.v,
+        };
         match (self.n + self.index as u64 * 13) % 400 {
             100..=140 => Reading::failed(s, ErrorKind::Timeout, now),
             200 => Reading::fresh(
@@ -360,9 +381,9 @@ impl PointRobot for ScriptedRobot {
 
     fn command(&mut self, a: [f64; 2], _now: Nanos) -> Result<(), ErrorKind> {
         assert!(a[0].is_finite() && a[1].is_finite());
-        for ax in 0..2 {
-            self.v[ax] += a[ax] * 0.01;
-            self.p[ax] += self.v[ax] * 0.01;
+        for ((v, p), a) in self.v.iter_mut().zip(&mut self.p).zip(a) {
+            *v += a * 0.01;
+            *p += *v * 0.01;
         }
         if self.n.is_multiple_of(53) {
             Err(ErrorKind::Busy)
@@ -386,7 +407,11 @@ fn straight_plan(n: usize) -> FormationPlan {
         let t = 0.2 * k as f64;
         let total = 0.2 * (n - 1) as f64;
         let v = (0.1 * t).min(0.4).min(0.1 * (total - t)).max(0.0);
-        let x = if k == 0 { 0.0 } else { p.states[k - 1].x + v * 0.2 };
+        let x = if k == 0 {
+            0.0
+        } else {
+            p.states[k - 1].x + v * 0.2
+        };
         p.states[k] = FormationState {
             t_s: t,
             x,
@@ -435,7 +460,11 @@ impl DeviceFactory for TeamDevices {
                 };
                 Ok(Box::new(SetpointFeed::bind(cfg, plans, ports)?))
             }
-            _ => Err(unknown_device(spec, "test", &["point_robot", "setpoint_feed"])),
+            _ => Err(unknown_device(
+                spec,
+                "test",
+                &["point_robot", "setpoint_feed"],
+            )),
         }
     }
 }
@@ -443,14 +472,20 @@ impl DeviceFactory for TeamDevices {
 #[test]
 fn the_formation_graph_never_allocates_while_ruckig_runs_beside_it() {
     let (mission, robot) =
-        settings::load_mission(&root().join("config/missions/formation_carry.toml")).expect("mission");
+        settings::load_mission(&root().join("config/missions/formation_carry.toml"))
+            .expect("mission");
     let ctx = BuildContext {
         robot: &robot,
         mission: Some(&mission),
         goals: &mission.goals,
         period_ns: robot.period_ns(),
     };
-    let offsets = mission.formation.as_ref().expect("formation").offsets.clone();
+    let offsets = mission
+        .formation
+        .as_ref()
+        .expect("formation")
+        .offsets
+        .clone();
     let graph = build_graph::<AnyTask>(
         &robot.graph,
         &ctx,
@@ -472,7 +507,10 @@ fn the_formation_graph_never_allocates_while_ruckig_runs_beside_it() {
         lp.sleep();
     }
     assert_eq!(lp.stats().alloc_per_cycle_max, 0, "a cycle allocated");
-    assert!(braked > 100, "the stale readings braked the team in {braked} cycles");
+    assert!(
+        braked > 100,
+        "the stale readings braked the team in {braked} cycles"
+    );
     let feed = lp.endpoint::<SetpointFeed>("trajectory").expect("feed");
     assert!(feed.produced() > 7000, "{} frames", feed.produced());
     lp.shut_down();

@@ -31,12 +31,12 @@ use sim_radio::eval::metrics::{Figures, Tally};
 
 use super::navigation::{NavigationRun, run_lockstep};
 use super::ugv::{CycleObserver, MissionFiles, need_slot};
-use runtime::ipc_ports::IpcSetup;
 use crate::driver::Loop;
 use crate::error::MissionError;
 use crate::report::MissionReport;
 use crate::run_sim::{PictureTarget, SimOptions};
 use crate::sim::SharedWifi;
+use runtime::ipc_ports::IpcSetup;
 
 /// Speed below which a sample is not scored for sign(<g, v>), m/s (as `sim_radio::eval`).
 const MIN_SPEED_MPS: f64 = 0.05;
@@ -221,7 +221,11 @@ pub fn run(
         };
         match serde_json::to_string(&full) {
             Ok(s) => println!("{s}"),
-            Err(e) => return Err(MissionError::Runtime(format!("report not serialisable: {e}"))),
+            Err(e) => {
+                return Err(MissionError::Runtime(format!(
+                    "report not serialisable: {e}"
+                )));
+            }
         }
     }
     Ok(success)
@@ -389,11 +393,14 @@ fn placement_name(p: AdapterPlacement) -> &'static str {
     }
 }
 
+/// The radio task's samples and DoA reports.
+type RadioSlots = (SlotRef<Option<RadioSample>>, SlotRef<Option<DoaReport>>);
+
 /// The operator station and the scoring beside the lock-step loop.
 struct DoaObserver {
     /// The operator station's end of the DoA service, and its node.
     operator: Option<(Subscriber<Transport, DoaReport, ()>, ipc::IpcNode)>,
-    slots: Option<(SlotRef<Option<RadioSample>>, SlotRef<Option<DoaReport>>)>,
+    slots: Option<RadioSlots>,
     scorer: Scorer,
     period_s: f64,
     last_pose: Option<[f64; 3]>,
@@ -534,6 +541,7 @@ fn radio_section(robot: &RobotConfig) -> Result<doa::DoaConfig, MissionError> {
         .iter()
         .find(|t| t.kind == "radio")
         .ok_or_else(|| MissionError::Usage("the robot's graph has no radio task".into()))?;
-    runtime::task::read_section(&t.config)
-        .map_err(|e| MissionError::Usage(format!("the radio task's config: {}: {}", e.key, e.reason)))
+    runtime::task::read_section(&t.config).map_err(|e| {
+        MissionError::Usage(format!("the radio task's config: {}: {}", e.key, e.reason))
+    })
 }

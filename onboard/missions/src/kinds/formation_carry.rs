@@ -33,7 +33,9 @@ use runtime::{BuildContext, ControlLoop, SlotRef};
 use serde::Serialize;
 use settings::world::{Circle, Obstacle};
 use sim_hal::points::{PointsClock, PointsLockstep, PointsSpec, PointsTruth, PointsWorld};
-use tasks::formation::{FeedConfig, FeedState, HeldSetpoints, SetpointFeed, SetpointLimits, TimedPath, slot};
+use tasks::formation::{
+    FeedConfig, FeedState, HeldSetpoints, SetpointFeed, SetpointLimits, TimedPath, slot,
+};
 
 use super::ugv::{MissionFiles, need_slot};
 use crate::children::start_planner;
@@ -49,7 +51,6 @@ const PLAN_WAIT: Duration = Duration::from_secs(120);
 /// Slots accelerate, brake and turn at this fraction of the setpoint acceleration limit along
 /// the timed path, so the trackers keep the rest for catching up.
 const SLOT_ACCEL_FRACTION: f64 = 0.3;
-
 
 /// The figures of a formation mission: what `--json` prints.
 #[derive(Debug, Clone, Serialize)]
@@ -255,7 +256,9 @@ impl Hooks<PointsClock> for CarryHooks {
         self.lag_max = self.lag_max.max(held.schedule_lag_s);
         let motion_start = self.feed(lp).and_then(|f| f.motion_start_ns());
         // Ground truth at the cycle's time (the world has not moved since the cycle read it).
-        let truth: PointsTruth = self.world.with(PointsTruth::default(), |w| w.truth().clone());
+        let truth: PointsTruth = self
+            .world
+            .with(PointsTruth::default(), |w| w.truth().clone());
         let now = truth.now_ns;
         if let (Some(t0), Some(p)) = (motion_start, &self.path) {
             let tau = nanos_to_secs(now.saturating_sub(t0));
@@ -332,12 +335,22 @@ fn run_mission(
     let obstacles: Vec<Obstacle> = world_spec
         .obstacles
         .iter()
-        .map(|o| Obstacle::Circle(Circle { x: o.x, y: o.y, r: o.r }))
+        .map(|o| {
+            Obstacle::Circle(Circle {
+                x: o.x,
+                y: o.y,
+                r: o.r,
+            })
+        })
         .collect();
     trace.obstacles = world_spec
         .obstacles
         .iter()
-        .map(|o| Circle { x: o.x, y: o.y, r: o.r })
+        .map(|o| Circle {
+            x: o.x,
+            y: o.y,
+            r: o.r,
+        })
         .collect();
     trace.radius_m = f.robot_radius_m;
     let feed_name = feed_name(files)?;
@@ -460,7 +473,12 @@ fn run_mission(
     let mut hooks = CarryHooks {
         world: world.clone(),
         feed: feed_name,
-        held: need_slot(&lp, files, "setpoints.held", "held setpoints (a formation_setpoints task)")?,
+        held: need_slot(
+            &lp,
+            files,
+            "setpoints.held",
+            "held setpoints (a formation_setpoints task)",
+        )?,
         guard: need_slot(&lp, files, "guard.reasons", "a formation_guard task")?,
         complete: need_slot(&lp, files, "goal.complete", "a formation_goal task")?,
         offsets: f.offsets.clone(),

@@ -96,10 +96,7 @@ pub fn run_lockstep(
 }
 
 /// Runs the mission at `mission_path` once; the record, when asked for, goes to `record`.
-pub fn run(
-    files: &MissionFiles,
-    record: Option<&Path>,
-) -> Result<NavigationRun, MissionError> {
+pub fn run(files: &MissionFiles, record: Option<&Path>) -> Result<NavigationRun, MissionError> {
     let mut rec = crate::recording::create(record, &files.mission)?;
     let mut run = run_lockstep(
         files,

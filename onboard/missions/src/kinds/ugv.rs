@@ -15,7 +15,7 @@ use settings::mission::Goal;
 use settings::{MissionConfig, RobotConfig};
 use sim_hal::{LockstepClock, LockstepWorld, Truth, UgvWorld};
 
-use crate::children::{ChildProcess, handshake, PLANNER_START_TIMEOUT};
+use crate::children::{ChildProcess, PLANNER_START_TIMEOUT, handshake};
 use crate::driver::{Flow, Hooks, Loop, Waiter};
 use crate::error::MissionError;
 use crate::report::SafeStateLog;
@@ -103,8 +103,8 @@ pub fn lockstep_loop(
     let graph = build_graph(&robot.graph, &ctx, devices, ipc)
         .map_err(|e| MissionError::graph(&files.robot_path, e))?;
     let clock = devices.world.clock();
-    let mut lp = ControlLoop::new(clock, graph, false)
-        .map_err(|e| MissionError::Runtime(e.to_string()))?;
+    let mut lp =
+        ControlLoop::new(clock, graph, false).map_err(|e| MissionError::Runtime(e.to_string()))?;
     lp.activate()
         .map_err(|e| MissionError::Runtime(e.to_string()))?;
     Ok(lp)
@@ -125,14 +125,24 @@ impl UgvSlots {
     /// Finds them; an error naming the robot file when its graph lacks one.
     pub fn find<C: hal::Clock>(lp: &Loop<C>, files: &MissionFiles) -> Result<Self, MissionError> {
         Ok(Self {
-            plan: need_slot(lp, files, "ipc.plan", "the plan service ([[graph.subscribe]] plan)")?,
+            plan: need_slot(
+                lp,
+                files,
+                "ipc.plan",
+                "the plan service ([[graph.subscribe]] plan)",
+            )?,
             pong: need_slot(
                 lp,
                 files,
                 "ipc.planner_pong",
                 "the planner's pongs ([[graph.subscribe]] planner_pong)",
             )?,
-            state: need_slot(lp, files, "robot_state.state", "a robot state (a ugv_state task)")?,
+            state: need_slot(
+                lp,
+                files,
+                "robot_state.state",
+                "a robot state (a ugv_state task)",
+            )?,
         })
     }
 }
@@ -226,7 +236,8 @@ impl<'o> NavHooks<'o> {
             &format!("mapping-{}", std::process::id()),
             setup.config.as_deref(),
         )?;
-        let map_pub = ipc::catalogue::MAP_UPDATE.publisher(&node, &setup.namespace, &setup.robot)?;
+        let map_pub =
+            ipc::catalogue::MAP_UPDATE.publisher(&node, &setup.namespace, &setup.robot)?;
         let f = &files.mission.faults;
         Ok(Self {
             slots: UgvSlots::find(lp, files)?,

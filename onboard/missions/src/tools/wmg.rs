@@ -27,7 +27,8 @@ pub fn run(o: WmgOptions) -> Result<bool, MissionError> {
     args.predict = o.predict;
     args.want_map = o.png.is_some();
     if let Some(h) = &o.hyper {
-        args.hyper = Some(parse_hyper(h).map_err(|e| MissionError::Usage(format!("--hyper: {e}")))?);
+        args.hyper =
+            Some(parse_hyper(h).map_err(|e| MissionError::Usage(format!("--hyper: {e}")))?);
     }
     let report = run_wmg(&args).map_err(|e| MissionError::Usage(e.to_string()))?;
     for l in &report.layers {

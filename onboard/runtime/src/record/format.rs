@@ -182,7 +182,10 @@ impl<'a> FrameView<'a> {
             _ => return Err("a value's written flag is neither 0 nor 1"),
         };
         let n = u32::from_le_bytes([head[1], head[2], head[3], head[4]]) as usize;
-        let bytes = self.rest.get(5..5 + n).ok_or("a value runs past its frame")?;
+        let bytes = self
+            .rest
+            .get(5..5 + n)
+            .ok_or("a value runs past its frame")?;
         self.rest = &self.rest[5 + n..];
         Ok(Some(Value { written, bytes }))
     }
@@ -219,7 +222,10 @@ mod tests {
                 bytes: &[1, 2, 3]
             }))
         );
-        assert_eq!(f.next_value().map(|v| v.map(|v| v.written)), Ok(Some(false)));
+        assert_eq!(
+            f.next_value().map(|v| v.map(|v| v.written)),
+            Ok(Some(false))
+        );
         assert!(f.at_end());
         let mut flipped = payload.to_vec();
         flipped[17] ^= 1;
@@ -230,7 +236,7 @@ mod tests {
     fn a_value_too_large_for_a_frame_is_refused_not_truncated() {
         let mut e = FrameEncoder::default();
         e.begin(0, 0);
-        e.value(true, |b| (b.len() >= MAX_FRAME + 1).then_some(MAX_FRAME + 1));
+        e.value(true, |b| (b.len() > MAX_FRAME).then_some(MAX_FRAME + 1));
         assert!(e.finish().is_none());
         let mut v = FrameView::parse(&[0u8; 16]).expect("parses");
         assert_eq!(v.next_value(), Ok(None));

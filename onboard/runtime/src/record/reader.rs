@@ -146,7 +146,9 @@ impl RecordReader {
             return Ok(None);
         };
         if crc32fast::hash(payload) != crc {
-            return Err(corrupt("checksum mismatch: the block's bytes changed".into()));
+            return Err(corrupt(
+                "checksum mismatch: the block's bytes changed".into(),
+            ));
         }
         self.at += BLOCK_HEADER_LEN + len;
         self.block += 1;

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::format::{FrameView, SectionHeader};
 use super::reader::{Block, RecordReadError, RecordReader};
-use crate::control_loop::{Running, run_tasks};
+use crate::control_loop::{CycleTime, Running, run_tasks};
 use crate::endpoint::Endpoint;
 use crate::events::EventBuffer;
 use crate::graph::{Graph, GraphBuilder};
@@ -96,22 +96,32 @@ fn build_section<T: TaskSet>(
     let mut b = GraphBuilder::<T>::bare(d.period_ns);
     let empty = BTreeMap::new();
     let as_err = |e: crate::graph::GraphError| corrupt(format!("section {:?}: {e}", h.run));
-    b.add_endpoint("record", "record".into(), &empty, |p: &mut PortBinder<'_>| {
-        for s in &d.sources {
-            p.untyped_output(&s.slot);
-        }
-        Ok(Box::new(RecordEdge("record")))
-    })
+    b.add_endpoint(
+        "record",
+        "record".into(),
+        &empty,
+        |p: &mut PortBinder<'_>| {
+            for s in &d.sources {
+                p.untyped_output(&s.slot);
+            }
+            Ok(Box::new(RecordEdge("record")))
+        },
+    )
     .map_err(as_err)?;
     for t in &d.tasks {
         b.add_recorded_task(t).map_err(as_err)?;
     }
-    b.add_endpoint("compare", "compare".into(), &empty, |p: &mut PortBinder<'_>| {
-        for s in &d.sinks {
-            p.untyped_input(&s.slot);
-        }
-        Ok(Box::new(RecordEdge("compare")))
-    })
+    b.add_endpoint(
+        "compare",
+        "compare".into(),
+        &empty,
+        |p: &mut PortBinder<'_>| {
+            for s in &d.sinks {
+                p.untyped_input(&s.slot);
+            }
+            Ok(Box::new(RecordEdge("compare")))
+        },
+    )
     .map_err(as_err)?;
     let mut graph = b.finish().map_err(as_err)?;
     let lookup = |slot: &str, ty: &str| -> Result<Option<usize>, RecordReadError> {
@@ -210,9 +220,11 @@ pub fn replay<T: TaskSet>(reader: &mut RecordReader) -> Result<ReplayReport, Rec
         run_tasks(
             &mut s.tasks,
             &io,
-            frame.now_ns,
-            frame.cycle,
-            s.graph.meta.description.period_ns,
+            CycleTime {
+                now_ns: frame.now_ns,
+                cycle: frame.cycle,
+                period_ns: s.graph.meta.description.period_ns,
+            },
             &mut events,
             &mut stats,
             &StillWatch,

@@ -71,7 +71,7 @@ impl RecordSink {
             move || Ok(out),
             move |out: &mut BufWriter<File>, stop: &StopRequest| {
                 let n = rx.slots();
-                let step = if n > 0 {
+                if n > 0 {
                     match rx.read_chunk(n) {
                         Ok(chunk) => {
                             let (a, b) = chunk.as_slices();
@@ -92,8 +92,7 @@ impl RecordSink {
                     Step::Done
                 } else {
                     Step::Idle(Duration::from_micros(500))
-                };
-                step
+                }
             },
         )
         .map_err(err)?;

@@ -15,14 +15,14 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use hal::Nanos;
+use ipc::helper::{Helper, Step, StopRequest};
 use ipc::{FormationPlan, formation_status};
 use rtrb::{Consumer, Producer, RingBuffer};
-use ipc::helper::{Helper, Step, StopRequest};
 use runtime::ipc_ports::IpcSetup;
 use runtime::{Context, Endpoint, GraphError, Io, Output, PortBinder};
 
-use super::trajectory::{SetpointLimits, TimedPath, generate, knots};
 use super::SetpointFrame;
+use super::trajectory::{SetpointLimits, TimedPath, generate, knots};
 
 /// Frames the thread may run ahead of the loop (2.56 s at 100 Hz).
 pub const FEED_CAPACITY: usize = 256;
@@ -167,7 +167,8 @@ impl Producing {
                 .windows(2)
                 .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
         {
-            shared.fail("the plan has non-finite states or time stamps that do not increase".into());
+            shared
+                .fail("the plan has non-finite states or time stamps that do not increase".into());
             return;
         }
         if let Ok(mut p) = shared.path.lock() {
@@ -228,7 +229,11 @@ pub struct SetpointFeed {
 impl SetpointFeed {
     /// Starts the trajectory thread, whose plans come from `plans` (built on the thread), and
     /// binds the endpoint as device `ports.producer()` (start-up).
-    pub fn bind<F>(config: FeedConfig, plans: F, ports: &mut PortBinder<'_>) -> Result<Self, GraphError>
+    pub fn bind<F>(
+        config: FeedConfig,
+        plans: F,
+        ports: &mut PortBinder<'_>,
+    ) -> Result<Self, GraphError>
     where
         F: FnOnce() -> Result<PlanSource, String> + Send + 'static,
     {

@@ -5,8 +5,8 @@ use hal::point::PointState;
 use ipc::SafeReasons;
 use runtime::task::read_section;
 use runtime::{
-    BuildContext, ConfigIssue, Context, EventKind, Fault, GraphError, Input, InputList, Io,
-    Output, PortBinder, Task,
+    BuildContext, ConfigIssue, Context, EventKind, Fault, GraphError, Input, InputList, Io, Output,
+    PortBinder, Task,
 };
 use serde::{Deserialize, Serialize};
 

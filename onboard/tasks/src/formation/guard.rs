@@ -6,8 +6,8 @@ use hal::{Nanos, Reading, Status};
 use ipc::{SafeReason, SafeReasons};
 use runtime::task::read_section;
 use runtime::{
-    BuildContext, ConfigIssue, Context, EventKind, Fault, GraphError, Input, InputList, Io,
-    Output, PortBinder, Task,
+    BuildContext, ConfigIssue, Context, EventKind, Fault, GraphError, Input, InputList, Io, Output,
+    PortBinder, Task,
 };
 use serde::{Deserialize, Serialize};
 
@@ -67,7 +67,8 @@ impl Task for FormationGuard {
         let m = self.states.len();
         for i in 0..m {
             let r = *io.read_at(&self.states, i)?;
-            if r.status == Status::Fresh && r.value.p.iter().chain(&r.value.v).all(|x| x.is_finite())
+            if r.status == Status::Fresh
+                && r.value.p.iter().chain(&r.value.v).all(|x| x.is_finite())
             {
                 self.last_fresh_ns[i] = Some(r.stamp_ns);
             }

@@ -89,7 +89,10 @@ pub(crate) fn mission_formation<'a>(
     ctx.mission
         .and_then(|m| m.formation.as_ref())
         .ok_or_else(|| {
-            runtime::ConfigIssue::new("", "formation tasks need a mission with a [formation] section")
+            runtime::ConfigIssue::new(
+                "",
+                "formation tasks need a mission with a [formation] section",
+            )
         })
 }
 

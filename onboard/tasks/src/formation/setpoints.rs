@@ -3,7 +3,10 @@
 
 use hal::point::PointState;
 use hal::{Reading, Status};
-use runtime::{BuildContext, ConfigIssue, Context, Fault, GraphError, Input, InputList, Io, Output, PortBinder, Task};
+use runtime::{
+    BuildContext, ConfigIssue, Context, Fault, GraphError, Input, InputList, Io, Output,
+    PortBinder, Task,
+};
 use serde::{Deserialize, Serialize};
 
 use super::{HeldSetpoints, MAX_ROBOTS, Setpoint, SetpointFrame};
@@ -28,7 +31,10 @@ impl Task for FormationSetpoints {
     const KIND: &'static str = "formation_setpoints";
     type Config = SetpointsConfig;
 
-    fn configure(section: &toml::Table, _: &BuildContext<'_>) -> Result<SetpointsConfig, ConfigIssue> {
+    fn configure(
+        section: &toml::Table,
+        _: &BuildContext<'_>,
+    ) -> Result<SetpointsConfig, ConfigIssue> {
         runtime::task::read_section(section)
     }
 
@@ -60,7 +66,8 @@ impl Task for FormationSetpoints {
                     ..Setpoint::default()
                 };
             }
-            if r.status == Status::Fresh && r.value.p.iter().chain(&r.value.v).all(|x| x.is_finite())
+            if r.status == Status::Fresh
+                && r.value.p.iter().chain(&r.value.v).all(|x| x.is_finite())
             {
                 self.seen[i] = true;
             }

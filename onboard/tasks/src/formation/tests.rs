@@ -194,10 +194,15 @@ fn the_feed_thread_streams_the_frames_and_rejects_bad_plans() {
 /// A loop whose only endpoint is a feed playing `script` (popped from the end).
 fn feed_loop(cfg: FeedConfig, mut script: Vec<FormationPlan>) -> ControlLoop<StepClock, AnyTask> {
     let mut b = GraphBuilder::<AnyTask>::new(10_000_000);
-    b.add_endpoint("trajectory", "graph.devices.trajectory".into(), &BTreeMap::new(), |p| {
-        let plans = move || Ok(Box::new(move || script.pop()) as feed::PlanSource);
-        Ok(Box::new(SetpointFeed::bind(cfg, plans, p)?))
-    })
+    b.add_endpoint(
+        "trajectory",
+        "graph.devices.trajectory".into(),
+        &BTreeMap::new(),
+        |p| {
+            let plans = move || Ok(Box::new(move || script.pop()) as feed::PlanSource);
+            Ok(Box::new(SetpointFeed::bind(cfg, plans, p)?))
+        },
+    )
     .expect("feed");
     ControlLoop::new(StepClock(0), b.finish().expect("graph"), false).expect("loop")
 }
@@ -286,7 +291,10 @@ impl Team {
 fn trackers_hold_start_then_follow_and_the_guard_brakes_on_stale_measurements() {
     let mut t = Team::new();
     let (a, r) = t.step(
-        [reading([1.0, 2.0], [0.0, 0.0], 0), reading([3.0, 2.0], [0.0, 0.0], 0)],
+        [
+            reading([1.0, 2.0], [0.0, 0.0], 0),
+            reading([3.0, 2.0], [0.0, 0.0], 0),
+        ],
         None,
         false,
     );
@@ -297,7 +305,10 @@ fn trackers_hold_start_then_follow_and_the_guard_brakes_on_stale_measurements() 
     f.setpoints[0].p = [1.1, 2.0];
     f.setpoints[1].p = [3.0, 2.0];
     let (a, _) = t.step(
-        [reading([1.0, 2.0], [0.0, 0.0], 10_000_000), reading([3.0, 2.0], [0.0, 0.0], 10_000_000)],
+        [
+            reading([1.0, 2.0], [0.0, 0.0], 10_000_000),
+            reading([3.0, 2.0], [0.0, 0.0], 10_000_000),
+        ],
         Some(f),
         true,
     );
@@ -305,32 +316,60 @@ fn trackers_hold_start_then_follow_and_the_guard_brakes_on_stale_measurements() 
     // Robot 1's measurement fails for longer than the timeout: everyone brakes.
     for _ in 0..5 {
         t.step(
-            [reading([1.05, 2.0], [0.4, 0.0], t.b.now()), Reading::failed(PointState::default(), hal::ErrorKind::Timeout, 0)],
+            [
+                reading([1.05, 2.0], [0.4, 0.0], t.b.now()),
+                Reading::failed(PointState::default(), hal::ErrorKind::Timeout, 0),
+            ],
             Some(f),
             true,
         );
     }
     let mut failed = reading([3.0, 2.0], [0.0, 0.0], 10_000_000);
     failed.status = Status::Failed(hal::ErrorKind::Timeout);
-    let (a, r) = t.step([reading([1.05, 2.0], [0.4, 0.0], t.b.now()), failed], Some(f), true);
+    let (a, r) = t.step(
+        [reading([1.05, 2.0], [0.4, 0.0], t.b.now()), failed],
+        Some(f),
+        true,
+    );
     assert_eq!(r, SafeReasons::from(SafeReason::Odometry));
     assert!(a[0][0] < 0.0, "brakes: {a:?}");
     // A due frame that did not come is a starved feed.
     let now = t.b.now();
-    let (_, r) = t.step([reading([1.1, 2.0], [0.0, 0.0], now), reading([3.0, 2.0], [0.0, 0.0], now)], None, true);
+    let (_, r) = t.step(
+        [
+            reading([1.1, 2.0], [0.0, 0.0], now),
+            reading([3.0, 2.0], [0.0, 0.0], now),
+        ],
+        None,
+        true,
+    );
     assert_eq!(r, SafeReasons::from(SafeReason::SetpointFeed));
     // The last frame, everyone at rest on it: complete.
     let mut last = f;
     last.last = true;
     let now = t.b.now();
-    let (_, r) = t.step([reading([1.1, 2.0], [0.0, 0.0], now), reading([3.0, 2.0], [0.0, 0.0], now)], Some(last), true);
+    let (_, r) = t.step(
+        [
+            reading([1.1, 2.0], [0.0, 0.0], now),
+            reading([3.0, 2.0], [0.0, 0.0], now),
+        ],
+        Some(last),
+        true,
+    );
     assert!(r.is_empty());
     assert!(t.b.get::<bool>("goal.complete"));
     // Non-finite setpoints are refused.
     let mut nan = f;
     nan.setpoints[1].v[0] = f64::NAN;
     let now = t.b.now();
-    let (a, r) = t.step([reading([1.1, 2.0], [0.0, 0.0], now), reading([3.0, 2.0], [0.0, 0.0], now)], Some(nan), true);
+    let (a, r) = t.step(
+        [
+            reading([1.1, 2.0], [0.0, 0.0], now),
+            reading([3.0, 2.0], [0.0, 0.0], now),
+        ],
+        Some(nan),
+        true,
+    );
     assert_eq!(r, SafeReasons::from(SafeReason::BadSetpoint));
     assert!(a.iter().flatten().all(|x| x.is_finite()));
 }
@@ -350,7 +389,12 @@ fn a_tracker_for_a_slot_the_mission_lacks_is_refused() {
         .err()
         .expect("refused");
     assert_eq!(e.key, "graph.tasks.slot_1.config.robot");
-    let no_mission = runtime::BuildContext { mission: None, ..ctx };
-    let e = TaskBench::<AnyTask>::new(TEAM, &no_mission).err().expect("refused");
+    let no_mission = runtime::BuildContext {
+        mission: None,
+        ..ctx
+    };
+    let e = TaskBench::<AnyTask>::new(TEAM, &no_mission)
+        .err()
+        .expect("refused");
     assert!(e.reason.contains("[formation]"), "{e}");
 }

@@ -6,7 +6,9 @@ use hal::point::PointState;
 use hal::{Reading, Status};
 use ipc::SafeReasons;
 use runtime::task::read_section;
-use runtime::{BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task};
+use runtime::{
+    BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task,
+};
 use serde::{Deserialize, Serialize};
 
 use super::{HeldSetpoints, MAX_ROBOTS, clamp_norm, mission_formation};
@@ -46,7 +48,10 @@ impl Task for SlotTracker {
     const KIND: &'static str = "slot_tracker";
     type Config = TrackerConfig;
 
-    fn configure(section: &toml::Table, ctx: &BuildContext<'_>) -> Result<TrackerConfig, ConfigIssue> {
+    fn configure(
+        section: &toml::Table,
+        ctx: &BuildContext<'_>,
+    ) -> Result<TrackerConfig, ConfigIssue> {
         let mut c: TrackerConfig = read_section(section)?;
         let f = mission_formation(ctx)?;
         if c.robot >= f.offsets.len().min(MAX_ROBOTS) {

@@ -279,4 +279,3 @@ pub fn generate(
     emit(f);
     Ok(frame_index + 1)
 }
-

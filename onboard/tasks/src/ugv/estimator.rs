@@ -4,7 +4,9 @@
 use hal::base::Odometry;
 use hal::{Nanos, Reading};
 use runtime::task::read_section;
-use runtime::{BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task};
+use runtime::{
+    BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task,
+};
 use serde::{Deserialize, Serialize};
 
 use super::EstimatedState;
@@ -30,7 +32,10 @@ impl Task for StateEstimator {
     const KIND: &'static str = "state_estimator";
     type Config = EstimatorConfig;
 
-    fn configure(section: &toml::Table, _: &BuildContext<'_>) -> Result<EstimatorConfig, ConfigIssue> {
+    fn configure(
+        section: &toml::Table,
+        _: &BuildContext<'_>,
+    ) -> Result<EstimatorConfig, ConfigIssue> {
         let c: EstimatorConfig = read_section(section)?;
         crate::check::positive("odometry_timeout_s", c.odometry_timeout_s)?;
         Ok(c)

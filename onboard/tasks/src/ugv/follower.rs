@@ -5,7 +5,9 @@ use hal::Nanos;
 use hal::base::VelocityCommand;
 use ipc::Point2;
 use runtime::task::read_section;
-use runtime::{BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task};
+use runtime::{
+    BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task,
+};
 use serde::{Deserialize, Serialize};
 
 use super::{ActivePlan, EstimatedState};
@@ -62,7 +64,10 @@ impl Task for PathFollower {
     const KIND: &'static str = "path_follower";
     type Config = FollowerConfig;
 
-    fn configure(section: &toml::Table, ctx: &BuildContext<'_>) -> Result<FollowerConfig, ConfigIssue> {
+    fn configure(
+        section: &toml::Table,
+        ctx: &BuildContext<'_>,
+    ) -> Result<FollowerConfig, ConfigIssue> {
         let mut c: FollowerConfig = read_section(section)?;
         crate::check::positive("lookahead_m", c.lookahead_m)?;
         let l = &ctx.robot.limits;

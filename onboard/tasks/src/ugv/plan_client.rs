@@ -66,7 +66,10 @@ impl Task for PlanClient {
     const KIND: &'static str = "plan_client";
     type Config = PlanClientConfig;
 
-    fn configure(section: &toml::Table, ctx: &BuildContext<'_>) -> Result<PlanClientConfig, ConfigIssue> {
+    fn configure(
+        section: &toml::Table,
+        ctx: &BuildContext<'_>,
+    ) -> Result<PlanClientConfig, ConfigIssue> {
         let mut c: PlanClientConfig = read_section(section)?;
         crate::check::positive("planner_timeout_s", c.planner_timeout_s)?;
         crate::check::positive("ping_period_s", c.ping_period_s)?;

@@ -2,7 +2,9 @@
 //! station: the estimated pose, the current goal, the safe-state reasons, mission completion.
 
 use ipc::{Point2, Pose2, RobotState, SafeReasons};
-use runtime::{BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task};
+use runtime::{
+    BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task,
+};
 use serde::{Deserialize, Serialize};
 
 use super::{EstimatedState, PlanStatus};

@@ -47,7 +47,8 @@ const GRAPH: &str = r#"
 "#;
 
 pub(crate) fn robot() -> settings::RobotConfig {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robots/ugv.toml");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robots/ugv.toml");
     let text = std::fs::read_to_string(&path).expect("robot file");
     let mut r: settings::RobotConfig = settings::parse_toml(&path, &text).expect("parses");
     r.limits.max_linear_mps = 1.0;
@@ -106,7 +107,10 @@ impl Bench {
         self.b.step();
         Out {
             command: self.b.get("safety.command"),
-            state: self.b.get::<Option<RobotState>>("robot_state.state").expect("state every cycle"),
+            state: self
+                .b
+                .get::<Option<RobotState>>("robot_state.state")
+                .expect("state every cycle"),
             request: self.b.get("plan_client.request"),
             ping: self.b.get("plan_client.ping"),
         }
@@ -157,9 +161,15 @@ fn requests_a_plan_then_drives_along_it() {
             }
         });
         assert_eq!(out.state.safe_state, 0);
-        assert!(out.command.linear_mps >= v - 1e-12, "accelerates monotonically");
+        assert!(
+            out.command.linear_mps >= v - 1e-12,
+            "accelerates monotonically"
+        );
         v = out.command.linear_mps;
-        assert!(out.command.angular_radps.abs() < 1e-9, "straight path, straight drive");
+        assert!(
+            out.command.angular_radps.abs() < 1e-9,
+            "straight path, straight drive"
+        );
     }
     // 0.5 s at 1 m/s² from rest.
     assert!((v - 0.49).abs() < 0.02, "v = {v}");
@@ -184,7 +194,10 @@ fn planner_silence_enters_and_an_answer_leaves_the_safe_state() {
     let out = b.step(|t| t.set("ipc.planner_pong", pong(1)));
     assert!(!has(&out.state, SafeReason::PlannerLost));
     // It may have restarted: the client asks again at once.
-    assert!(out.request.is_some(), "re-requests after the planner returns");
+    assert!(
+        out.request.is_some(),
+        "re-requests after the planner returns"
+    );
 }
 
 #[test]
@@ -259,10 +272,11 @@ fn reaching_the_goal_completes_the_mission_and_stops() {
     let out = b.step(|t| t.set("ipc.planner_pong", pong(1)));
     assert_eq!(out.state.mission_complete, 1);
     assert_eq!(out.command, VelocityCommand::STOP);
-    assert!(b.b.events().iter().any(|e| matches!(
-        e.kind,
-        runtime::EventKind::GoalReached { index: 0 }
-    )));
+    assert!(
+        b.b.events()
+            .iter()
+            .any(|e| matches!(e.kind, runtime::EventKind::GoalReached { index: 0 }))
+    );
 }
 
 #[test]
@@ -270,7 +284,11 @@ fn a_stale_answer_to_an_old_request_is_ignored() {
     let mut b = Bench::new();
     let req = b.step(|_| {}).request.expect("request");
     let out = b.step(|t| t.set("ipc.plan", Some(Bench::straight_plan(req.seq + 7))));
-    assert_eq!(out.command, VelocityCommand::STOP, "no plan accepted, no motion");
+    assert_eq!(
+        out.command,
+        VelocityCommand::STOP,
+        "no plan accepted, no motion"
+    );
 }
 
 #[test]
@@ -304,7 +322,9 @@ fn more_goals_than_any_fixed_capacity_are_all_driven_to() {
         b.set::<Option<ErrorKind>>("base.fault", None);
         b.step();
     }
-    let s: ipc::RobotState = b.get::<Option<RobotState>>("robot_state.state").expect("state");
+    let s: ipc::RobotState = b
+        .get::<Option<RobotState>>("robot_state.state")
+        .expect("state");
     assert_eq!((s.goal_index, s.mission_complete), (40, 1));
 }
 
@@ -318,10 +338,14 @@ fn a_bad_section_names_its_key() {
         period_ns: 10_000_000,
     };
     let bad = GRAPH.replace("ping_period_s = 0.1", "ping_period_s = 0.9");
-    let e = TaskBench::<AnyTask>::new(&bad, &ctx).err().expect("refused");
+    let e = TaskBench::<AnyTask>::new(&bad, &ctx)
+        .err()
+        .expect("refused");
     assert_eq!(e.key, "graph.tasks.plan_client.config.ping_period_s");
     let bad = GRAPH.replace("lookahead_m = 0.6", "look_ahead = 0.6");
-    let e = TaskBench::<AnyTask>::new(&bad, &ctx).err().expect("refused");
+    let e = TaskBench::<AnyTask>::new(&bad, &ctx)
+        .err()
+        .expect("refused");
     assert!(e.key.starts_with("graph.tasks.path_follower.config"), "{e}");
     assert!(e.reason.contains("look_ahead"), "{e}");
 }

@@ -108,7 +108,10 @@ impl Hooks<LockstepClock> for RcampHooks<'_> {
                 c.link_rss_dbm.filter(|_| s.connected()).unwrap_or(-100.0),
             ));
         }
-        let state = lp.read(self.slots.state).and_then(|s| *s).unwrap_or_default();
+        let state = lp
+            .read(self.slots.state)
+            .and_then(|s| *s)
+            .unwrap_or_default();
         let complete = state.mission_complete != 0;
         let out_of_time = now >= self.duration_ns || crate::signals::stop_requested();
         match self.phase {
