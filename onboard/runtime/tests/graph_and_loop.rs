@@ -439,4 +439,23 @@ fn records_replay_bit_for_bit_and_corruption_is_found() {
         .expect_err("not a record")
         .to_string();
     assert!(e.contains("not an onboard record"), "{e}");
+
+    // Garbage behind valid checksums (a record of a buggy build, say) is refused or replayed,
+    // never a panic.
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for _ in 0..3_000 {
+        let mut m = bytes.clone();
+        for _ in 0..(next() % 6 + 1) {
+            let at = 8 + (next() as usize) % (m.len() - 8);
+            m[at] = next() as u8;
+        }
+        runtime::record::format::reseal(&mut m);
+        let _ = replay_bytes(m);
+    }
 }

@@ -72,6 +72,23 @@ pub fn block_header(tag: u8, payload: &[u8]) -> [u8; BLOCK_HEADER_LEN] {
     h
 }
 
+/// Recomputes the checksum of every whole block of a record file in place (tests and fuzzing use
+/// it to reach the decoding behind the checksums); a cut-short tail is left as it is.
+pub fn reseal(file: &mut [u8]) {
+    let mut at = FILE_HEADER_LEN;
+    while at + BLOCK_HEADER_LEN <= file.len() {
+        let len =
+            u32::from_le_bytes([file[at + 1], file[at + 2], file[at + 3], file[at + 4]]) as usize;
+        let start = at + BLOCK_HEADER_LEN;
+        let Some(end) = start.checked_add(len).filter(|&e| e <= file.len()) else {
+            return;
+        };
+        let crc = crc32fast::hash(&file[start..end]);
+        file[at + 5..at + 9].copy_from_slice(&crc.to_le_bytes());
+        at = end;
+    }
+}
+
 /// Encodes frames into a buffer allocated once: no allocation per cycle.
 pub struct FrameEncoder {
     buf: Box<[u8]>,
