@@ -81,6 +81,9 @@ enum Command {
         /// (each refused with a warning where the OS says no).
         #[arg(long)]
         realtime: bool,
+        /// Pin the loop thread to this CPU.
+        #[arg(long, value_name = "N")]
+        cpu: Option<usize>,
         /// Print one JSON object as the last line of stdout.
         #[arg(long)]
         json: bool,
@@ -293,12 +296,14 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
             seconds,
             mission,
             realtime,
+            cpu,
             json,
         } => outcome(missions::timing::run(&missions::timing::TimingOptions {
             rate_hz: rate,
             seconds,
             mission,
             realtime,
+            cpu,
             json,
         })),
         Command::Replay { record, json } => outcome(missions::replay::run(&record, json)),

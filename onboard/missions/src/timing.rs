@@ -28,6 +28,8 @@ pub struct TimingOptions {
     pub mission: PathBuf,
     /// SCHED_FIFO, mlockall and the PM QoS latency request for the loop thread.
     pub realtime: bool,
+    /// Pin the loop thread to this CPU.
+    pub cpu: Option<usize>,
     /// Print one JSON object as the last line of stdout.
     pub json: bool,
 }
@@ -107,6 +109,9 @@ pub fn run(o: &TimingOptions) -> Result<bool, MissionError> {
         opts.sched_fifo = true;
         opts.mlockall = true;
         opts.pm_qos = true;
+    }
+    if o.cpu.is_some() {
+        opts.cpu = o.cpu;
     }
     let rt_report = rt::apply(&opts);
     let clock = PacedClock::new(devices.world.clone(), MonotonicClock);
