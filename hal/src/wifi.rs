@@ -42,6 +42,19 @@ pub enum AdapterPlacement {
     Centre,
 }
 
+impl AdapterPlacement {
+    /// The placement's name in robot files and reports (`front_right`, ..., `centre`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::FrontRight => "front_right",
+            Self::FrontLeft => "front_left",
+            Self::BackRight => "back_right",
+            Self::BackLeft => "back_left",
+            Self::Centre => "centre",
+        }
+    }
+}
+
 /// One adapter's measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct RssSample {

@@ -9,7 +9,6 @@ use drivers::MonotonicClock;
 use hal::Clock;
 use hal::clock::{nanos_to_secs, secs_to_nanos};
 use hal::wifi::NoWifi;
-use ipc::RobotState;
 use runtime::assemble::{DeviceFactory, build_graph, unknown_device};
 use runtime::hardware::{DRIVE_BASE, DriveBaseEndpoint, WIFI, WifiEndpoint};
 use runtime::{BuildContext, ControlLoop, Endpoint, GraphError, PortBinder, rt};
@@ -17,11 +16,11 @@ use settings::graph::DeviceSpec;
 use settings::mission::MissionKind;
 use sim_hal::hil::{HilBase, HilTruthReader, wait_for_world};
 
-use crate::children::{ChildProcess, start_planner};
+use crate::children::ChildProcess;
 use crate::driver::{Flow, Hooks, Loop, Pacing, Waiter, drive};
 use crate::error::MissionError;
-use crate::kinds::ugv::{MissionFiles, UgvSlots, kind_name};
-use crate::report::{FinalTruth, MissionReport, RunFacts, SafeStateLog};
+use crate::kinds::ugv::{MissionFiles, UgvProgress, kind_name, start_astar};
+use crate::report::{FinalTruth, MissionReport};
 
 /// Odometry older than this reads stale, unless the base's `config.max_age_s` says otherwise
 /// (the state estimator's timeout in `ugv.toml`).
@@ -58,32 +57,18 @@ impl DeviceFactory for HilDevices {
 }
 
 struct HilHooks {
-    slots: UgvSlots,
-    period_s: f64,
+    progress: UgvProgress,
     t0: u64,
-    safe: SafeStateLog,
-    plans_received: u64,
-    time_to_goal_s: Option<f64>,
-    last_state: RobotState,
 }
 
 impl Hooks<MonotonicClock> for HilHooks {
     fn after_cycle(&mut self, lp: &mut Loop<MonotonicClock>, _: &mut Waiter) -> Flow {
-        if lp.read(self.slots.plan).is_some_and(|p| p.is_some()) {
-            self.plans_received += 1;
+        let t_s = nanos_to_secs(lp.clock().now().saturating_sub(self.t0));
+        if self.progress.observe(lp, t_s) {
+            Flow::Stop
+        } else {
+            Flow::Continue
         }
-        let state = lp
-            .read(self.slots.state)
-            .and_then(|s| *s)
-            .unwrap_or(self.last_state);
-        self.last_state = state;
-        self.safe.observe(state.safe_state, self.period_s);
-        if state.mission_complete != 0 {
-            let now = lp.clock().now().saturating_sub(self.t0);
-            self.time_to_goal_s = Some(nanos_to_secs(now));
-            return Flow::Stop;
-        }
-        Flow::Continue
     }
 }
 
@@ -127,14 +112,7 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<boo
             "the world process sent no odometry within 20 s".into(),
         ));
     }
-    let mut planner = start_planner(
-        "planner",
-        mission_path,
-        &setup,
-        &[],
-        &ipc::catalogue::PLANNER_PING,
-        &ipc::catalogue::PLANNER_PONG,
-    )?;
+    let mut planner = start_astar(&files, &setup)?;
     let ctx = BuildContext {
         robot: &files.robot,
         mission: Some(&files.mission),
@@ -158,13 +136,8 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<boo
     }
     let t0 = lp.clock().now();
     let mut hooks = HilHooks {
-        slots: UgvSlots::find(&lp, &files)?,
-        period_s: nanos_to_secs(files.robot.period_ns()),
+        progress: UgvProgress::new(&lp, &files)?,
         t0,
-        safe: SafeStateLog::default(),
-        plans_received: 0,
-        time_to_goal_s: None,
-        last_state: RobotState::default(),
     };
     let mut waiter = Waiter::new(Pacing::RealTime);
     let outcome = drive(
@@ -190,19 +163,12 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<boo
         }
         None => None,
     };
-    let state = hooks.last_state;
-    let facts = RunFacts {
-        mode: "hil",
-        sim_time_s: nanos_to_secs(outcome.last_cycle_ns.saturating_sub(t0)),
-        wall_time_s: outcome.wall_time_s,
-        reached_goal: state.mission_complete != 0,
-        goals_reached: state.goal_index,
-        time_to_goal_s: hooks.time_to_goal_s,
-        safe_state: hooks.safe.clone(),
-        plans_received: hooks.plans_received,
-        planner_restarts: 0,
-        interrupted: outcome.interrupted,
-    };
+    let facts = hooks.progress.facts(
+        "hil",
+        nanos_to_secs(outcome.last_cycle_ns.saturating_sub(t0)),
+        &outcome,
+        0,
+    );
     let truth = FinalTruth {
         x_m: t.pose.x,
         y_m: t.pose.y,

@@ -13,9 +13,8 @@ use runtime::{BuildContext, rt};
 use serde::Serialize;
 use sim_hal::paced::PacedClock;
 
-use crate::children::start_planner;
 use crate::error::MissionError;
-use crate::kinds::ugv::{MissionFiles, ugv_world};
+use crate::kinds::ugv::{MissionFiles, start_astar, ugv_world};
 
 /// What to time.
 #[derive(Debug, Clone)]
@@ -96,14 +95,7 @@ pub fn run(o: &TimingOptions) -> Result<bool, MissionError> {
     };
     let graph = build_graph::<tasks::AnyTask>(&files.robot.graph, &ctx, &mut devices, &setup)
         .map_err(|e| MissionError::graph(&files.robot_path, e))?;
-    let mut planner = start_planner(
-        "planner",
-        &files.mission_path,
-        &setup,
-        &[],
-        &ipc::catalogue::PLANNER_PING,
-        &ipc::catalogue::PLANNER_PONG,
-    )?;
+    let mut planner = start_astar(&files, &setup)?;
     let mut opts = files.robot.realtime;
     if o.realtime {
         opts.sched_fifo = true;

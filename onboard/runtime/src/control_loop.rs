@@ -91,6 +91,26 @@ pub(crate) fn run_tasks<T: TaskSet>(
     faulted
 }
 
+/// Calls `f` on every endpoint with its context (events name it after the tasks).
+fn each_endpoint(
+    endpoints: &mut [Box<dyn Endpoint>],
+    n_tasks: usize,
+    at: CycleTime,
+    events: &mut EventBuffer,
+    mut f: impl FnMut(&mut dyn Endpoint, &mut Context<'_>),
+) {
+    for (i, e) in endpoints.iter_mut().enumerate() {
+        let mut cx = Context {
+            now_ns: at.now_ns,
+            cycle: at.cycle,
+            period_ns: at.period_ns,
+            source: (n_tasks + i) as u16,
+            events,
+        };
+        f(e.as_mut(), &mut cx);
+    }
+}
+
 struct Recorder {
     sink: RecordSink,
     frame: FrameEncoder,
@@ -241,16 +261,18 @@ impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
             let _ = io.write(lp.health, health);
             let _ = io.write(lp.telemetry, telemetry);
         }
-        for (i, e) in self.endpoints.iter_mut().enumerate() {
-            let mut cx = Context {
-                now_ns: wake,
-                cycle,
-                period_ns: self.period_ns,
-                source: (n_tasks + i) as u16,
-                events: &mut self.events,
-            };
-            e.read(&mut cx, &io);
-        }
+        let at = CycleTime {
+            now_ns: wake,
+            cycle,
+            period_ns: self.period_ns,
+        };
+        each_endpoint(
+            &mut self.endpoints,
+            n_tasks,
+            at,
+            &mut self.events,
+            |e, cx| e.read(cx, &io),
+        );
         if let Some(r) = &mut self.recorder {
             r.frame.begin(cycle, wake);
             for &s in &self.meta.sources {
@@ -261,26 +283,19 @@ impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
         self.faulted = run_tasks(
             &mut self.tasks,
             &io,
-            CycleTime {
-                now_ns: wake,
-                cycle,
-                period_ns: self.period_ns,
-            },
+            at,
             &mut self.events,
             &mut self.stats,
             &self.watch,
         );
 
-        for (i, e) in self.endpoints.iter_mut().enumerate() {
-            let mut cx = Context {
-                now_ns: wake,
-                cycle,
-                period_ns: self.period_ns,
-                source: (n_tasks + i) as u16,
-                events: &mut self.events,
-            };
-            e.write(&mut cx, &io);
-        }
+        each_endpoint(
+            &mut self.endpoints,
+            n_tasks,
+            at,
+            &mut self.events,
+            |e, cx| e.write(cx, &io),
+        );
         if let Some(r) = &mut self.recorder {
             for &s in &self.meta.sinks {
                 encode_value(&mut r.frame, &self.slots, s);

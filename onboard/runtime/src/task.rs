@@ -93,17 +93,9 @@ impl ConfigIssue {
 
 /// Reads a task's `config` section into `C`, naming the key of the first wrong value.
 pub fn read_section<C: DeserializeOwned>(section: &toml::Table) -> Result<C, ConfigIssue> {
-    serde_path_to_error::deserialize(toml::Value::Table(section.clone())).map_err(|e| {
-        let key = e.path().to_string();
-        ConfigIssue {
-            key: if key == "." { String::new() } else { key },
-            reason: e
-                .into_inner()
-                .message()
-                .replace('\n', " ")
-                .trim()
-                .to_string(),
-        }
+    settings::table_into(section.clone()).map_err(|(key, reason)| ConfigIssue {
+        key: key.unwrap_or_default(),
+        reason,
     })
 }
 

@@ -15,7 +15,7 @@ pub mod wifi_devices;
 pub mod world;
 
 pub use error::ConfigError;
-pub use load::{load_mission, load_robot, parse_toml, robot_path};
+pub use load::{load_mission, load_robot, parse_toml, robot_path, table_into};
 pub use mission::MissionConfig;
 pub use robot::RobotConfig;
 pub use world::WorldSpec;

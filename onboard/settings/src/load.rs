@@ -116,20 +116,22 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
 }
 
 fn from_table<T: DeserializeOwned>(path: &Path, table: toml::Table) -> Result<T, ConfigError> {
+    table_into(table).map_err(|(key, reason)| ConfigError::Schema {
+        path: path.to_path_buf(),
+        key,
+        line: None,
+        reason,
+    })
+}
+
+/// Reads an already parsed TOML table (a merged robot file, a task's `config` section) into
+/// `T`; on error the dotted key (`None` for the table itself) and the reason, in one line.
+pub fn table_into<T: DeserializeOwned>(table: toml::Table) -> Result<T, (Option<String>, String)> {
     serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let key = e.path().to_string();
         let key = (key != "." && !key.is_empty()).then_some(key);
-        ConfigError::Schema {
-            path: path.to_path_buf(),
-            key,
-            line: None,
-            reason: e
-                .into_inner()
-                .message()
-                .replace('\n', " ")
-                .trim()
-                .to_string(),
-        }
+        let reason = e.into_inner().message().replace('\n', " ");
+        (key, reason.trim().to_string())
     })
 }
 

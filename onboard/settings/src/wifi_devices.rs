@@ -199,8 +199,8 @@ pub(crate) fn validate(
                 format!("devices.wifi[{i}].placement"),
                 Err(format!(
                     "is {} but radio.adapters[{i}] is {}; readings are matched to radio.adapters by position",
-                    placement_name(p),
-                    placement_name(g.placement)
+                    p.name(),
+                    g.placement.name()
                 )),
             );
         }
@@ -231,7 +231,7 @@ pub(crate) fn validate(
                     format!("{key}.placement"),
                     Err(format!(
                         "{} is already taken by devices.wifi[{j}]",
-                        placement_name(p)
+                        p.name()
                     )),
                 );
             }
@@ -272,17 +272,6 @@ fn interface_name(name: &str) -> Result<(), String> {
         Err(format!(
             "must be a Linux interface name (1 to 15 bytes, no '/', ':' or spaces), got {name:?}"
         ))
-    }
-}
-
-/// The robot-file name of a placement.
-pub fn placement_name(p: AdapterPlacement) -> &'static str {
-    match p {
-        AdapterPlacement::FrontRight => "front_right",
-        AdapterPlacement::FrontLeft => "front_left",
-        AdapterPlacement::BackRight => "back_right",
-        AdapterPlacement::BackLeft => "back_left",
-        AdapterPlacement::Centre => "centre",
     }
 }
 

@@ -383,16 +383,6 @@ impl Scorer {
     }
 }
 
-fn placement_name(p: AdapterPlacement) -> &'static str {
-    match p {
-        AdapterPlacement::FrontRight => "front_right",
-        AdapterPlacement::FrontLeft => "front_left",
-        AdapterPlacement::BackRight => "back_right",
-        AdapterPlacement::BackLeft => "back_left",
-        AdapterPlacement::Centre => "centre",
-    }
-}
-
 /// The radio task's samples and DoA reports.
 type RadioSlots = (SlotRef<Option<RadioSample>>, SlotRef<Option<DoaReport>>);
 
@@ -489,7 +479,7 @@ fn run_once(
             .failures
             .iter()
             .filter(|f| f.at_s <= 0.0)
-            .filter_map(|f| adapters.get(f.adapter).map(|a| placement_name(a.placement)))
+            .filter_map(|f| adapters.get(f.adapter).map(|a| a.placement.name()))
             .collect()
     });
     let ewma_alpha = radio_section(robot)?.ewma_alpha;

@@ -8,12 +8,11 @@ use hal::clock::{nanos_to_secs, secs_to_nanos};
 use pictures::MissionTrace;
 use sim_hal::Truth;
 
-use super::ugv::{CycleObserver, MissionFiles, NavHooks, lockstep_loop, ugv_world};
-use crate::children::start_planner;
+use super::ugv::{CycleObserver, MissionFiles, NavHooks, lockstep_loop, start_astar, ugv_world};
 use crate::driver::{Pacing, Waiter, drive};
 use crate::error::MissionError;
 use crate::recording::Recording;
-use crate::report::{FinalTruth, MissionReport, RunFacts};
+use crate::report::{FinalTruth, MissionReport};
 use crate::signals;
 
 /// What a lock-step navigation run gives back besides its report.
@@ -37,14 +36,7 @@ pub fn run_lockstep(
     let setup = files.ipc(format!("{}{run}", crate::paths::run_namespace()));
     let mut devices = ugv_world(files, mission, robot)?;
     let mut lp = lockstep_loop(files, mission, robot, &mission.goals, &mut devices, &setup)?;
-    let planner = start_planner(
-        "planner",
-        &files.mission_path,
-        &setup,
-        &[],
-        &ipc::catalogue::PLANNER_PING,
-        &ipc::catalogue::PLANNER_PONG,
-    )?;
+    let planner = start_astar(files, &setup)?;
     let mut rec = record;
     if let Some(r) = rec.as_deref_mut() {
         r.attach(&mut lp, run, &robot.name)?;
@@ -69,19 +61,12 @@ pub fn run_lockstep(
     }
     hooks.stop_planner();
     let t: Truth = hooks.truth();
-    let state = hooks.last_state;
-    let facts = RunFacts {
-        mode: "sim",
-        sim_time_s: nanos_to_secs(t.now_ns),
-        wall_time_s: outcome.wall_time_s,
-        reached_goal: state.mission_complete != 0,
-        goals_reached: state.goal_index,
-        time_to_goal_s: hooks.time_to_goal_s,
-        safe_state: hooks.safe.clone(),
-        plans_received: hooks.plans_received,
-        planner_restarts: hooks.planner_restarts(),
-        interrupted: outcome.interrupted,
-    };
+    let facts = hooks.progress.facts(
+        "sim",
+        nanos_to_secs(t.now_ns),
+        &outcome,
+        hooks.planner_restarts(),
+    );
     let truth = FinalTruth {
         x_m: t.x_m,
         y_m: t.y_m,

@@ -16,9 +16,9 @@ use settings::{MissionConfig, RobotConfig};
 use sim_hal::{LockstepClock, LockstepWorld, Truth, UgvWorld};
 
 use crate::children::{ChildProcess, PLANNER_START_TIMEOUT, handshake};
-use crate::driver::{Flow, Hooks, Loop, Waiter};
+use crate::driver::{Flow, Hooks, Loop, RunOutcome, Waiter};
 use crate::error::MissionError;
-use crate::report::SafeStateLog;
+use crate::report::{RunFacts, SafeStateLog};
 use crate::sim::{SharedWifi, UgvDevices};
 
 /// A mission file with its robot file, and where the run's services live.
@@ -164,6 +164,92 @@ pub fn need_slot<C: hal::Clock, S: runtime::Signal>(
     })
 }
 
+/// What a UGV navigation run observes every cycle, whichever driver runs it: plans received, the
+/// safe-state log, the robot state, and when the last goal was reached.
+pub struct UgvProgress {
+    slots: UgvSlots,
+    period_s: f64,
+    /// Safe-state log.
+    pub safe: SafeStateLog,
+    /// Plans received.
+    pub plans_received: u64,
+    /// Mission time when the last goal was reached, s.
+    pub time_to_goal_s: Option<f64>,
+    /// The last robot state.
+    pub last_state: RobotState,
+}
+
+impl UgvProgress {
+    /// Progress of a run of `files`' robot on `lp`.
+    pub fn new<C: hal::Clock>(lp: &Loop<C>, files: &MissionFiles) -> Result<Self, MissionError> {
+        Ok(Self {
+            slots: UgvSlots::find(lp, files)?,
+            period_s: nanos_to_secs(files.robot.period_ns()),
+            safe: SafeStateLog::default(),
+            plans_received: 0,
+            time_to_goal_s: None,
+            last_state: RobotState::default(),
+        })
+    }
+
+    /// The slots it reads.
+    pub fn slots(&self) -> UgvSlots {
+        self.slots
+    }
+
+    /// Takes a cycle in at mission time `t_s`; true once every goal is reached.
+    pub fn observe<C: hal::Clock>(&mut self, lp: &Loop<C>, t_s: f64) -> bool {
+        if lp.read(self.slots.plan).is_some_and(|p| p.is_some()) {
+            self.plans_received += 1;
+        }
+        let state = lp
+            .read(self.slots.state)
+            .and_then(|s| *s)
+            .unwrap_or(self.last_state);
+        self.last_state = state;
+        self.safe.observe(state.safe_state, self.period_s);
+        let complete = state.mission_complete != 0;
+        if complete {
+            self.time_to_goal_s = Some(t_s);
+        }
+        complete
+    }
+
+    /// The run's facts for its report.
+    pub fn facts(
+        &self,
+        mode: &'static str,
+        sim_time_s: f64,
+        run: &RunOutcome,
+        planner_restarts: u32,
+    ) -> RunFacts {
+        RunFacts {
+            mode,
+            sim_time_s,
+            wall_time_s: run.wall_time_s,
+            reached_goal: self.last_state.mission_complete != 0,
+            goals_reached: self.last_state.goal_index,
+            time_to_goal_s: self.time_to_goal_s,
+            safe_state: self.safe.clone(),
+            plans_received: self.plans_received,
+            planner_restarts,
+            interrupted: run.interrupted,
+        }
+    }
+}
+
+/// Starts the A* planner process of `files`' mission on `setup` and waits for its answer.
+pub fn start_astar(files: &MissionFiles, setup: &IpcSetup) -> Result<ChildProcess, MissionError> {
+    crate::children::start_planner(
+        "planner",
+        &files.mission_path,
+        setup,
+        &[],
+        &ipc::catalogue::PLANNER_PING,
+        &ipc::catalogue::PLANNER_PONG,
+    )
+}
+
 /// The mission kind's name as written in mission files.
 pub fn kind_name(k: settings::mission::MissionKind) -> &'static str {
     use settings::mission::MissionKind::*;
@@ -198,7 +284,6 @@ impl CycleObserver for () {}
 /// The hooks of a lock-step UGV navigation run: the planner's faults and map updates before a
 /// cycle; plans, the driven path, the safe-state log and the goal after it.
 pub struct NavHooks<'o> {
-    slots: UgvSlots,
     world: LockstepWorld,
     wifi: SharedWifi,
     setup: IpcSetup,
@@ -208,18 +293,11 @@ pub struct NavHooks<'o> {
     kill_at: Option<Nanos>,
     restart_at: Option<Nanos>,
     map_epoch: u64,
-    period_s: f64,
     observer: &'o mut dyn CycleObserver,
-    /// Safe-state log.
-    pub safe: SafeStateLog,
-    /// Plans received.
-    pub plans_received: u64,
-    /// World time when the last goal was reached, s.
-    pub time_to_goal_s: Option<f64>,
+    /// Plans, safe state, goal.
+    pub progress: UgvProgress,
     /// The picture's trace.
     pub trace: MissionTrace,
-    /// The last robot state.
-    pub last_state: RobotState,
 }
 
 impl<'o> NavHooks<'o> {
@@ -240,7 +318,7 @@ impl<'o> NavHooks<'o> {
             ipc::catalogue::MAP_UPDATE.publisher(&node, &setup.namespace, &setup.robot)?;
         let f = &files.mission.faults;
         Ok(Self {
-            slots: UgvSlots::find(lp, files)?,
+            progress: UgvProgress::new(lp, files)?,
             world: devices.world.clone(),
             wifi: devices.wifi.clone(),
             setup,
@@ -250,13 +328,8 @@ impl<'o> NavHooks<'o> {
             kill_at: f.planner_kill_at_s.map(secs_to_nanos),
             restart_at: f.planner_restart_at_s.map(secs_to_nanos),
             map_epoch: 0,
-            period_s: nanos_to_secs(files.robot.period_ns()),
             observer,
-            safe: SafeStateLog::default(),
-            plans_received: 0,
-            time_to_goal_s: None,
             trace: MissionTrace::default(),
-            last_state: RobotState::default(),
         })
     }
 
@@ -321,29 +394,22 @@ impl Hooks<LockstepClock> for NavHooks<'_> {
     fn after_cycle(&mut self, lp: &mut Loop<LockstepClock>, waiter: &mut Waiter) -> Flow {
         let truth = self.truth();
         self.observer.after_cycle(lp, &truth, &self.wifi);
-        if let Some(plan) = lp.read(self.slots.plan).and_then(|p| *p) {
-            self.plans_received += 1;
-            if !plan.path().is_empty() {
-                self.trace
-                    .plans
-                    .push(plan.path().iter().map(|p| (p.x, p.y)).collect());
-            }
+        let slots = self.progress.slots();
+        if let Some(plan) = lp.read(slots.plan).and_then(|p| *p)
+            && !plan.path().is_empty()
+        {
+            self.trace
+                .plans
+                .push(plan.path().iter().map(|p| (p.x, p.y)).collect());
         }
         // Ground truth for the picture, every 0.1 s.
         if truth.now_ns.is_multiple_of(100_000_000) {
             self.trace.driven.push((truth.x_m, truth.y_m));
         }
-        if lp.read(self.slots.pong).is_some_and(|p| p.is_some()) {
+        if lp.read(slots.pong).is_some_and(|p| p.is_some()) {
             waiter.set_responsive(true);
         }
-        let state = lp
-            .read(self.slots.state)
-            .and_then(|s| *s)
-            .unwrap_or(self.last_state);
-        self.last_state = state;
-        self.safe.observe(state.safe_state, self.period_s);
-        if state.mission_complete != 0 {
-            self.time_to_goal_s = Some(nanos_to_secs(truth.now_ns));
+        if self.progress.observe(lp, nanos_to_secs(truth.now_ns)) {
             return Flow::Stop;
         }
         Flow::Continue
@@ -353,7 +419,7 @@ impl Hooks<LockstepClock> for NavHooks<'_> {
         let t = self.truth();
         Some(format!(
             "at ({:.1}, {:.1}), goal {}",
-            t.x_m, t.y_m, self.last_state.goal_index
+            t.x_m, t.y_m, self.progress.last_state.goal_index
         ))
     }
 }

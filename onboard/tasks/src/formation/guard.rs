@@ -44,13 +44,7 @@ impl Task for FormationGuard {
     }
 
     fn new(c: &GuardConfig, p: &mut PortBinder<'_>) -> Result<Self, GraphError> {
-        let states = p.input_list("states")?;
-        if states.len() > MAX_ROBOTS {
-            return Err(GraphError {
-                key: format!("{}.inputs.states", p.key()),
-                reason: format!("at most {MAX_ROBOTS} robots"),
-            });
-        }
+        let states = super::robot_states(p)?;
         Ok(Self {
             due: p.input("due")?,
             frame: p.input("frame")?,

@@ -82,6 +82,20 @@ pub(crate) fn clamp_norm(v: [f64; 2], max: f64) -> [f64; 2] {
     }
 }
 
+/// The `states` list input of the robots of the team (at most [`MAX_ROBOTS`]).
+pub(crate) fn robot_states(
+    p: &mut runtime::PortBinder<'_>,
+) -> Result<runtime::InputList<hal::Reading<hal::point::PointState>>, runtime::GraphError> {
+    let states = p.input_list("states")?;
+    if states.len() > MAX_ROBOTS {
+        return Err(runtime::GraphError {
+            key: format!("{}.inputs.states", p.key()),
+            reason: format!("at most {MAX_ROBOTS} robots"),
+        });
+    }
+    Ok(states)
+}
+
 /// The formation section of the run's mission, or the issue naming what is missing.
 pub(crate) fn mission_formation<'a>(
     ctx: &'a runtime::BuildContext<'_>,

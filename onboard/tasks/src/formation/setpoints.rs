@@ -39,13 +39,7 @@ impl Task for FormationSetpoints {
     }
 
     fn new(_: &SetpointsConfig, p: &mut PortBinder<'_>) -> Result<Self, GraphError> {
-        let states = p.input_list("states")?;
-        if states.len() > MAX_ROBOTS {
-            return Err(GraphError {
-                key: format!("{}.inputs.states", p.key()),
-                reason: format!("at most {MAX_ROBOTS} robots"),
-            });
-        }
+        let states = super::robot_states(p)?;
         Ok(Self {
             frame: p.input("frame")?,
             states,
