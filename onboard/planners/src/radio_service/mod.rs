@@ -10,19 +10,13 @@
 
 use std::time::Instant;
 
-use iceoryx2::port::subscriber::Subscriber;
-use ipc::node::IpcError;
-use ipc::{IpcNode, MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, Transport, plan_status};
+use ipc::{MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, plan_status};
 use radio::Point;
-use radio::rcamp::{Objective, PlanError, Rcamp, RcampConfig, RepairConfig, self_repair};
-use radio::terrain::{CellClass, Primitive, Terrain, TerrainSpec};
-use radio::wmg::{MaxOverLayers, Measurement, Prediction, RssField, Wmg, WmgConfig};
-use settings::MissionConfig;
-use settings::rcamp::{PatchClass, RcampMission, RcampObjective};
-use settings::world::Obstacle;
+use radio::rcamp::{Objective, PlanError, Rcamp, self_repair};
+use radio::terrain::Terrain;
+use radio::wmg::{MaxOverLayers, Measurement, RssField, Wmg};
 
-use crate::endpoints::PlanEndpoints;
-use crate::serve::Service;
+use config::NoRadioMap;
 
 /// How far the hierarchical objective's RSS_min is lowered per retry, dB, and how many times:
 /// 3 dB steps down to 12 dB below RSS_min (ours: around the fading margin, and never below the
@@ -30,39 +24,11 @@ use crate::serve::Service;
 const RSS_MIN_STEP_DB: f64 = 3.0;
 const RSS_MIN_RELAXATIONS: u32 = 4;
 
-/// Which planner this process is: the communication-aware one or the baseline.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RadioPlannerKind {
-    /// RCAMP (or its hierarchical variant), with replanning and self-repair.
-    Rcamp,
-    /// The same search without the radio term, no replanning, no repair ("PP" of annex B §V).
-    ShortestPath,
-}
+mod config;
+mod service;
 
-/// Everything the radio planner is configured with.
-#[derive(Debug, Clone)]
-pub struct RadioPlannerConfig {
-    /// Which planner.
-    pub kind: RadioPlannerKind,
-    /// Objective of goal requests for [`RadioPlannerKind::Rcamp`].
-    pub objective: Objective,
-    /// Self-repair on link loss.
-    pub self_repair: bool,
-    /// Repair targets.
-    pub repair: RepairConfig,
-    /// Survey waypoints: requests to these are teleoperation-style shortest paths.
-    pub survey: Vec<Point>,
-    /// Samples between global replans (0: never).
-    pub replan_every_samples: u64,
-    /// The mission start (a known-good place for repair).
-    pub start: Point,
-    /// RSS the WMG is told where the link is lost, dBm (the adapters' sensitivity floor).
-    pub floor_dbm: f64,
-    /// The radio map.
-    pub wmg: WmgConfig,
-    /// The search.
-    pub rcamp: RcampConfig,
-}
+pub use config::{RadioPlannerConfig, RadioPlannerKind, terrain_for};
+pub use service::RadioService;
 
 /// What a plan was made for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -108,153 +74,6 @@ pub struct RadioPlanner {
     log: Vec<Measurement>,
     issued: Vec<IssuedPlan>,
     wmg_errors: u64,
-}
-
-/// A field that knows nothing (before the WMG is ready): the search degenerates to the
-/// shortest path.
-struct NoRadioMap;
-
-impl RssField for NoRadioMap {
-    fn predict(&self, _: Point) -> Prediction {
-        Prediction {
-            mean_dbm: 0.0,
-            var_db2: 0.0,
-        }
-    }
-    fn prior_var(&self) -> f64 {
-        1.0
-    }
-}
-
-/// Builds the planner's traversability map from the mission's obstacles and `[rcamp]` patches.
-pub fn terrain_for(
-    mission: &MissionConfig,
-    rc: &RcampMission,
-    robot_radius_m: f64,
-) -> Result<Terrain, String> {
-    let b = &mission.world.bounds;
-    let mut primitives = Vec::new();
-    for o in mission.world.initial_obstacles() {
-        match o {
-            Obstacle::Circle(c) => primitives.push(Primitive::Circle {
-                center_m: [c.x, c.y],
-                radius_m: c.r,
-                class: CellClass::Obstacle,
-                height_m: None,
-                roughness_m: None,
-            }),
-            Obstacle::Polygon(p) => {
-                let xs = p.points.iter().map(|q| q[0]);
-                let ys = p.points.iter().map(|q| q[1]);
-                let (x0, x1) = (
-                    xs.clone().fold(f64::MAX, f64::min),
-                    xs.fold(f64::MIN, f64::max),
-                );
-                let (y0, y1) = (
-                    ys.clone().fold(f64::MAX, f64::min),
-                    ys.fold(f64::MIN, f64::max),
-                );
-                let axis_aligned = p.points.len() == 4
-                    && p.points
-                        .iter()
-                        .all(|q| (q[0] == x0 || q[0] == x1) && (q[1] == y0 || q[1] == y1));
-                if !axis_aligned {
-                    return Err(
-                        "the radio planner's terrain takes circles and axis-aligned rectangles; \
-                         a world polygon is neither"
-                            .into(),
-                    );
-                }
-                primitives.push(Primitive::Rect {
-                    min_m: [x0, y0],
-                    max_m: [x1, y1],
-                    class: CellClass::Obstacle,
-                    height_m: None,
-                    roughness_m: None,
-                });
-            }
-        }
-    }
-    for patch in &rc.terrain {
-        primitives.push(Primitive::Circle {
-            center_m: [patch.x, patch.y],
-            radius_m: patch.r,
-            class: match patch.class {
-                PatchClass::Grass => CellClass::Grass,
-                PatchClass::Rubble => CellClass::Rubble,
-            },
-            height_m: None,
-            roughness_m: None,
-        });
-    }
-    let spec = TerrainSpec {
-        origin_m: [b.min_x, b.min_y],
-        size_m: [b.max_x - b.min_x, b.max_y - b.min_y],
-        resolution_m: rc.terrain_resolution_m,
-        base: Default::default(),
-        robot: radio::terrain::RobotSpec {
-            radius_m: robot_radius_m,
-            ..Default::default()
-        },
-        weights: Default::default(),
-        primitives,
-    };
-    Terrain::from_spec(&spec).map_err(|e| format!("rcamp terrain: {e}"))
-}
-
-impl RadioPlannerConfig {
-    /// The configuration for `mission` (which must have an `[rcamp]` section).
-    pub fn for_mission(
-        mission: &MissionConfig,
-        kind: RadioPlannerKind,
-        floor_dbm: f64,
-    ) -> Result<Self, String> {
-        let rc = mission
-            .rcamp
-            .as_ref()
-            .ok_or("the mission has no [rcamp] section")?;
-        let objective = match (kind, rc.objective) {
-            (RadioPlannerKind::ShortestPath, _) => Objective::ShortestPath,
-            (RadioPlannerKind::Rcamp, RcampObjective::Rcamp) => Objective::Rcamp,
-            (RadioPlannerKind::Rcamp, RcampObjective::Hierarchical) => Objective::Hierarchical {
-                rss_min_dbm: rc.rss_min_dbm,
-            },
-        };
-        Ok(Self {
-            kind,
-            objective,
-            self_repair: rc.self_repair && kind == RadioPlannerKind::Rcamp,
-            repair: RepairConfig {
-                rss_min_dbm: rc.rss_min_dbm,
-                confidence_sigmas: rc.confidence_sigmas,
-                ..RepairConfig::default()
-            },
-            survey: rc.survey.iter().map(|g| [g.x, g.y]).collect(),
-            replan_every_samples: match kind {
-                RadioPlannerKind::Rcamp => rc.replan_every_samples,
-                RadioPlannerKind::ShortestPath => 0,
-            },
-            start: [mission.start.x, mission.start.y],
-            floor_dbm,
-            wmg: {
-                let mut w = WmgConfig::default();
-                w.initial_hyper.sigma_n_db = rc.map_noise_db;
-                w.optimiser.optimise_noise = false;
-                w.optimiser.bounds.sigma_c_db[0] = rc.map_min_sigma_c_db;
-                w.initial_hyper.sigma_c_db = w.initial_hyper.sigma_c_db.max(rc.map_min_sigma_c_db);
-                w
-            },
-            rcamp: RcampConfig {
-                seed: rc.planner_seed.unwrap_or(mission.seed),
-                cost: radio::rcamp::CostConfig {
-                    confidence_sigmas: rc.confidence_sigmas,
-                    endpoint_exempt_m: rc.endpoint_exempt_m,
-                    ..Default::default()
-                },
-                ..RcampConfig::default()
-            },
-        })
-    }
 }
 
 impl RadioPlanner {
@@ -608,61 +427,6 @@ fn fit_waypoints(path: &[Point]) -> Vec<Point> {
     (0..=n)
         .map(|i| path[((i as f64 * step).round() as usize).min(path.len() - 1)])
         .collect()
-}
-
-/// The radio planner's service: the planner and its endpoints, served by
-/// [`crate::serve::serve`].
-pub struct RadioService {
-    planner: RadioPlanner,
-    ends: PlanEndpoints,
-    samples: Subscriber<Transport, RadioSample, ()>,
-}
-
-impl RadioService {
-    /// Opens `robot`'s planning services in `namespace` for `planner`.
-    pub fn open(
-        node: &IpcNode,
-        namespace: &str,
-        robot: &str,
-        planner: RadioPlanner,
-    ) -> Result<Self, IpcError> {
-        let ends = PlanEndpoints::open(node, namespace, robot)?;
-        let samples = ipc::catalogue::RADIO_SAMPLE.subscriber(node, namespace, robot)?;
-        log::info!("radio planner serving {namespace}/{robot}");
-        Ok(Self {
-            planner,
-            ends,
-            samples,
-        })
-    }
-
-    /// The planner, once serving is over (so that the caller can write its logs).
-    pub fn into_planner(self) -> RadioPlanner {
-        self.planner
-    }
-}
-
-impl Service for RadioService {
-    fn poll(&mut self) -> bool {
-        let mut busy = false;
-        // A request is answered only after every sample published before it: the controller
-        // publishes a cycle's sample before its request, so once the request is visible the
-        // sample is too, and a lock-step run takes them in the same order every time.
-        let latest = self.ends.latest_request();
-        while let Ok(Some(s)) = self.samples.receive() {
-            busy = true;
-            if let Some(notice) = self.planner.on_sample(&s) {
-                self.ends.send_plan(notice);
-            }
-            self.ends.acknowledge(self.planner.samples());
-        }
-        if let Some(req) = latest {
-            busy = true;
-            self.ends.send_plan(self.planner.answer(&req));
-        }
-        busy |= self.ends.answer_pings(self.planner.samples());
-        busy
-    }
 }
 
 #[cfg(test)]
