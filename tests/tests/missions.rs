@@ -219,3 +219,12 @@ fn goals_are_visited_in_order_and_a_blocked_goal_holds_the_base() {
         "{v}"
     );
 }
+
+#[test]
+fn every_goal_of_a_long_mission_is_visited() {
+    let out = run(&["sim", "tests/missions/twenty_goals.toml", "--json"]);
+    let v = last_json(&out);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(num(&v, "goals_reached"), 20.0, "{v}");
+    assert!(ok(&v, "reached_goal"), "{v}");
+}
