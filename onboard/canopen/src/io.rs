@@ -55,6 +55,11 @@ impl TxQueue {
         self.dropped
     }
 
+    /// Forgets every queued frame (a node that went silent).
+    pub fn clear(&mut self) {
+        self.frames.clear();
+    }
+
     /// Takes the oldest frame (a test or a bridge that moves frames itself).
     pub fn pop(&mut self) -> Option<CanFrame> {
         self.frames.pop_front()

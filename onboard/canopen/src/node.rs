@@ -124,6 +124,17 @@ impl<const N: usize> NodeCore<N> {
         self.defaults = self.od.clone();
     }
 
+    /// A power-on reset: the dictionary as set up, NMT initialising (call [`NodeCore::boot`]
+    /// when the device has booted).
+    pub fn power_on_reset(&mut self) {
+        self.od = self.defaults.clone();
+        self.nmt = NmtMachine::new(self.id);
+        self.sdo = SdoServer::new();
+        self.heartbeat = HeartbeatProducer::new(0);
+        self.rpdo = Default::default();
+        self.tpdo = Default::default();
+    }
+
     /// The node id.
     pub const fn id(&self) -> NodeId {
         self.id
