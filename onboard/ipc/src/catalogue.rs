@@ -86,6 +86,7 @@ impl Message for Telemetry {}
 impl Message for HilBaseCommand {}
 impl Message for HilOdometry {}
 impl Message for HilTruth {}
+impl Message for CanFrameMsg {}
 impl Message for RadioSample {}
 impl Message for DoaReport {}
 impl Message for FormationPlanRequest {}
@@ -182,6 +183,17 @@ pub const HIL_BASE_COMMAND: Service<HilBaseCommand> =
 pub const HIL_ODOMETRY: Service<HilOdometry> = Service::new("hil_odometry", "hil/odometry/v1", 4);
 /// Ground truth, a world in another process -> mission metrics.
 pub const HIL_TRUTH: Service<HilTruth> = Service::new("hil_truth", "hil/truth/v1", 4);
+/// Buffer of the CAN bridge: a 100 Hz controller drains one cycle's frames at once; two track
+/// drives, six joints and a 1 kHz sensor send about 60 frames in 10 ms, so 256 (our choice)
+/// survives a few late cycles.
+const CAN_BUFFER: usize = 256;
+
+/// CAN frames, controller -> the simulated bus of a world in another process.
+pub const HIL_CAN_TX: Service<CanFrameMsg> =
+    Service::new("hil_can_tx", "hil/can_tx/v1", CAN_BUFFER);
+/// CAN frames and bus faults, the simulated bus of a world in another process -> controller.
+pub const HIL_CAN_RX: Service<CanFrameMsg> =
+    Service::new("hil_can_rx", "hil/can_rx/v1", CAN_BUFFER);
 /// WiFi samples with poses, controller -> radio planner and operator station.
 pub const RADIO_SAMPLE: Service<RadioSample> =
     Service::new("radio_sample", "radio/sample/v1", RADIO_BUFFER);
@@ -228,6 +240,8 @@ pub fn visit<V: ServiceVisitor>(name: &str, v: V) -> Option<V::Output> {
         HIL_BASE_COMMAND,
         HIL_ODOMETRY,
         HIL_TRUTH,
+        HIL_CAN_TX,
+        HIL_CAN_RX,
         RADIO_SAMPLE,
         DOA,
         FORMATION_PLAN_REQUEST,
@@ -238,7 +252,7 @@ pub fn visit<V: ServiceVisitor>(name: &str, v: V) -> Option<V::Output> {
 }
 
 /// Every service's name, for error messages.
-pub const NAMES: [&str; 16] = [
+pub const NAMES: [&str; 18] = [
     ROBOT_STATE.name,
     PLAN_REQUEST.name,
     PLAN.name,
@@ -249,6 +263,8 @@ pub const NAMES: [&str; 16] = [
     HIL_BASE_COMMAND.name,
     HIL_ODOMETRY.name,
     HIL_TRUTH.name,
+    HIL_CAN_TX.name,
+    HIL_CAN_RX.name,
     RADIO_SAMPLE.name,
     DOA.name,
     FORMATION_PLAN_REQUEST.name,

@@ -265,6 +265,39 @@ pub struct HilTruth {
     pub path_length_m: f64,
 }
 
+/// Bits of [`CanFrameMsg::flags`].
+pub mod can_flags {
+    /// The identifier is extended (29 bits).
+    pub const EXTENDED: u8 = 0x01;
+    /// A remote frame.
+    pub const REMOTE: u8 = 0x02;
+    /// Controller -> world: restart my bus-off node (no frame).
+    pub const RESTART: u8 = 0x40;
+    /// World -> controller: a bus fault (`fault` holds its `hal::can::CanFault` code), no frame.
+    pub const FAULT: u8 = 0x80;
+}
+
+/// A CAN frame (or a bus fault) between a simulated bus in a world process and a controller's
+/// drivers (hardware in the loop).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
+pub struct CanFrameMsg {
+    /// World time the frame's last bit passed (world -> controller), or controller time.
+    pub stamp_ns: u64,
+    /// Identifier (11 or 29 bits).
+    pub id: u32,
+    /// [`can_flags`] bits.
+    pub flags: u8,
+    /// Data length code, 0..=8.
+    pub dlc: u8,
+    /// With [`can_flags::FAULT`]: the fault's code.
+    pub fault: u8,
+    /// Padding.
+    pub reserved: u8,
+    /// Data bytes (zero past the DLC).
+    pub data: [u8; 8],
+}
+
 /// Serde for a fixed-capacity message whose `len` entries of one array are in use: only those
 /// entries are written, so a record of a short plan is short, and decoding needs no allocator.
 macro_rules! bounded_serde {

@@ -92,7 +92,6 @@ impl Node {
         match (before, self.state) {
             (BusState::BusOff, _) => self.state = BusState::BusOff,
             (_, BusState::BusOff) => {
-                self.rx.clear();
                 let _ = self.push_rx(Err(CanFault::BusOff));
             }
             (BusState::ErrorActive | BusState::ErrorWarning, BusState::ErrorPassive) => {
@@ -248,7 +247,7 @@ impl SimCanBus {
         (n.tec, n.rec)
     }
 
-    /// Forces `node` bus-off now (a transceiver fault, say); its queues are cleared.
+    /// Forces `node` bus-off now (a transceiver fault, say); its transmit queue is cleared.
     pub fn force_bus_off(&mut self, node: NodeHandle) {
         let n = &mut self.nodes[node.0];
         if n.state != BusState::BusOff {
