@@ -380,9 +380,9 @@ impl SimCanDevice for SimDrive {
             self.publish_actuals();
         }
         self.advance(now, tx);
-        if !self.frozen {
-            self.node.poll(now, tx);
-        } else {
+        self.node.poll(now, tx);
+        if self.frozen {
+            // The timers run on; nothing leaves the frozen firmware.
             tx.clear();
         }
     }

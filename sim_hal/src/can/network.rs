@@ -81,11 +81,9 @@ impl SimCanNetwork {
                     }
                 }
                 a.device.step(te, &mut a.tx);
-                while let Some(f) = a.tx.pop() {
-                    match self.bus.transmit(a.node, f) {
-                        Ok(()) | Err(nb::Error::Other(_)) => {}
-                        Err(nb::Error::WouldBlock) => break,
-                    }
+                // A full controller queue keeps the rest for later; a bus-off node loses them.
+                if a.tx.flush(&mut NodePort { bus: &mut self.bus, node: a.node }).is_err() {
+                    a.tx.clear();
                 }
             }
             if te >= t {
@@ -101,6 +99,31 @@ impl SimCanNetwork {
                 .min(self.bus.next_event())
                 .min(t)
                 .max(te);
+        }
+    }
+}
+
+/// One node of a bus as an `embedded-can` bus, for the time of a borrow.
+pub struct NodePort<'a> {
+    /// The bus.
+    pub bus: &'a mut SimCanBus,
+    /// The node.
+    pub node: NodeHandle,
+}
+
+impl embedded_can::nb::Can for NodePort<'_> {
+    type Frame = CanFrame;
+    type Error = CanFault;
+
+    fn transmit(&mut self, frame: &CanFrame) -> nb::Result<Option<CanFrame>, CanFault> {
+        self.bus.transmit(self.node, *frame).map(|()| None)
+    }
+
+    fn receive(&mut self) -> nb::Result<CanFrame, CanFault> {
+        match self.bus.receive(self.node) {
+            Some(Ok((f, _))) => Ok(f),
+            Some(Err(e)) => Err(nb::Error::Other(e)),
+            None => Err(nb::Error::WouldBlock),
         }
     }
 }
@@ -159,17 +182,12 @@ impl embedded_can::nb::Can for SimCanPort {
     fn transmit(&mut self, frame: &CanFrame) -> nb::Result<Option<CanFrame>, CanFault> {
         let node = self.node;
         self.net
-            .with(Err(nb::Error::WouldBlock), |n| n.bus.transmit(node, *frame))
-            .map(|()| None)
+            .with(Err(nb::Error::WouldBlock), |n| NodePort { bus: &mut n.bus, node }.transmit(frame))
     }
 
     fn receive(&mut self) -> nb::Result<CanFrame, CanFault> {
         let node = self.node;
-        match self.net.with(None, |n| n.bus.receive(node)) {
-            Some(Ok((f, _))) => Ok(f),
-            Some(Err(e)) => Err(nb::Error::Other(e)),
-            None => Err(nb::Error::WouldBlock),
-        }
+        self.net.with(Err(nb::Error::WouldBlock), |n| NodePort { bus: &mut n.bus, node }.receive())
     }
 }
 
