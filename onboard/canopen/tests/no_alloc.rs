@@ -27,7 +27,8 @@ fn the_cyclic_path_never_allocates() {
         CyclicMode::Position,
     ];
     let mut rig = Rig::new(&modes, 5_000_000, 11);
-    rig.net.with((), |n| n.bus.faults.corrupt_probability = 0.005);
+    rig.net
+        .with((), |n| n.bus.faults.corrupt_probability = 0.005);
     let mut cmds = [enable(0.0); 8];
     // Set-up ends with the first cycle (Vec capacities settle); every later cycle is counted.
     rig.cycle(&cmds);
@@ -54,6 +55,14 @@ fn the_cyclic_path_never_allocates() {
     }
     assert_eq!((worst, total), (0, 0), "allocations in cycles");
     let faults: u32 = rig.status.iter().map(|s| s.counters.faults).sum();
-    assert!(faults >= 2, "the faults happened: {:?}", rig.status.iter().map(|s| s.fault).collect::<Vec<_>>());
-    assert!(rig.status.iter().all(|s| s.phase == DrivePhase::Enabled), "{:?}", rig.status.iter().map(|s| s.phase).collect::<Vec<_>>());
+    assert!(
+        faults >= 2,
+        "the faults happened: {:?}",
+        rig.status.iter().map(|s| s.fault).collect::<Vec<_>>()
+    );
+    assert!(
+        rig.status.iter().all(|s| s.phase == DrivePhase::Enabled),
+        "{:?}",
+        rig.status.iter().map(|s| s.phase).collect::<Vec<_>>()
+    );
 }

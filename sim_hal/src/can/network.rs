@@ -82,7 +82,13 @@ impl SimCanNetwork {
                 }
                 a.device.step(te, &mut a.tx);
                 // A full controller queue keeps the rest for later; a bus-off node loses them.
-                if a.tx.flush(&mut NodePort { bus: &mut self.bus, node: a.node }).is_err() {
+                if a.tx
+                    .flush(&mut NodePort {
+                        bus: &mut self.bus,
+                        node: a.node,
+                    })
+                    .is_err()
+                {
                     a.tx.clear();
                 }
             }
@@ -181,13 +187,24 @@ impl embedded_can::nb::Can for SimCanPort {
 
     fn transmit(&mut self, frame: &CanFrame) -> nb::Result<Option<CanFrame>, CanFault> {
         let node = self.node;
-        self.net
-            .with(Err(nb::Error::WouldBlock), |n| NodePort { bus: &mut n.bus, node }.transmit(frame))
+        self.net.with(Err(nb::Error::WouldBlock), |n| {
+            NodePort {
+                bus: &mut n.bus,
+                node,
+            }
+            .transmit(frame)
+        })
     }
 
     fn receive(&mut self) -> nb::Result<CanFrame, CanFault> {
         let node = self.node;
-        self.net.with(Err(nb::Error::WouldBlock), |n| NodePort { bus: &mut n.bus, node }.receive())
+        self.net.with(Err(nb::Error::WouldBlock), |n| {
+            NodePort {
+                bus: &mut n.bus,
+                node,
+            }
+            .receive()
+        })
     }
 }
 

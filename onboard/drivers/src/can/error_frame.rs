@@ -195,4 +195,22 @@ mod tests {
             Some(BusState::ErrorWarning)
         );
     }
+
+    #[test]
+    fn any_bytes_never_panic() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..100_000 {
+            let data = next().to_le_bytes();
+            let len = (next() % 9) as usize;
+            let r = decode(next() as u32, &data[..len]);
+            // A reported bus-off is always the fault.
+            assert!(r.state != Some(BusState::BusOff) || r.fault == CanFault::BusOff);
+        }
+    }
 }
