@@ -138,14 +138,12 @@ impl HilBase {
         robot: &str,
         max_age_ns: Nanos,
     ) -> Result<Self, IpcError> {
-        let (ns, rb) = (namespace.to_string(), robot.to_string());
-        let cmd_out = ipc::outbox::Outbox::spawn(
+        let cmd_out = outbox(
             "hil-base-outbox",
-            config.map(|p| p.to_path_buf()),
-            move |node: &ipc::IpcNode| {
-                let p = catalogue::HIL_BASE_COMMAND.publisher(node, &ns, &rb)?;
-                Ok(move |m: HilBaseCommand| p.send_copy(m).is_ok())
-            },
+            &catalogue::HIL_BASE_COMMAND,
+            config,
+            namespace,
+            robot,
         )?;
         Ok(Self {
             cmd_out,
@@ -205,6 +203,26 @@ impl DriveBase for HilBase {
         self.cmd_out.flush();
         if sent { Ok(()) } else { Err(ErrorKind::Busy) }
     }
+}
+
+/// A publisher thread for `service` (the controller's side of a HIL link: a publish allocates,
+/// so it leaves the control thread; see `ipc::outbox`).
+pub(crate) fn outbox<T: Message>(
+    name: &str,
+    service: &'static ipc::Service<T>,
+    config: Option<&std::path::Path>,
+    namespace: &str,
+    robot: &str,
+) -> Result<ipc::outbox::Outbox<T>, IpcError> {
+    let (ns, rb) = (namespace.to_string(), robot.to_string());
+    ipc::outbox::Outbox::spawn(
+        name,
+        config.map(|p| p.to_path_buf()),
+        move |node: &ipc::IpcNode| {
+            let p = service.publisher(node, &ns, &rb)?;
+            Ok(move |m: T| p.send_copy(m).is_ok())
+        },
+    )
 }
 
 /// Ground truth from a world in another process, for mission metrics.

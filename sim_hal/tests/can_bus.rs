@@ -276,7 +276,7 @@ fn a_drive_in_a_world_process_is_brought_up_over_iceoryx2() {
         ..DriveCommand::default()
     };
     let t0 = Instant::now();
-    let mut status = drive.status().clone();
+    let mut status = *drive.status();
     // The world needs a moment to create its services; the driver's boot timeout restarts.
     while t0.elapsed() < Duration::from_secs(10) {
         let now = clock.now();

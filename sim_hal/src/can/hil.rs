@@ -123,14 +123,12 @@ impl HilCanBus {
         namespace: &str,
         robot: &str,
     ) -> Result<Self, IpcError> {
-        let (ns, rb) = (namespace.to_string(), robot.to_string());
-        let out = ipc::outbox::Outbox::spawn(
+        let out = crate::hil::outbox(
             "hil-can-outbox",
-            config.map(|p| p.to_path_buf()),
-            move |node: &ipc::IpcNode| {
-                let p = catalogue::HIL_CAN_TX.publisher(node, &ns, &rb)?;
-                Ok(move |m: CanFrameMsg| p.send_copy(m).is_ok())
-            },
+            &catalogue::HIL_CAN_TX,
+            config,
+            namespace,
+            robot,
         )?;
         Ok(Self {
             out,
