@@ -9,11 +9,9 @@
 //! [`DEDUPE_WINDOW_US`]; the same bytes again (the host retrying after a lost reply) get the
 //! remembered reply, so a lost `Ack` never fires a second pulse.
 
-use heapless::Deque;
-
 use crate::Micros;
 use crate::driver::{PulseDriver, Refused};
-use crate::frame::{FrameDecoder, encode_frame};
+use crate::frame::{FrameDecoder, FrameQueue, encode_frame};
 use crate::io::{ByteLink, PowerStage};
 use crate::message::{Command, MessageBytes, Reply, flags};
 
@@ -35,9 +33,8 @@ pub struct Firmware<P, L> {
     driver: PulseDriver<P>,
     link: L,
     decoder: FrameDecoder,
-    tx: Deque<u8, TX_QUEUE>,
+    tx: FrameQueue<TX_QUEUE>,
     bad_frames: u16,
-    tx_dropped: u32,
     remembered: Option<(MessageBytes, Reply, Micros)>,
 }
 
@@ -48,9 +45,8 @@ impl<P: PowerStage, L: ByteLink> Firmware<P, L> {
             driver,
             link,
             decoder: FrameDecoder::new(),
-            tx: Deque::new(),
+            tx: FrameQueue::new(),
             bad_frames: 0,
-            tx_dropped: 0,
             remembered: None,
         }
     }
@@ -59,22 +55,26 @@ impl<P: PowerStage, L: ByteLink> Firmware<P, L> {
     pub fn step(&mut self, now: Micros) {
         self.driver.poll(now);
         let mut buf = [0u8; RX_PER_STEP];
-        let n = match self.link.read(&mut buf) {
-            Ok(n) => n.min(RX_PER_STEP),
-            Err(_) => {
-                // An overrun loses bytes mid-frame; the CRC drops that frame. Count it once.
-                self.bad_frames = self.bad_frames.saturating_add(1);
-                0
-            }
-        };
-        for &b in &buf[..n] {
-            match self.decoder.push(b) {
-                Some(Ok(m)) => self.on_message(&m, now),
-                Some(Err(_)) => self.bad_frames = self.bad_frames.saturating_add(1),
-                None => {}
-            }
+        let mut messages = heapless::Vec::<_, { RX_PER_STEP / 4 }>::new();
+        let mut bad = 0u16;
+        let read = self
+            .decoder
+            .read_from(&mut self.link, &mut buf, |r| match r {
+                // At most one message per four bytes arrives in one read: there is room.
+                Ok(m) => {
+                    let _ = messages.push(m);
+                }
+                Err(_) => bad += 1,
+            });
+        // An overrun loses bytes mid-frame; the CRC drops that frame. Count the overrun once.
+        bad += u16::from(read.is_err());
+        self.bad_frames = self.bad_frames.saturating_add(bad);
+        for m in &messages {
+            self.on_message(m, now);
         }
-        self.flush();
+        // A link that fails to write loses replies; the host's retries and status requests
+        // recover from that, so there is nothing more to do here.
+        let _ = self.tx.flush(&mut self.link);
     }
 
     fn on_message(&mut self, m: &MessageBytes, now: Micros) {
@@ -180,30 +180,7 @@ impl<P: PowerStage, L: ByteLink> Firmware<P, L> {
     }
 
     fn queue(&mut self, reply: &Reply) {
-        let frame = encode_frame(&reply.encode());
-        if self.tx.capacity() - self.tx.len() < frame.len() {
-            self.tx_dropped = self.tx_dropped.saturating_add(1);
-            return;
-        }
-        for &b in &frame {
-            let _ = self.tx.push_back(b);
-        }
-    }
-
-    fn flush(&mut self) {
-        while !self.tx.is_empty() {
-            let (front, _) = self.tx.as_slices();
-            let n = match self.link.write(front) {
-                Ok(n) => n.min(front.len()),
-                Err(_) => 0,
-            };
-            if n == 0 {
-                return;
-            }
-            for _ in 0..n {
-                self.tx.pop_front();
-            }
-        }
+        self.tx.push(&encode_frame(&reply.encode()));
     }
 
     /// The pulse driver.
@@ -228,6 +205,6 @@ impl<P: PowerStage, L: ByteLink> Firmware<P, L> {
 
     /// Reply frames dropped because the link did not take them in time.
     pub fn tx_dropped(&self) -> u32 {
-        self.tx_dropped
+        self.tx.dropped()
     }
 }

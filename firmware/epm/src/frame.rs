@@ -9,8 +9,9 @@
 //! controller delimits frames and checks its own CRC-15.
 
 use crc::{CRC_16_IBM_3740, Crc, NoTable};
-use heapless::Vec;
+use heapless::{Deque, Vec};
 
+use crate::io::{ByteLink, LinkError};
 use crate::message::{MAX_MESSAGE, MessageBytes};
 
 /// The CRC: bitwise, no table (frames are at most 10 bytes; 512 bytes of flash saved).
@@ -97,6 +98,85 @@ impl FrameDecoder {
         let result = decode_frame(&self.buf);
         self.buf.clear();
         Some(result)
+    }
+}
+
+impl FrameDecoder {
+    /// Reads what `link` has (one read of at most `buf.len()` bytes) and passes every frame
+    /// that ends in it to `on_frame`; returns the bytes read.
+    pub fn read_from<L: ByteLink>(
+        &mut self,
+        link: &mut L,
+        buf: &mut [u8],
+        mut on_frame: impl FnMut(Result<MessageBytes, FrameError>),
+    ) -> Result<usize, LinkError> {
+        let n = link.read(buf)?.min(buf.len());
+        for &b in &buf[..n] {
+            if let Some(r) = self.push(b) {
+                on_frame(r);
+            }
+        }
+        Ok(n)
+    }
+}
+
+/// Frames waiting for a link that takes bytes when it can: whole frames in, any number of
+/// bytes out per flush. A frame that does not fit is refused whole, never cut.
+#[derive(Debug, Clone, Default)]
+pub struct FrameQueue<const N: usize> {
+    bytes: Deque<u8, N>,
+    dropped: u32,
+}
+
+impl<const N: usize> FrameQueue<N> {
+    /// An empty queue.
+    pub const fn new() -> Self {
+        Self {
+            bytes: Deque::new(),
+            dropped: 0,
+        }
+    }
+
+    /// Queues a frame; `false` (and counted as dropped) when it does not fit.
+    pub fn push(&mut self, frame: &[u8]) -> bool {
+        if N - self.bytes.len() < frame.len() {
+            self.dropped = self.dropped.saturating_add(1);
+            return false;
+        }
+        for &b in frame {
+            let _ = self.bytes.push_back(b);
+        }
+        true
+    }
+
+    /// Gives the link as many queued bytes as it takes now.
+    pub fn flush<L: ByteLink>(&mut self, link: &mut L) -> Result<(), LinkError> {
+        while !self.bytes.is_empty() {
+            let (front, _) = self.bytes.as_slices();
+            let n = link.write(front)?.min(front.len());
+            if n == 0 {
+                break;
+            }
+            for _ in 0..n {
+                self.bytes.pop_front();
+            }
+        }
+        Ok(())
+    }
+
+    /// Drops everything queued.
+    pub fn clear(&mut self) {
+        self.bytes.clear();
+    }
+
+    /// True when nothing waits.
+    pub fn is_empty(&self) -> bool {
+        self.bytes.is_empty()
+    }
+
+    /// Frames refused since the start because they did not fit.
+    pub fn dropped(&self) -> u32 {
+        self.dropped
     }
 }
 
