@@ -56,13 +56,21 @@ impl Default for SimBoardConfig {
 }
 
 /// One direction of the line: bytes with the time they arrive.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct Wire {
     bytes: VecDeque<(u8, Micros)>,
     free_at: Micros,
 }
 
 impl Wire {
+    /// Room for a few status answers up front, so that steady traffic does not allocate.
+    fn new() -> Self {
+        Self {
+            bytes: VecDeque::with_capacity(512),
+            free_at: 0,
+        }
+    }
+
     fn send(&mut self, bytes: &[u8], now: Micros, byte_us: Micros) {
         for &b in bytes {
             let at = self.free_at.max(now) + byte_us;
@@ -92,6 +100,7 @@ struct Line {
     now_us: Micros,
     byte_us: Micros,
     up: bool,
+    lose_to_host: usize,
     to_board: Wire,
     to_host: Wire,
 }
@@ -135,9 +144,11 @@ impl ByteLink for BoardUart {
 
     fn write(&mut self, bytes: &[u8]) -> Result<usize, LinkError> {
         let mut l = lock(&self.0);
+        let lost = l.lose_to_host.min(bytes.len());
+        l.lose_to_host -= lost;
         if l.up {
             let (now, byte_us) = (l.now_us, l.byte_us);
-            l.to_host.send(bytes, now, byte_us);
+            l.to_host.send(&bytes[lost..], now, byte_us);
         }
         Ok(bytes.len())
     }
@@ -158,8 +169,9 @@ impl SimEpmBoard {
             now_us: 0,
             byte_us: (10_000_000 / u64::from(config.baud.max(1))).max(1),
             up: true,
-            to_board: Wire::default(),
-            to_host: Wire::default(),
+            lose_to_host: 0,
+            to_board: Wire::new(),
+            to_host: Wire::new(),
         }));
         let stage = SimPowerStage::new(config.plant, config.capacitor_v0, config.magnet);
         let driver = PulseDriver::new(config.firmware, stage, ResetCause::PowerOn);
@@ -194,6 +206,11 @@ impl SimEpmBoard {
     /// Cuts (`false`) or restores the serial line; bytes sent while it is cut are lost.
     pub fn set_link_up(&mut self, up: bool) {
         lock(&self.line).up = up;
+    }
+
+    /// Loses the next `n` bytes the board sends (a reply damaged beyond recognition).
+    pub fn lose_replies(&mut self, n: usize) {
+        lock(&self.line).lose_to_host += n;
     }
 
     /// The firmware, to inspect what the board believes.
