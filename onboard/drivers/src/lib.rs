@@ -3,12 +3,14 @@
 //! The clock is the Linux monotonic clock with absolute-deadline sleeping; the CAN bus is
 //! SocketCAN behind the `embedded-can` traits, so the arm and force-sensor protocols written
 //! against `hal::can` run on it unchanged. The WiFi adapters are read from the Linux wireless
-//! stack (nl80211, or `/proc/net/wireless`) by a reader thread ([`wifi`]). Each device of a
+//! stack (nl80211, or `/proc/net/wireless`) by a reader thread ([`wifi`]). The EPM gripper's
+//! pulse-driver board is reached over its serial protocol ([`epm`]). Each device of a
 //! robot file names its driver; the [`registry`] says which exist, so `onboard run` can refuse
 //! clearly when one is missing.
 
 pub mod can;
 pub mod clock;
+pub mod epm;
 pub mod registry;
 pub mod wifi;
 

@@ -40,6 +40,12 @@ pub const ROLES: &[Role] = &[
         what: "force sensor",
         drivers: &[],
     },
+    Role {
+        key: "epm",
+        what: "EPM gripper's pulse driver",
+        // The board's protocol over a serial port (`crate::epm`).
+        drivers: &["serial"],
+    },
 ];
 
 /// The role of `key`, if it is one.
