@@ -232,6 +232,20 @@ mod tests {
     }
 
     #[test]
+    fn the_examples_of_protocol_md_are_what_the_code_sends() {
+        let f = |b: &[u8]| encode_frame(&msg(b)).to_vec();
+        assert_eq!(f(&[0x01, 1]), [0x05, 0x01, 0x01, 0x1f, 0x3e, 0x00]);
+        assert_eq!(f(&[0x03, 3]), [0x05, 0x03, 0x03, 0x3f, 0x78, 0x00]);
+        assert_eq!(
+            f(&[0x06, 4, 1, 0xc4, 0x09, 0, 0]),
+            [
+                0x06, 0x06, 0x04, 0x01, 0xc4, 0x09, 0x01, 0x03, 0xdf, 0x1b, 0x00
+            ]
+        );
+        assert_eq!(f(&[0x81, 3, 3]), [0x06, 0x81, 0x03, 0x03, 0xc6, 0xa5, 0x00]);
+    }
+
+    #[test]
     fn frames_round_trip_with_zeros_inside() {
         let m = msg(&[0x06, 0, 1, 0, 0, 0, 0]);
         let f = encode_frame(&m);
