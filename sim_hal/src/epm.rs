@@ -105,6 +105,38 @@ struct Line {
     to_host: Wire,
 }
 
+impl Line {
+    /// Bytes that have arrived at the board (`to_host` false) or at the host.
+    fn receive(&mut self, to_host: bool, buf: &mut [u8]) -> usize {
+        let now = self.now_us;
+        let wire = if to_host {
+            &mut self.to_host
+        } else {
+            &mut self.to_board
+        };
+        wire.receive(buf, now)
+    }
+
+    /// Sends towards the host (`to_host`) or the board; a cut line loses them, and so do the
+    /// bytes [`SimEpmBoard::lose_replies`] asked to lose.
+    fn send(&mut self, to_host: bool, mut bytes: &[u8]) {
+        if to_host {
+            let lost = self.lose_to_host.min(bytes.len());
+            self.lose_to_host -= lost;
+            bytes = &bytes[lost..];
+        }
+        if self.up {
+            let (now, byte_us) = (self.now_us, self.byte_us);
+            let wire = if to_host {
+                &mut self.to_host
+            } else {
+                &mut self.to_board
+            };
+            wire.send(bytes, now, byte_us);
+        }
+    }
+}
+
 fn lock(line: &Mutex<Line>) -> MutexGuard<'_, Line> {
     // A panic while holding the lock cannot leave the queues inconsistent; go on.
     line.lock().unwrap_or_else(|e| e.into_inner())
@@ -116,17 +148,11 @@ pub struct SimEpmLink(Arc<Mutex<Line>>);
 
 impl ByteLink for SimEpmLink {
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, LinkError> {
-        let mut l = lock(&self.0);
-        let now = l.now_us;
-        Ok(l.to_host.receive(buf, now))
+        Ok(lock(&self.0).receive(true, buf))
     }
 
     fn write(&mut self, bytes: &[u8]) -> Result<usize, LinkError> {
-        let mut l = lock(&self.0);
-        if l.up {
-            let (now, byte_us) = (l.now_us, l.byte_us);
-            l.to_board.send(bytes, now, byte_us);
-        }
+        lock(&self.0).send(false, bytes);
         Ok(bytes.len())
     }
 }
@@ -137,19 +163,11 @@ pub struct BoardUart(Arc<Mutex<Line>>);
 
 impl ByteLink for BoardUart {
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, LinkError> {
-        let mut l = lock(&self.0);
-        let now = l.now_us;
-        Ok(l.to_board.receive(buf, now))
+        Ok(lock(&self.0).receive(false, buf))
     }
 
     fn write(&mut self, bytes: &[u8]) -> Result<usize, LinkError> {
-        let mut l = lock(&self.0);
-        let lost = l.lose_to_host.min(bytes.len());
-        l.lose_to_host -= lost;
-        if l.up {
-            let (now, byte_us) = (l.now_us, l.byte_us);
-            l.to_host.send(&bytes[lost..], now, byte_us);
-        }
+        lock(&self.0).send(true, bytes);
         Ok(bytes.len())
     }
 }

@@ -1,6 +1,8 @@
 //! The EPM driver against the real firmware on the simulated board (`sim_hal::epm`): over the
 //! in-memory line, and over a real serial port (a pseudo-terminal) through termios.
 
+use std::alloc::System;
+
 use drivers::epm::{EpmLink, EpmLinkConfig, SerialPort};
 use epm_firmware::{ByteLink, Reply};
 use hal::Device;
@@ -9,6 +11,12 @@ use hal::epm::{EpmCommand, EpmDriver, EpmFaults, EpmRefusal, EpmState, EpmStatus
 use hal::mav::MavState;
 use hal::{ErrorKind, Nanos, Reading, Status};
 use sim_hal::epm::{SimBoardConfig, SimEpmBoard, SimEpmLink};
+
+use runtime::alloc_count::{CountingAllocator, thread_allocations};
+
+// Counts per thread, so the tests running beside each other do not blur each other's counts.
+#[global_allocator]
+static GLOBAL: CountingAllocator<System> = CountingAllocator(System);
 
 const MS: Nanos = 1_000_000;
 /// The control loop's period in these tests (ours: 100 Hz).
@@ -106,6 +114,27 @@ fn charges_magnetizes_and_demagnetizes_through_the_simulated_board() {
 }
 
 #[test]
+fn read_status_and_request_do_not_allocate() {
+    let mut r = rig();
+    let (mut in_driver, mut requests) = (0, 0);
+    for k in 1..=600u64 {
+        r.now = k * CYCLE;
+        // The simulated board may allocate; only the driver's calls count.
+        r.board.advance_to(r.now);
+        let before = thread_allocations();
+        let s = r.driver.read_status(r.now);
+        if s.value.ready && k % 150 == 0 {
+            let cmd = [EpmCommand::Magnetize, EpmCommand::Demagnetize][requests % 2];
+            requests += usize::from(r.driver.request(cmd, r.now).is_ok());
+        }
+        in_driver += thread_allocations() - before;
+    }
+    assert!(requests >= 3, "pulses were requested ({requests})");
+    assert!(r.board.truth().pulses >= 2, "and fired");
+    assert_eq!(in_driver, 0, "allocations inside read_status/request");
+}
+
+#[test]
 fn refusals_come_back_in_the_status_and_a_second_request_waits() {
     let mut r = rig();
     r.run_until("a status", 100 * MS, |s| s.is_fresh());
@@ -199,8 +228,6 @@ fn safe_state_keeps_the_magnet_and_sends_nothing() {
 fn faults_and_the_grip_check_read_through_the_driver() {
     let mut r = rig();
     r.charged();
-    let stamp = r.last.stamp_ns;
-    r.run_until("a new status", 100 * MS, |s| s.stamp_ns != stamp);
     r.driver
         .request(EpmCommand::Magnetize, r.now)
         .expect("sent");
