@@ -7,6 +7,7 @@
 //! ([`Truth`]) is for mission metrics only; onboard code never reads it.
 
 pub mod can;
+pub mod epm;
 pub mod geometry;
 pub mod hil;
 pub mod lockstep;
