@@ -190,6 +190,9 @@ enum FormationCommand {
         /// Random seed of the tree.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Wall-time budget of the search, s: it stops unsuccessful when spent.
+        #[arg(long, value_name = "S", default_value_t = 60.0)]
+        time_limit: f64,
         /// Print one JSON object as the last line of stdout.
         #[arg(long)]
         json: bool,
@@ -313,13 +316,17 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
             method,
             variant,
             seed,
+            time_limit,
             json,
             svg,
         }) => outcome(tools::formation::plan(
             &world,
-            method,
-            variant,
-            seed,
+            &tools::formation::PlanOptions {
+                method,
+                variant,
+                seed,
+                time_limit_s: time_limit,
+            },
             json,
             svg.as_deref(),
         )),

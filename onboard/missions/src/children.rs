@@ -1,8 +1,11 @@
 //! The child processes of a run (a planner, the world of a hardware-in-the-loop run): how the
 //! controller starts, kills, restarts and stops them, and waits for a planner to answer.
 
+use std::io::BufRead;
+use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use ipc::catalogue::Service;
@@ -11,12 +14,17 @@ use runtime::ipc_ports::IpcSetup;
 
 use crate::error::MissionError;
 
+/// The environment variable that tells a child its parent's pid (see [`watch_parent`]).
+pub const PARENT_PID_ENV: &str = "ONBOARD_PARENT_PID";
+
 /// A child process of this run (the planner or the world).
 pub struct ChildProcess {
     role: &'static str,
     args: Vec<String>,
     child: Option<Child>,
     restarts: u32,
+    /// The child's last `error: ...` line, which the parent prints instead of the child.
+    error_line: Arc<Mutex<Option<String>>>,
 }
 
 impl ChildProcess {
@@ -44,6 +52,7 @@ impl ChildProcess {
             args,
             child: None,
             restarts: 0,
+            error_line: Arc::new(Mutex::new(None)),
         };
         c.start()?;
         Ok(c)
@@ -52,18 +61,81 @@ impl ChildProcess {
     fn start(&mut self) -> Result<(), MissionError> {
         let exe = std::env::current_exe()
             .map_err(|e| MissionError::Runtime(format!("cannot find own executable: {e}")))?;
-        let child = Command::new(exe)
+        // SAFETY: plain syscall, async-signal-safe.
+        let parent = unsafe { libc::getpid() };
+        let mut command = Command::new(exe);
+        command
             .args(&self.args)
+            .env(PARENT_PID_ENV, parent.to_string())
             .stdin(Stdio::null())
             .stdout(Stdio::null())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .map_err(|e| {
-                MissionError::Runtime(format!("cannot start the {} process: {e}", self.role))
-            })?;
+            .stderr(Stdio::piped())
+            // Its own process group: Ctrl-C reaches this process only, which then stops the
+            // child in order (the world must outlive the controller's last truth read).
+            .process_group(0);
+        // SAFETY: between fork and exec only async-signal-safe calls (prctl, getppid, _exit).
+        unsafe {
+            command.pre_exec(move || {
+                // Dies with this process, whatever kills it (kill -9 included).
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                // The parent died before the line above: nothing will send the signal.
+                if libc::getppid() != parent {
+                    libc::_exit(1);
+                }
+                Ok(())
+            });
+        }
+        let mut child = command.spawn().map_err(|e| {
+            MissionError::Runtime(format!("cannot start the {} process: {e}", self.role))
+        })?;
         log::info!("{} process started (pid {})", self.role, child.id());
+        if let Some(err) = child.stderr.take() {
+            *self.error_line.lock().unwrap_or_else(|p| p.into_inner()) = None;
+            let last = self.error_line.clone();
+            // Forwards the child's log lines; keeps its error line for the parent's message.
+            std::thread::Builder::new()
+                .name(format!("{}-stderr", self.role))
+                .spawn(move || {
+                    for line in std::io::BufReader::new(err).lines() {
+                        let Ok(line) = line else { break };
+                        match line.strip_prefix("error: ") {
+                            Some(e) => {
+                                *last.lock().unwrap_or_else(|p| p.into_inner()) = Some(e.into())
+                            }
+                            None => eprintln!("{line}"),
+                        }
+                    }
+                })
+                .map_err(|e| MissionError::Runtime(format!("cannot start a thread: {e}")))?;
+        }
         self.child = Some(child);
         Ok(())
+    }
+
+    /// The child's failure, once it has exited on its own: its error line (or exit status) as
+    /// this process's error, with the child's exit reason (2 for bad input, else 1).
+    pub fn failure(&mut self) -> Option<MissionError> {
+        let status = self.child.as_mut()?.try_wait().ok()??;
+        self.child = None;
+        // Let the stderr thread read the last line the child wrote.
+        std::thread::sleep(Duration::from_millis(50));
+        let line = self
+            .error_line
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take();
+        let msg = format!(
+            "the {} process stopped ({}){}",
+            self.role,
+            describe_exit(status),
+            line.map(|l| format!(": {l}")).unwrap_or_default()
+        );
+        Some(match status.code() {
+            Some(2) => MissionError::Usage(msg),
+            _ => MissionError::Runtime(msg),
+        })
     }
 
     /// Kills the process at once (fault injection).
@@ -114,14 +186,26 @@ impl Drop for ChildProcess {
 /// Wall time a planner gets to come up and answer its first ping.
 pub const PLANNER_START_TIMEOUT: Duration = Duration::from_secs(20);
 
+/// How a child ended, in words.
+fn describe_exit(status: std::process::ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(c), _) => format!("exit status {c}"),
+        (None, Some(s)) => format!("killed by signal {s}"),
+        _ => "ended".into(),
+    }
+}
+
 /// Start-up: pings `ping` (sequence 0, which no task uses) until `pong` answers or `timeout` of
 /// wall time passes; true when it answered. Uses endpoints of its own on the calling thread, made
-/// and dropped here (start-up may allocate).
+/// and dropped here (start-up may allocate). When `child` (the process that should answer)
+/// exits meanwhile, its failure is the error at once.
 pub fn handshake(
     setup: &IpcSetup,
     ping: &'static Service<Ping>,
     pong: &'static Service<Pong>,
     timeout: Duration,
+    mut child: Option<&mut ChildProcess>,
 ) -> Result<bool, MissionError> {
     let node = ipc::open_node(
         &format!("handshake-{}", std::process::id()),
@@ -131,6 +215,9 @@ pub fn handshake(
     let pongs = pong.subscriber(&node, &setup.namespace, &setup.robot)?;
     let start = Instant::now();
     while start.elapsed() < timeout {
+        if let Some(e) = child.as_deref_mut().and_then(ChildProcess::failure) {
+            return Err(e);
+        }
         let _ = pings.send_copy(Ping {
             seq: 0,
             stamp_ns: 0,
@@ -158,8 +245,8 @@ pub fn start_planner(
     ping: &'static Service<Ping>,
     pong: &'static Service<Pong>,
 ) -> Result<ChildProcess, MissionError> {
-    let planner = ChildProcess::spawn_with(role, mission, &setup.namespace, extra)?;
-    if !handshake(setup, ping, pong, PLANNER_START_TIMEOUT)? {
+    let mut planner = ChildProcess::spawn_with(role, mission, &setup.namespace, extra)?;
+    if !handshake(setup, ping, pong, PLANNER_START_TIMEOUT, Some(&mut planner))? {
         return Err(MissionError::Runtime(format!(
             "the {role} process did not answer within {PLANNER_START_TIMEOUT:?}"
         )));
@@ -175,6 +262,7 @@ pub fn planner_main(
     main: impl FnOnce(&planners::ProcessArgs) -> Result<(), planners::PlannersError>,
 ) -> Result<bool, MissionError> {
     crate::signals::install();
+    watch_parent();
     let iox = crate::paths::iceoryx2_config(mission);
     main(&planners::ProcessArgs {
         mission,
@@ -184,3 +272,34 @@ pub fn planner_main(
     })?;
     Ok(true)
 }
+
+/// In a child process: when the parent that started it is gone (killed, even by `kill -9`),
+/// stop like on SIGTERM, and exit for good if that has not ended the process within
+/// [`ORPHAN_GRACE`] (a planner deep in one long search). `PR_SET_PDEATHSIG` covers most cases;
+/// this covers a parent that died before it was set, or a thread that exited.
+pub fn watch_parent() {
+    let Some(parent) = std::env::var(PARENT_PID_ENV)
+        .ok()
+        .and_then(|p| p.parse::<libc::pid_t>().ok())
+    else {
+        return;
+    };
+    let spawned = std::thread::Builder::new()
+        .name("parent-watch".into())
+        .spawn(move || {
+            // SAFETY: plain syscall.
+            while unsafe { libc::getppid() } == parent {
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            log::warn!("the parent process (pid {parent}) is gone: stopping");
+            crate::signals::request_stop();
+            std::thread::sleep(ORPHAN_GRACE);
+            std::process::exit(1);
+        });
+    if let Err(e) = spawned {
+        log::warn!("cannot watch the parent process: {e}");
+    }
+}
+
+/// How long an orphaned child may take to stop before it exits without cleaning up.
+pub const ORPHAN_GRACE: Duration = Duration::from_secs(3);

@@ -204,6 +204,7 @@ pub fn drive<C: Clock>(
     stop: &AtomicBool,
 ) -> Result<RunOutcome, MissionError> {
     let wall = Instant::now();
+    lp.set_time_origin(t0_ns);
     let mut next_progress = t0_ns.saturating_add(PROGRESS_EVERY_NS);
     let mut outcome = RunOutcome {
         cycles: 0,

@@ -9,6 +9,7 @@ use drivers::MonotonicClock;
 use hal::Clock;
 use hal::clock::{nanos_to_secs, secs_to_nanos};
 use hal::wifi::NoWifi;
+use ipc::HilTruth;
 use runtime::assemble::{DeviceFactory, build_graph, unknown_device};
 use runtime::hardware::{DRIVE_BASE, DriveBaseEndpoint, WIFI, WifiEndpoint};
 use runtime::{BuildContext, ControlLoop, Endpoint, GraphError, PortBinder, rt};
@@ -20,7 +21,7 @@ use crate::children::ChildProcess;
 use crate::driver::{Flow, Hooks, Loop, Pacing, Waiter, drive};
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, UgvProgress, kind_name, start_astar};
-use crate::report::{FinalTruth, MissionReport};
+use crate::report::{FinalTruth, MissionReport, WorldLoss};
 
 /// Odometry older than this reads stale, unless the base's `config.max_age_s` says otherwise
 /// (the state estimator's timeout in `ugv.toml`).
@@ -56,15 +57,51 @@ impl DeviceFactory for HilDevices {
     }
 }
 
+/// Ground truth older than this (mission time) means the world process stopped answering.
+const TRUTH_TIMEOUT_S: f64 = 1.0;
+
 struct HilHooks {
     progress: UgvProgress,
     t0: u64,
+    world: ChildProcess,
+    truth: HilTruthReader,
+    /// The newest ground truth, with its mission time.
+    last_truth: Option<(HilTruth, f64)>,
+    world_lost: Option<WorldLoss>,
+}
+
+impl HilHooks {
+    /// Takes the world's newest truth and checks that the world is still there.
+    fn watch_world(&mut self, t_s: f64) -> bool {
+        if let Some(t) = self.truth.latest()
+            && self
+                .last_truth
+                .is_none_or(|(l, _)| l.stamp_ns != t.stamp_ns)
+        {
+            self.last_truth = Some((t, t_s));
+        }
+        let silent_for = t_s - self.last_truth.map_or(0.0, |(_, at)| at);
+        let reason = if let Some(e) = self.world.failure() {
+            e.to_string()
+        } else if silent_for > TRUTH_TIMEOUT_S {
+            format!("no ground truth from the world process for {silent_for:.1} s")
+        } else {
+            return true;
+        };
+        log::error!("t={t_s:.3}s world lost: {reason}");
+        self.world_lost = Some(WorldLoss {
+            at_s: t_s,
+            reason,
+            last_truth_s: self.last_truth.map(|(_, at)| at),
+        });
+        false
+    }
 }
 
 impl Hooks<MonotonicClock> for HilHooks {
     fn after_cycle(&mut self, lp: &mut Loop<MonotonicClock>, _: &mut Waiter) -> Flow {
         let t_s = nanos_to_secs(lp.clock().now().saturating_sub(self.t0));
-        if self.progress.observe(lp, t_s) {
+        if !self.watch_world(t_s) || self.progress.observe(lp, t_s) {
             Flow::Stop
         } else {
             Flow::Continue
@@ -105,12 +142,18 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<boo
         &setup.robot,
         secs_to_nanos(max_age_s),
     )?;
-    let mut truth = HilTruthReader::connect(&node, &setup.namespace, &setup.robot)?;
+    let truth = HilTruthReader::connect(&node, &setup.namespace, &setup.robot)?;
     let mut world = ChildProcess::spawn("world", mission_path, &setup.namespace)?;
-    if !wait_for_world(&mut base, &MonotonicClock, Duration::from_secs(20)) {
-        return Err(MissionError::Runtime(
-            "the world process sent no odometry within 20 s".into(),
-        ));
+    let waited = std::time::Instant::now();
+    while !wait_for_world(&mut base, &MonotonicClock, Duration::from_millis(100)) {
+        if let Some(e) = world.failure() {
+            return Err(e);
+        }
+        if waited.elapsed() > Duration::from_secs(20) {
+            return Err(MissionError::Runtime(
+                "the world process sent no odometry within 20 s".into(),
+            ));
+        }
     }
     let mut planner = start_astar(&files, &setup)?;
     let ctx = BuildContext {
@@ -138,6 +181,10 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<boo
     let mut hooks = HilHooks {
         progress: UgvProgress::new(&lp, &files)?,
         t0,
+        world,
+        truth,
+        last_truth: None,
+        world_lost: None,
     };
     let mut waiter = Waiter::new(Pacing::RealTime);
     let outcome = drive(
@@ -152,10 +199,13 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<boo
     let sink = lp.shut_down();
     drop(rt_report.guard);
     // Let the world report its last truth before it stops.
-    std::thread::sleep(Duration::from_millis(100));
-    let t = truth.latest().unwrap_or_default();
+    if hooks.world_lost.is_none() {
+        std::thread::sleep(Duration::from_millis(100));
+        let t_s = nanos_to_secs(MonotonicClock.now().saturating_sub(t0));
+        hooks.watch_world(t_s);
+    }
     planner.stop();
-    world.stop();
+    hooks.world.stop();
     let record_info = match rec {
         Some(mut r) => {
             r.detach(sink);
@@ -163,19 +213,21 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<boo
         }
         None => None,
     };
-    let facts = hooks.progress.facts(
+    let mut facts = hooks.progress.facts(
         "hil",
         nanos_to_secs(outcome.last_cycle_ns.saturating_sub(t0)),
         &outcome,
         0,
     );
-    let truth = FinalTruth {
+    // Only what the world reported: nothing when it never did.
+    let truth = hooks.last_truth.map(|(t, _)| FinalTruth {
         x_m: t.pose.x,
         y_m: t.pose.y,
         collisions: t.collisions,
         min_clearance_m: t.min_clearance_m,
         path_length_m: t.path_length_m,
-    };
+    });
+    facts.world_lost = hooks.world_lost.clone();
     let report = MissionReport::new(&files.mission, facts, truth, stats, record_info);
     report.print(json);
     Ok(report.success)
@@ -184,6 +236,7 @@ pub fn run(mission_path: &Path, json: bool, record: Option<&Path>) -> Result<boo
 /// `onboard world`: the simulated world in real time until SIGTERM.
 pub fn world_main(mission_path: &Path, ns: &str) -> Result<bool, MissionError> {
     crate::signals::install();
+    crate::children::watch_parent();
     let (mission, robot) = settings::load_mission(mission_path)?;
     let cfg = crate::paths::iceoryx2_config(mission_path);
     let node = ipc::open_node(&format!("world-{}", std::process::id()), cfg.as_deref())?;

@@ -37,3 +37,41 @@ pub fn run_namespace() -> String {
     let nanos = drivers::clock::monotonic_now();
     format!("run{}x{:x}", std::process::id(), nanos & 0xffff_ffff)
 }
+
+/// A new folder for a run's files under `root`: `root/NAME`, or `root/NAME-2`, `root/NAME-3`, …
+/// when an earlier run has it, so two runs of one mission never overwrite each other. The folder
+/// is created here (atomically: two runs started at once get different folders).
+pub fn new_run_dir(root: &Path, name: &str) -> std::io::Result<PathBuf> {
+    std::fs::create_dir_all(root)?;
+    for n in 1u32.. {
+        let dir = if n == 1 {
+            root.join(name)
+        } else {
+            root.join(format!("{name}-{n}"))
+        };
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(dir),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    unreachable!("u32 suffixes exhausted")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_runs_of_one_mission_get_two_folders() {
+        let root = std::env::temp_dir().join(format!("runs-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let a = new_run_dir(&root, "m").unwrap();
+        let b = new_run_dir(&root, "m").unwrap();
+        let c = new_run_dir(&root, "m").unwrap();
+        assert_eq!(a, root.join("m"));
+        assert_eq!(b, root.join("m-2"));
+        assert_eq!(c, root.join("m-3"));
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+}

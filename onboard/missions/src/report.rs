@@ -65,16 +65,17 @@ pub struct MissionReport {
     pub goals_reached: u32,
     /// Goals in the mission.
     pub goals_total: u32,
-    /// Times the body touched an obstacle (ground truth).
-    pub collisions: u64,
-    /// Smallest distance from the body to an obstacle (ground truth), m.
-    pub min_clearance_m: f64,
+    /// Times the body touched an obstacle (ground truth; none: the world never reported).
+    pub collisions: Option<u64>,
+    /// Smallest distance from the body to an obstacle (ground truth), m; none when no obstacle
+    /// was observed or the world never reported.
+    pub min_clearance_m: Option<f64>,
     /// Distance driven (ground truth), m.
-    pub path_length_m: f64,
+    pub path_length_m: Option<f64>,
     /// Mission time when the last goal was reached, s.
     pub time_to_goal_s: Option<f64>,
     /// Distance from the true position to the last goal at the end, m.
-    pub final_goal_distance_m: f64,
+    pub final_goal_distance_m: Option<f64>,
     /// Safe-state entries and time.
     pub safe_state: SafeStateLog,
     /// Plans the controller received.
@@ -83,6 +84,10 @@ pub struct MissionReport {
     pub planner_restarts: u32,
     /// A stop was asked for (SIGINT, SIGTERM) before the mission was over.
     pub interrupted: bool,
+    /// The world process of a hardware-in-the-loop run was lost: when, and what was seen. The
+    /// ground-truth figures are then its last report, or none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub world_lost: Option<WorldLoss>,
     /// Loop statistics.
     pub stats: StatsSummary,
     /// The record, when one was written.
@@ -106,9 +111,19 @@ pub struct RecordInfo {
 impl MissionReport {
     /// Prints the report: a short summary on stderr, and the JSON line on stdout when asked.
     pub fn print(&self, json: bool) {
+        let unknown = || "not observed".to_string();
+        let world = self.world_lost.as_ref().map_or(String::new(), |w| {
+            format!(
+                " — WORLD LOST at {:.1} s ({}); ground truth {}",
+                w.at_s,
+                w.reason,
+                w.last_truth_s
+                    .map_or("never received".into(), |t| format!("as of {t:.1} s"))
+            )
+        });
         eprintln!(
-            "{} {}: {}{} — goals {}/{}, collisions {}, min clearance {:.2} m, path {:.1} m, {:.1} s mission in {:.2} s wall, \
-             {} cycles, {} deadline misses, {} allocations/cycle max, safe state {}x ({:.1} s: {})",
+            "{} {}: {}{} — goals {}/{}, collisions {}, min clearance {}, path {}, {:.1} s mission in {:.2} s wall, \
+             {} cycles, {} deadline misses, {} allocations/cycle max, safe state {}x ({:.1} s: {}){world}",
             self.mode,
             self.mission,
             if self.success { "SUCCESS" } else { "FAILED" },
@@ -119,9 +134,14 @@ impl MissionReport {
             },
             self.goals_reached,
             self.goals_total,
-            self.collisions,
-            self.min_clearance_m,
-            self.path_length_m,
+            self.collisions.map_or_else(unknown, |c| c.to_string()),
+            match (self.min_clearance_m, self.collisions) {
+                (Some(c), _) => format!("{c:.2} m"),
+                (None, Some(_)) => "none (no obstacle observed)".into(),
+                (None, None) => unknown(),
+            },
+            self.path_length_m
+                .map_or_else(unknown, |p| format!("{p:.1} m")),
             self.sim_time_s,
             self.wall_time_s,
             self.cycles,
@@ -178,6 +198,19 @@ pub struct RunFacts {
     pub planner_restarts: u32,
     /// A stop was asked for before the mission was over.
     pub interrupted: bool,
+    /// The world process was lost (hardware in the loop).
+    pub world_lost: Option<WorldLoss>,
+}
+
+/// How the world process of a hardware-in-the-loop run was lost, in mission time.
+#[derive(Debug, Clone, Serialize)]
+pub struct WorldLoss {
+    /// Mission time when the loss was seen, s.
+    pub at_s: f64,
+    /// What was seen: the process's exit, or its silence.
+    pub reason: String,
+    /// Mission time of the last ground truth received, s (none: never received).
+    pub last_truth_s: Option<f64>,
 }
 
 impl MissionReport {
@@ -185,17 +218,20 @@ impl MissionReport {
     pub fn new(
         mission: &settings::MissionConfig,
         facts: RunFacts,
-        truth: FinalTruth,
+        truth: Option<FinalTruth>,
         stats: StatsSummary,
         record: Option<RecordInfo>,
     ) -> Self {
         let goals_total = mission.goals.len() as u32;
-        let last_goal = mission
-            .goals
-            .last()
-            .map_or((truth.x_m, truth.y_m), |g| (g.x, g.y));
+        let final_goal_distance_m = truth.and_then(|t| {
+            let g = mission.goals.last()?;
+            Some((t.x_m - g.x).hypot(t.y_m - g.y))
+        });
         Self {
-            success: facts.reached_goal && truth.collisions == 0 && !facts.interrupted,
+            success: facts.reached_goal
+                && truth.is_some_and(|t| t.collisions == 0)
+                && !facts.interrupted
+                && facts.world_lost.is_none(),
             mission: mission.name.clone(),
             mode: facts.mode,
             seed: mission.seed,
@@ -207,15 +243,16 @@ impl MissionReport {
             reached_goal: facts.reached_goal,
             goals_reached: facts.goals_reached.min(goals_total),
             goals_total,
-            collisions: truth.collisions,
-            min_clearance_m: truth.min_clearance_m,
-            path_length_m: truth.path_length_m,
+            collisions: truth.map(|t| t.collisions),
+            min_clearance_m: truth.map(|t| t.min_clearance_m).filter(|c| c.is_finite()),
+            path_length_m: truth.map(|t| t.path_length_m),
             time_to_goal_s: facts.time_to_goal_s,
-            final_goal_distance_m: (truth.x_m - last_goal.0).hypot(truth.y_m - last_goal.1),
+            final_goal_distance_m,
             safe_state: facts.safe_state,
             plans_received: facts.plans_received,
             planner_restarts: facts.planner_restarts,
             interrupted: facts.interrupted,
+            world_lost: facts.world_lost,
             stats,
             record,
         }

@@ -26,3 +26,8 @@ pub fn stop_flag() -> &'static AtomicBool {
 pub fn stop_requested() -> bool {
     STOP.load(Ordering::Relaxed)
 }
+
+/// Asks for a stop as a signal would (a child whose parent is gone).
+pub fn request_stop() {
+    STOP.store(true, Ordering::Relaxed);
+}

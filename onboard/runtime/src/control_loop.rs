@@ -136,6 +136,8 @@ pub struct ControlLoop<C: Clock, T: TaskSet> {
     faulted: u64,
     last_telemetry: Option<Nanos>,
     recorder: Option<Recorder>,
+    /// Clock time that logged event times count from (the mission's start).
+    time_origin_ns: Nanos,
 }
 
 impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
@@ -168,6 +170,7 @@ impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
             meta,
             stats: LoopStats::new(n),
             events: EventBuffer::default(),
+            time_origin_ns: 0,
             watch: MonotonicStopwatch,
             realtime,
             period_ns,
@@ -381,9 +384,15 @@ impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
     /// Logs the events since the last call by name, and forgets them (outside the cycle).
     pub fn log_events(&mut self) {
         for e in self.events.as_slice() {
-            log_event(e, &self.meta.names);
+            log_event(e, &self.meta.names, self.time_origin_ns);
         }
         self.events.clear();
+    }
+
+    /// Logged event times count from `origin_ns` of the loop's clock (the mission's start, so a
+    /// real-time run logs mission time rather than the machine's uptime).
+    pub fn set_time_origin(&mut self, origin_ns: Nanos) {
+        self.time_origin_ns = origin_ns;
     }
 
     /// Task names in run order, then endpoints, then `loop`.

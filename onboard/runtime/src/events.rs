@@ -96,9 +96,9 @@ impl EventBuffer {
 }
 
 /// Logs an event through the `log` facade (allocates: call outside the cycle). `names` are the
-/// graph's source names.
-pub fn log_event(e: &Event, names: &[String]) {
-    let t = e.at_ns as f64 * 1e-9;
+/// graph's source names; times are counted from `origin_ns`.
+pub fn log_event(e: &Event, names: &[String], origin_ns: u64) {
+    let t = e.at_ns.saturating_sub(origin_ns) as f64 * 1e-9;
     let who = names.get(e.source as usize).map_or("?", String::as_str);
     match e.kind {
         EventKind::SafeStateEntered { reasons } => {

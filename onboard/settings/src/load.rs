@@ -140,6 +140,22 @@ pub fn load_mission(path: &Path) -> Result<(MissionConfig, RobotConfig), ConfigE
     let mission: MissionConfig = parse_toml(path, &read(path)?)?;
     mission.validate().map_err(|e| invalid(path, e))?;
     let robot_path = robot_path(path, &mission);
+    if !robot_path.is_file() {
+        // Name the mission and its key: the robot path is only known from there.
+        return Err(ConfigError::Invalid {
+            path: path.to_path_buf(),
+            key: "robot".into(),
+            reason: format!(
+                "{:?} resolves to {}, which {}",
+                mission.robot,
+                robot_path.display(),
+                match std::fs::metadata(&robot_path) {
+                    Ok(_) => "is not a file".to_string(),
+                    Err(e) => format!("cannot be read: {e}"),
+                }
+            ),
+        });
+    }
     let robot = load_robot(&robot_path)?;
     mission
         .validate_against(&robot)

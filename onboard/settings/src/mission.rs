@@ -177,12 +177,52 @@ pub struct Faults {
     pub odometry_fail_until_s: Option<f64>,
 }
 
+/// The most cells the planner's occupancy grid may have (one byte each: 25 MB).
+pub const MAX_GRID_CELLS: f64 = 25e6;
+
+/// The longest a lock-step run waits for one planner answer, ms.
+pub const MAX_REPLY_WAIT_MS: u64 = 600_000;
+
+/// `name` names the run's folder and files: a plain file name, nothing that leaves `runs/`.
+fn plain_file_name(name: &str) -> crate::Check {
+    let ok = !name.is_empty()
+        && name.len() <= 128
+        && name != "."
+        && name != ".."
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "must be a plain file name (1 to 128 ASCII letters, digits, '_', '-' or '.'), got {name:?}"
+        ))
+    }
+}
+
 impl MissionConfig {
     /// Checks every value's range; `Err((key, reason))` for the first that is out.
     pub fn validate(&self) -> Result<(), (String, String)> {
         let mut v = Validator::new();
+        v.check("name", plain_file_name(&self.name));
         v.check("duration_s", positive(self.duration_s));
         self.world.validate(&mut v);
+        v.check(
+            "world.bounds",
+            self.world
+                .bounds
+                .grid_cells_within(self.planner.resolution_m, MAX_GRID_CELLS)
+                .map_err(|n| {
+                    format!(
+                        "at planner.resolution_m = {} m the planner's grid would have {n:.3e} \
+                         cells, more than {MAX_GRID_CELLS:.0e}: shrink the world or coarsen \
+                         the grid",
+                        self.planner.resolution_m
+                    )
+                }),
+        );
+        let diagonal = self.world.bounds.diagonal_m();
         v.check("start.x", finite(self.start.x));
         v.check("start.y", finite(self.start.y));
         v.check("start.yaw", finite(self.start.yaw));
@@ -196,6 +236,16 @@ impl MissionConfig {
             v.check(format!("goals[{i}].x"), finite(g.x));
             v.check(format!("goals[{i}].y"), finite(g.y));
             v.check(format!("goals[{i}].tolerance_m"), positive(g.tolerance_m));
+            if g.tolerance_m >= diagonal {
+                v.check(
+                    format!("goals[{i}].tolerance_m"),
+                    Err(format!(
+                        "{} m is not smaller than the world's diagonal ({diagonal:.1} m): \
+                         every position would reach the goal",
+                        g.tolerance_m
+                    )),
+                );
+            }
             if !self.world.bounds.contains(g.x, g.y) {
                 v.check(
                     format!("goals[{i}]"),
@@ -217,7 +267,18 @@ impl MissionConfig {
         );
         v.check(
             "planner.inflation_margin_m",
-            non_negative(self.planner.inflation_margin_m),
+            within(self.planner.inflation_margin_m, 0.0, 10.0),
+        );
+        v.check(
+            "sim.planner_reply_wait_ms",
+            if (1..=MAX_REPLY_WAIT_MS).contains(&self.sim.planner_reply_wait_ms) {
+                Ok(())
+            } else {
+                Err(format!(
+                    "must be between 1 and {MAX_REPLY_WAIT_MS} ms, got {}",
+                    self.sim.planner_reply_wait_ms
+                ))
+            },
         );
         let f = &self.faults;
         for (k, t) in [
@@ -246,6 +307,20 @@ impl MissionConfig {
         }
         if let Some(r) = &self.rcamp {
             r.validate(&mut v);
+            for (i, g) in r.survey.iter().enumerate() {
+                if !self.world.bounds.contains(g.x, g.y) {
+                    v.check(
+                        format!("rcamp.survey[{i}]"),
+                        Err("lies outside world.bounds".into()),
+                    );
+                }
+            }
+        }
+        if self.kind == MissionKind::Rcamp && self.radio.as_ref().is_none_or(|r| r.aps.is_empty()) {
+            v.check(
+                "radio.aps",
+                Err("a mission of kind rcamp needs at least one access point".into()),
+            );
         }
         if self.kind == MissionKind::Rcamp && self.rcamp.is_none() {
             v.check(
@@ -301,6 +376,16 @@ impl MissionConfig {
                 v.check(
                     "start",
                     Err(format!("the robot's body overlaps world.circles[{i}]")),
+                );
+            }
+        }
+        for (i, p) in self.world.polygons.iter().enumerate() {
+            let d = crate::world::Obstacle::Polygon(p.clone())
+                .signed_distance(self.start.x, self.start.y);
+            if d < r {
+                v.check(
+                    "start",
+                    Err(format!("the robot's body overlaps world.polygons[{i}]")),
                 );
             }
         }

@@ -440,6 +440,19 @@ impl RadioParams {
     }
 }
 
+/// The fastest WiFi sampling: the kernel refreshes a station's signal per received frame, and
+/// the DoA filters of annex C run on a few samples per second; more only repeats readings.
+pub const MAX_WIFI_SAMPLE_RATE_HZ: f64 = 100.0;
+
+/// `v` in `(0, hi]`.
+pub(crate) fn within_open_low(v: f64, hi: f64) -> crate::Check {
+    if v.is_finite() && v > 0.0 && v <= hi {
+        Ok(())
+    } else {
+        Err(format!("must be a number > 0 and at most {hi}, got {v}"))
+    }
+}
+
 impl MissionRadio {
     /// Checks every value's range; keys start with `radio.`.
     pub fn validate(&self) -> Result<(), (String, String)> {
@@ -451,7 +464,9 @@ impl MissionRadio {
             let key = |k: &str| format!("radio.aps[{i}].{k}");
             v.check(key("x_m"), finite(a.x_m));
             v.check(key("y_m"), finite(a.y_m));
-            v.check(key("rss_d0_dbm"), finite(a.rss_d0_dbm));
+            // Received power at the reference distance: from a 30 dBm (1 W, the legal
+            // maximum of most bands) transmitter down to the noise floor.
+            v.check(key("rss_d0_dbm"), within(a.rss_d0_dbm, -120.0, 30.0));
             for (j, e) in a.events.iter().enumerate() {
                 v.check(key(&format!("events[{j}].at_s")), non_negative(e.at_s()));
                 if let ApEvent::MoveTo { x_m, y_m, .. } = *e {
@@ -473,7 +488,10 @@ impl MissionRadio {
             v.check(key("attenuation_db"), non_negative(w.attenuation_db));
         }
         let s = &self.wifi;
-        v.check("radio.wifi.sample_rate_hz", positive(s.sample_rate_hz));
+        v.check(
+            "radio.wifi.sample_rate_hz",
+            within_open_low(s.sample_rate_hz, MAX_WIFI_SAMPLE_RATE_HZ),
+        );
         v.check("radio.wifi.max_age_s", positive(s.max_age_s));
         let l = &s.link;
         v.check(

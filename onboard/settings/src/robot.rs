@@ -155,6 +155,10 @@ pub struct Devices {
     pub force_sensor: Option<String>,
 }
 
+/// The longest robot name: service names are `<namespace>/<robot>/<topic>` within iceoryx2's
+/// 255 bytes, and namespaces (about 30) and topics (about 40) take the rest with room to spare.
+pub const MAX_ROBOT_NAME_LEN: usize = 64;
+
 impl RobotConfig {
     /// The control period, ns.
     pub fn period_ns(&self) -> u64 {
@@ -170,6 +174,7 @@ impl RobotConfig {
     pub fn validate(&self) -> Result<(), (String, String)> {
         let mut v = Validator::new();
         if self.name.is_empty()
+            || self.name.len() > MAX_ROBOT_NAME_LEN
             || !self
                 .name
                 .chars()
@@ -178,7 +183,8 @@ impl RobotConfig {
             v.check(
                 "name",
                 Err(format!(
-                    "must be non-empty ASCII letters, digits, '_' or '-', got {:?}",
+                    "must be 1 to {MAX_ROBOT_NAME_LEN} ASCII letters, digits, '_' or '-' \
+                     (it is part of every iceoryx2 service name, at most 255 bytes), got {:?}",
                     self.name
                 )),
             );

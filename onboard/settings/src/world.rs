@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{Validator, finite, non_negative, positive};
+use crate::{Validator, finite, non_negative, positive, within};
 
 /// An axis-aligned rectangle, m.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -23,7 +23,28 @@ impl Bounds {
     pub fn contains(&self, x: f64, y: f64) -> bool {
         (self.min_x..=self.max_x).contains(&x) && (self.min_y..=self.max_y).contains(&y)
     }
+
+    /// Length of the diagonal, m.
+    pub fn diagonal_m(&self) -> f64 {
+        (self.max_x - self.min_x).hypot(self.max_y - self.min_y)
+    }
+
+    /// `Ok` when a grid of `resolution_m` cells over the bounds has at most `max` cells;
+    /// otherwise the number it would have.
+    pub fn grid_cells_within(&self, resolution_m: f64, max: f64) -> Result<(), f64> {
+        let cells = ((self.max_x - self.min_x) / resolution_m).ceil()
+            * ((self.max_y - self.min_y) / resolution_m).ceil();
+        if cells.is_finite() && cells <= max {
+            Ok(())
+        } else {
+            Err(cells)
+        }
+    }
 }
+
+/// The largest world coordinate, m: 100 km from the origin, far beyond any site a UGV or a team
+/// of MAVs covers, and small enough that every grid and search over it stays finite.
+pub const MAX_COORD_M: f64 = 1e5;
 
 /// A circular obstacle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -145,7 +166,10 @@ impl WorldSpec {
             ("max_x", b.max_x),
             ("max_y", b.max_y),
         ] {
-            v.check(format!("world.bounds.{k}"), finite(x));
+            v.check(
+                format!("world.bounds.{k}"),
+                within(x, -MAX_COORD_M, MAX_COORD_M),
+            );
         }
         if !(b.max_x > b.min_x && b.max_y > b.min_y) {
             v.check(

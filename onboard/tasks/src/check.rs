@@ -13,3 +13,15 @@ pub fn positive(key: &str, v: f64) -> Result<(), ConfigIssue> {
         ))
     }
 }
+
+/// `v` must lie in `[lo, hi]`.
+pub fn within(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigIssue> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(ConfigIssue::new(
+            key,
+            format!("must be between {lo} and {hi}, got {v}"),
+        ))
+    }
+}

@@ -29,7 +29,7 @@ pub(crate) fn grow(scene: &Scene, cfg: &PlanConfig) -> PlanResult {
         (pose_distance(&world.start, &world.goal) <= cfg.goal_tolerance).then_some((0, 0));
     let mut iterations = 0;
     let mut a = 0; // index of the tree that extends toward the sample
-    while meet.is_none() && iterations < cfg.max_nodes {
+    while meet.is_none() && iterations < cfg.max_nodes && !cfg.out_of_time(iterations, t0) {
         iterations += 1;
         let b = 1 - a;
         // Every N-th sample is the other tree's root, the bidirectional form of goal sampling.

@@ -74,6 +74,10 @@ pub struct PlanConfig {
     pub star_neighbours: usize,
     /// Whether the result carries the trees (for drawing); off saves memory in experiments.
     pub keep_tree: bool,
+    /// Wall-time budget of one plan, s; the search stops unsuccessful when it is spent
+    /// (`None`: only `max_nodes` bounds it).
+    #[serde(default)]
+    pub time_limit_s: Option<f64>,
 }
 
 impl Default for PlanConfig {
@@ -96,13 +100,26 @@ impl Default for PlanConfig {
             star_radius: 2.0,
             star_neighbours: 10,
             keep_tree: true,
+            time_limit_s: None,
         }
     }
 }
 
 impl PlanConfig {
+    /// True when the time budget is spent (looked at every 64 iterations: reading the clock
+    /// costs little, but nothing is gained by reading it more often).
+    pub(crate) fn out_of_time(&self, iterations: usize, t0: std::time::Instant) -> bool {
+        self.time_limit_s
+            .is_some_and(|l| iterations % 64 == 0 && t0.elapsed().as_secs_f64() >= l)
+    }
+
     /// Checks the parameters; the error names the field.
     pub fn validate(&self) -> Result<(), String> {
+        if let Some(l) = self.time_limit_s
+            && !(l.is_finite() && l > 0.0)
+        {
+            return Err(format!("time_limit_s must be finite and > 0, got {l}"));
+        }
         self.cbp.validate()?;
         if !(self.goal_tolerance.is_finite() && self.goal_tolerance > 0.0) {
             return Err(format!(

@@ -37,7 +37,7 @@ pub(crate) fn grow(scene: &Scene, cfg: &PlanConfig) -> PlanResult {
     let mut sampler = Sampler::new(scene, cfg.seed, cfg.sample_margin_m);
     let mut found = (pose_distance(&world.start, &goal) <= cfg.goal_tolerance).then_some(0);
     let mut iterations = 0;
-    while found.is_none() && iterations < cfg.max_nodes {
+    while found.is_none() && iterations < cfg.max_nodes && !cfg.out_of_time(iterations, t0) {
         iterations += 1;
         let x_rand = if cfg.goal_every > 0 && iterations % cfg.goal_every == 0 {
             goal

@@ -40,9 +40,23 @@ pub struct World {
     pub clearance: f64,
 }
 
+/// The largest coordinate and offset, m: 100 km, far beyond any site a team covers; beyond it
+/// the sampling box makes the search practically endless.
+pub const MAX_COORD_M: f64 = 1e5;
+
+/// `Err` naming `what` when a coordinate lies beyond [`MAX_COORD_M`].
+fn within_extent(what: &str, coords: &[f64]) -> Result<(), String> {
+    match coords.iter().find(|c| c.abs() > MAX_COORD_M) {
+        Some(c) => Err(format!(
+            "{what}: coordinate {c} m lies beyond {MAX_COORD_M:.0} m from the origin"
+        )),
+        None => Ok(()),
+    }
+}
+
 impl World {
-    /// Checks the values: finite numbers, clearance ≥ 0, r ≥ 0, at least one robot, and start and
-    /// goal free of collision. The error says what is wrong.
+    /// Checks the values: finite numbers within [`MAX_COORD_M`], clearance ≥ 0, r ≥ 0, at least
+    /// one robot, and start and goal free of collision. The error says what is wrong.
     pub fn validate(&self) -> Result<(), String> {
         if !self.clearance.is_finite() || self.clearance < 0.0 {
             return Err(format!(
@@ -57,6 +71,7 @@ impl World {
             if !(d.x.is_finite() && d.y.is_finite()) {
                 return Err(format!("formation[{i}] is not finite: ({}, {})", d.x, d.y));
             }
+            within_extent(&format!("formation[{i}]"), &[d.x, d.y])?;
         }
         for (k, o) in self.obstacles.iter().enumerate() {
             if !(o.x.is_finite() && o.y.is_finite()) {
@@ -65,6 +80,7 @@ impl World {
                     o.x, o.y
                 ));
             }
+            within_extent(&format!("obstacles[{k}]"), &[o.x, o.y, o.r])?;
             if !o.r.is_finite() || o.r < 0.0 {
                 return Err(format!(
                     "obstacles[{k}].r must be finite and >= 0, got {}",
@@ -76,6 +92,7 @@ impl World {
             if !pose.is_finite() {
                 return Err(format!("{name} is not finite: {pose:?}"));
             }
+            within_extent(name, &[pose.x, pose.y])?;
             if let Some((i, k, d)) = self.collision_at(pose) {
                 let o = &self.obstacles[k];
                 return Err(format!(

@@ -75,7 +75,7 @@ pub fn run_lockstep(
         path_length_m: t.path_length_m,
     };
     Ok(NavigationRun {
-        report: MissionReport::new(mission, facts, truth, stats, None),
+        report: MissionReport::new(mission, facts, Some(truth), stats, None),
         trace: std::mem::take(&mut hooks.trace),
     })
 }

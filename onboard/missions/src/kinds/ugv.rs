@@ -234,6 +234,7 @@ impl UgvProgress {
             plans_received: self.plans_received,
             planner_restarts,
             interrupted: run.interrupted,
+            world_lost: None,
         }
     }
 }
@@ -368,6 +369,7 @@ impl Hooks<LockstepClock> for NavHooks<'_> {
                 &ipc::catalogue::PLANNER_PING,
                 &ipc::catalogue::PLANNER_PONG,
                 PLANNER_START_TIMEOUT,
+                Some(&mut self.planner),
             )?;
             waiter.set_responsive(ok);
         }

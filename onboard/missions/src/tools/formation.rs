@@ -12,30 +12,52 @@ use serde_json::json;
 
 use crate::error::MissionError;
 
+/// How `onboard formation plan` searches.
+#[derive(Debug, Clone, Copy)]
+pub struct PlanOptions {
+    /// SELECT_INPUT method.
+    pub method: Method,
+    /// RRT variant.
+    pub variant: Variant,
+    /// Seed of the tree.
+    pub seed: u64,
+    /// Wall-time budget, s.
+    pub time_limit_s: f64,
+}
+
 /// Plans on `world_path` and reports; exit 0 when a plan was found, 1 when not.
 pub fn plan(
     world_path: &Path,
-    method: Method,
-    variant: Variant,
-    seed: u64,
+    o: &PlanOptions,
     json: bool,
     svg: Option<&Path>,
 ) -> Result<bool, MissionError> {
+    let (method, variant) = (o.method, o.variant);
     let world = World::load(world_path).map_err(|e| MissionError::Usage(e.to_string()))?;
+    // A picture that cannot be written is found now, not after the search.
+    let picture = crate::run_sim::PictureTarget::open(svg)?;
     let cfg = PlanConfig {
         method,
         variant,
-        seed,
+        seed: o.seed,
+        time_limit_s: Some(o.time_limit_s),
         ..PlanConfig::default()
     };
-    let result = formation::plan(&world, &cfg)
-        .map_err(|e| MissionError::Usage(format!("{}: {e}", world_path.display())))?;
+    let result = formation::plan(&world, &cfg).map_err(|e| {
+        MissionError::Usage(format!("--time-limit or {}: {e}", world_path.display()))
+    })?;
+    let timed_out = !result.success && result.time_s >= o.time_limit_s;
     eprintln!(
-        "{} {:?} on {}: {} — {} nodes, {} samples, {:.3} s, path {:.1} m, min clearance {:.3} m (required {:.2} m)",
+        "{} {:?} on {}: {}{} — {} nodes, {} samples, {:.3} s, path {:.1} m, min clearance {:.3} m (required {:.2} m)",
         method.name(),
         variant,
         world_path.display(),
         if result.success { "found" } else { "NOT found" },
+        if timed_out {
+            format!(" (time limit of {} s reached)", o.time_limit_s)
+        } else {
+            String::new()
+        },
         result.nodes,
         result.iterations,
         result.time_s,
@@ -47,12 +69,12 @@ pub fn plan(
             .fold(f64::INFINITY, f64::min),
         world.clearance,
     );
-    if let Some(p) = svg {
-        let picture =
-            formation_plan_picture(&world, Some(&result), &FormationPictureOptions::default());
-        pictures::write(p, &picture)
-            .map_err(|e| MissionError::Runtime(format!("cannot write picture: {e}")))?;
-        eprintln!("picture written to {}", p.display());
+    if let Some(p) = &picture {
+        p.write(&formation_plan_picture(
+            &world,
+            Some(&result),
+            &FormationPictureOptions::default(),
+        ))?;
     }
     if json {
         let path: Vec<[f64; 3]> = result
@@ -68,6 +90,7 @@ pub fn plan(
             .collect();
         let v = json!({
             "success": result.success,
+            "timed_out": timed_out,
             "method": method.name(),
             "variant": result.variant,
             "nodes": result.nodes,

@@ -19,6 +19,9 @@ const TURN_IN_PLACE_RAD: f64 = core::f64::consts::FRAC_PI_3;
 /// Gain of the in-place turn, 1/s.
 const TURN_GAIN: f64 = 2.0;
 
+/// The longest pure-pursuit look-ahead, m.
+const MAX_LOOKAHEAD_M: f64 = 20.0;
+
 /// How many segments ahead the closest-point search looks (bounds the work per cycle).
 const SEARCH_WINDOW: usize = 40;
 
@@ -69,7 +72,8 @@ impl Task for PathFollower {
         ctx: &BuildContext<'_>,
     ) -> Result<FollowerConfig, ConfigIssue> {
         let mut c: FollowerConfig = read_section(section)?;
-        crate::check::positive("lookahead_m", c.lookahead_m)?;
+        // A look-ahead beyond tens of metres turns every path into a straight line to its end.
+        crate::check::within("lookahead_m", c.lookahead_m, 0.01, MAX_LOOKAHEAD_M)?;
         let l = &ctx.robot.limits;
         c.max_linear_mps = l.max_linear_mps;
         c.max_angular_radps = l.max_angular_radps;

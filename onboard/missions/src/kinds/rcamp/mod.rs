@@ -13,7 +13,7 @@ mod metrics;
 mod pictures;
 mod run;
 
-use std::path::PathBuf;
+use std::path::Path;
 use std::time::Instant;
 
 use planners::radio_service::RadioPlannerKind;
@@ -56,12 +56,18 @@ pub fn run(
     picture: Option<&PictureTarget>,
 ) -> Result<bool, MissionError> {
     let mission = &files.mission;
-    let out = o
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&mission.name));
-    std::fs::create_dir_all(&out)
-        .map_err(|e| MissionError::Usage(format!("{}: cannot create: {e}", out.display())))?;
+    // An explicit --out is the user's folder; the default is a new one per run.
+    let out = match &o.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                MissionError::Usage(format!("{}: cannot create: {e}", dir.display()))
+            })?;
+            dir.clone()
+        }
+        None => crate::paths::new_run_dir(Path::new("runs"), &mission.name).map_err(|e| {
+            MissionError::Usage(format!("runs/{}: cannot create: {e}", mission.name))
+        })?,
+    };
     let mut record = crate::recording::create(o.record.as_deref(), mission)?;
     let wall = Instant::now();
     let rcamp = run::run_once(files, RadioPlannerKind::Rcamp, &out, record.as_mut())?;

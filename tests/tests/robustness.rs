@@ -1,0 +1,285 @@
+//! The hardening cases of a hostile but realistic user (issue 9): each bad input is refused
+//! before anything starts, with exit 2 and one line naming the file and the key; a killed
+//! controller leaves no child behind; an interrupted run says so.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use mission_tests::{last_json, onboard, root, run, scratch, stderr};
+
+/// A copy of `base` (a mission under `config/missions`) with `edits` applied (each `(old, new)`
+/// must match), written next to the scratch files with its robot path made absolute.
+fn edited(base: &str, name: &str, edits: &[(&str, &str)]) -> PathBuf {
+    let src = root().join("config/missions").join(base);
+    let mut text = std::fs::read_to_string(&src).expect("base mission");
+    let robots = root().join("config/robots");
+    text = text.replace(
+        "robot = \"../robots/",
+        &format!("robot = \"{}/", robots.display()),
+    );
+    for (old, new) in edits {
+        assert!(text.contains(old), "{base}: `{old}` not found");
+        text = text.replacen(old, new, 1);
+    }
+    let path = scratch(&format!("{name}.toml"));
+    std::fs::write(&path, text).expect("write mission");
+    path
+}
+
+/// `onboard sim` on `path` must exit 2 at once, naming `key` in one line.
+fn refused(path: &Path, key: &str) {
+    let start = Instant::now();
+    let out = run(&["sim", path.to_str().unwrap()]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{}: {err}", path.display());
+    assert!(
+        err.contains(key),
+        "{}: the error does not name `{key}`: {err}",
+        path.display()
+    );
+    assert!(
+        err.lines().filter(|l| l.starts_with("error:")).count() == 1,
+        "one error line: {err}"
+    );
+    // Refused up front: no planner was started, no cycle was run.
+    assert!(
+        start.elapsed() < Duration::from_secs(10),
+        "{} took {:?} to refuse",
+        path.display(),
+        start.elapsed()
+    );
+}
+
+#[test]
+fn bad_values_are_refused_before_anything_starts_naming_their_key() {
+    let demo = "demo.toml";
+    let rcamp = "rcamp_scenario1.toml";
+    let bounds = "bounds = { min_x = 0.0, min_y = 0.0, max_x = 40.0, max_y = 25.0 }";
+    let cases: &[(&str, &str, &[(&str, &str)], &str)] = &[
+        (
+            demo,
+            "grid_too_large",
+            &[(
+                bounds,
+                "bounds = { min_x = 0.0, min_y = 0.0, max_x = 1e7, max_y = 25.0 }",
+            )],
+            "world.bounds",
+        ),
+        (
+            demo,
+            "bounds_1e300",
+            &[(
+                bounds,
+                "bounds = { min_x = 0.0, min_y = 0.0, max_x = 1e300, max_y = 25.0 }",
+            )],
+            "world.bounds.max_x",
+        ),
+        (
+            demo,
+            "start_in_polygon",
+            &[("start = { x = 2.0, y = 2.0", "start = { x = 12.0, y = 14.5")],
+            "world.polygons[0]",
+        ),
+        (
+            demo,
+            "tolerance_beyond_world",
+            &[("tolerance_m = 0.4", "tolerance_m = 1000.0")],
+            "goals[0].tolerance_m",
+        ),
+        (
+            demo,
+            "reply_wait_zero",
+            &[("[sim]\n", "[sim]\nplanner_reply_wait_ms = 0\n")],
+            "sim.planner_reply_wait_ms",
+        ),
+        (
+            demo,
+            "name_with_path",
+            &[("name = \"demo_yard_crossing\"", "name = \"../../x\"")],
+            "name",
+        ),
+        (
+            rcamp,
+            "survey_outside_world",
+            &[(
+                "{ x = 6.0, y = 4.0, tolerance_m = 0.6 }",
+                "{ x = 60.0, y = 4.0, tolerance_m = 0.6 }",
+            )],
+            "rcamp.survey[0]",
+        ),
+        (
+            rcamp,
+            "rss_d0_huge",
+            &[("rss_d0_dbm = -30.0", "rss_d0_dbm = 1e300")],
+            "radio.aps[0].rss_d0_dbm",
+        ),
+    ];
+    for (base, name, edits, key) in cases {
+        refused(&edited(base, name, edits), key);
+    }
+}
+
+#[test]
+fn an_rcamp_mission_without_access_points_names_radio_aps() {
+    let path = scratch("rcamp_no_aps.toml");
+    let src = root().join("config/missions/rcamp_scenario1.toml");
+    let text = std::fs::read_to_string(src).unwrap().replace(
+        "robot = \"../robots/",
+        &format!("robot = \"{}/", root().join("config/robots").display()),
+    );
+    // Every [[radio.aps]] table removed, the rest kept.
+    let mut kept = String::new();
+    let mut skipping = false;
+    for line in text.lines() {
+        if line.starts_with('[') {
+            skipping = line.trim() == "[[radio.aps]]";
+        }
+        if !skipping {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    std::fs::write(&path, kept).unwrap();
+    refused(&path, "radio.aps");
+}
+
+#[test]
+fn a_missing_robot_file_names_the_mission_and_its_robot_key() {
+    let path = edited(
+        "demo.toml",
+        "missing_robot",
+        &[("ugv.toml\"", "no_such_robot.toml\"")],
+    );
+    let out = run(&["sim", path.to_str().unwrap()]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(path.to_str().unwrap()),
+        "names the mission: {err}"
+    );
+    assert!(err.contains("robot"), "names the key: {err}");
+    assert!(err.contains("no_such_robot.toml"), "names the file: {err}");
+}
+
+#[test]
+fn a_bad_picture_path_is_refused_before_the_mission_runs() {
+    let out = run(&[
+        "sim",
+        "config/missions/demo.toml",
+        "--svg",
+        "/nonexistent-dir/x.svg",
+    ]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("/nonexistent-dir/x.svg"), "{err}");
+    assert!(
+        !err.contains("SUCCESS") && !err.contains("FAILED"),
+        "ran anyway: {err}"
+    );
+}
+
+/// Pids of the processes whose parent is `parent`.
+fn children_of(parent: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+            continue;
+        };
+        // pid (comm) state ppid ...: comm may hold spaces, so split after the last ')'.
+        let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
+            continue;
+        };
+        if rest.split_whitespace().nth(1) == Some(&parent.to_string()) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| {
+        !s.rsplit_once(')')
+            .is_some_and(|(_, r)| r.trim_start().starts_with('Z'))
+    })
+}
+
+#[test]
+fn a_planner_dies_with_its_controller_even_on_kill_9() {
+    let mut sim = Command::new(onboard())
+        .args(["sim", "config/missions/demo.toml"])
+        .current_dir(root())
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("onboard runs");
+    // Wait for its planner.
+    let start = Instant::now();
+    let planner = loop {
+        if let Some(&p) = children_of(sim.id()).first() {
+            break p;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no planner started"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    sim.kill().unwrap(); // SIGKILL: no handler runs in the controller
+    sim.wait().unwrap();
+    let killed = Instant::now();
+    while alive(planner) {
+        assert!(
+            killed.elapsed() < Duration::from_secs(10),
+            "planner {planner} still running {:?} after its controller was killed",
+            killed.elapsed()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_sigint_stops_the_run_at_once_and_the_report_says_interrupted() {
+    let sim = Command::new(onboard())
+        .args(["sim", "config/missions/rcamp_scenario1.toml", "--json"])
+        .current_dir(root())
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("onboard runs");
+    // Until its radio planner is up, so the run is under way.
+    let start = Instant::now();
+    while children_of(sim.id()).is_empty() {
+        assert!(start.elapsed() < Duration::from_secs(30), "no planner");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(sim.id() as libc::pid_t, libc::SIGINT) };
+    let stopped = Instant::now();
+    let out = sim.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert!(
+        stopped.elapsed() < Duration::from_secs(15),
+        "took {:?} to stop: {err}",
+        stopped.elapsed()
+    );
+    let report = last_json(&out);
+    assert_eq!(report["interrupted"], true, "{report}");
+    assert!(
+        report["baseline"].is_null(),
+        "the baseline run started: {report}"
+    );
+    assert!(err.contains("interrupted"), "{err}");
+    assert!(
+        err.lines().all(|l| l.len() < 2_000),
+        "a line of {} bytes",
+        err.lines().map(str::len).max().unwrap_or(0)
+    );
+}
