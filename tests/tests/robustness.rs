@@ -283,3 +283,147 @@ fn a_sigint_stops_the_run_at_once_and_the_report_says_interrupted() {
         err.lines().map(str::len).max().unwrap_or(0)
     );
 }
+
+/// The child of `parent` whose command line has `role` as its first argument.
+fn child_with_role(parent: u32, role: &str) -> Option<u32> {
+    children_of(parent).into_iter().find(|pid| {
+        std::fs::read(format!("/proc/{pid}/cmdline"))
+            .is_ok_and(|c| c.split(|b| *b == 0).nth(1) == Some(role.as_bytes()))
+    })
+}
+
+#[test]
+fn a_lost_hil_world_is_reported_with_its_time_and_no_invented_truth() {
+    let hil = Command::new(onboard())
+        .args(["hil", "tests/missions/short_hil.toml", "--json"])
+        .current_dir(root())
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("onboard runs");
+    let start = Instant::now();
+    let world = loop {
+        if let Some(w) = child_with_role(hil.id(), "world")
+            && child_with_role(hil.id(), "planner").is_some()
+        {
+            break w;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "no world");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    // A few seconds into the crossing.
+    std::thread::sleep(Duration::from_secs(3));
+    // SAFETY: signalling a process of this test.
+    unsafe { libc::kill(world as libc::pid_t, libc::SIGKILL) };
+    let out = hil.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    let report = last_json(&out);
+    assert_eq!(report["success"], false, "{report}");
+    let lost = &report["world_lost"];
+    assert!(lost.is_object(), "{report}");
+    assert!(
+        lost["reason"].as_str().unwrap().contains("signal 9"),
+        "{report}"
+    );
+    // Mission time, not the machine's uptime.
+    let at = lost["at_s"].as_f64().unwrap();
+    assert!((0.0..30.0).contains(&at), "lost at {at} s");
+    // The truth figures are the world's last report, taken before the loss.
+    let last = lost["last_truth_s"].as_f64().expect("truth was received");
+    assert!(last <= at, "{report}");
+    assert!(report["path_length_m"].as_f64().unwrap() > 0.0, "{report}");
+    assert!(err.contains("WORLD LOST"), "{err}");
+}
+
+#[test]
+fn every_command_states_its_exit_codes_in_its_help() {
+    for cmd in [
+        &["--help"][..],
+        &["sim", "--help"],
+        &["hil", "--help"],
+        &["timing", "--help"],
+        &["replay", "--help"],
+        &["run", "--help"],
+        &["wmg", "--help"],
+        &["formation", "--help"],
+        &["formation", "plan", "--help"],
+        &["formation", "variants", "--help"],
+        &["formation", "bench", "--help"],
+        &["planner", "--help"],
+        &["radio-planner", "--help"],
+        &["formation-planner", "--help"],
+        &["world", "--help"],
+    ] {
+        let out = run(cmd);
+        assert_eq!(out.status.code(), Some(0), "{cmd:?}");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("Exit status: 0"), "{cmd:?}: {text}");
+    }
+}
+
+#[test]
+fn a_bad_hyper_names_its_values_once_in_words() {
+    let log = scratch("hyper_log.csv");
+    std::fs::write(&log, "t,x,y,rss_dbm\n0,1,1,-50\n1,2,2,-52\n").unwrap();
+    let out_csv = scratch("hyper_out.csv");
+    let out = run(&[
+        "wmg",
+        "--log",
+        log.to_str().unwrap(),
+        "--out",
+        out_csv.to_str().unwrap(),
+        "--hyper=-60,-1,2,3",
+    ]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.matches("--hyper").count(), 1, "{err}");
+    assert!(err.contains("σ_c = -1 dB"), "{err}");
+    assert!(!err.contains("Hyper {"), "a debug struct: {err}");
+}
+
+/// The formation world of the CBP tests with its goal moved to `goal_x`.
+fn far_world(name: &str, goal_x: f64) -> PathBuf {
+    let src = root().join("onboard/formation/worlds/single_obstacle.json");
+    let mut w: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(src).unwrap()).unwrap();
+    w["goal"]["x"] = goal_x.into();
+    let path = scratch(&format!("{name}.json"));
+    std::fs::write(&path, w.to_string()).unwrap();
+    path
+}
+
+#[test]
+fn a_formation_goal_beyond_the_world_extent_is_refused() {
+    let world = far_world("far_goal", 1e300);
+    let out = run(&["formation", "plan", "--world", world.to_str().unwrap()]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("goal") && err.contains("1e300"), "{err}");
+    assert!(err.len() < 300, "{err}");
+}
+
+#[test]
+fn a_formation_plan_stops_at_its_time_limit() {
+    let world = far_world("distant_goal", 9e4);
+    let start = Instant::now();
+    let out = run(&[
+        "formation",
+        "plan",
+        "--world",
+        world.to_str().unwrap(),
+        "--time-limit",
+        "1",
+        "--json",
+    ]);
+    assert!(
+        start.elapsed() < Duration::from_secs(20),
+        "{:?}",
+        start.elapsed()
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let report = last_json(&out);
+    assert_eq!(report["timed_out"], true, "{report}");
+    assert!(stderr(&out).contains("time limit of 1 s reached"));
+}

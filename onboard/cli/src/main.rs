@@ -104,7 +104,7 @@ enum Command {
         robot: PathBuf,
     },
     /// Formation obstacle avoidance (CBP-RRT, annex A).
-    #[command(subcommand)]
+    #[command(subcommand, after_help = EXIT_CODES)]
     Formation(FormationCommand),
     /// Fit a wireless map (GRF, annex B) to a logged RSS trace and predict mean and variance.
     #[command(after_help = EXIT_CODES)]
@@ -130,7 +130,7 @@ enum Command {
         png: Option<PathBuf>,
     },
     /// The A* planner process (started by `sim`, `hil` and `timing`).
-    #[command(hide = true)]
+    #[command(hide = true, after_help = EXIT_CODES)]
     Planner {
         /// The mission file.
         mission: PathBuf,
@@ -139,7 +139,7 @@ enum Command {
         ns: String,
     },
     /// The radio planner process of an RCAMP mission (started by `sim`).
-    #[command(hide = true)]
+    #[command(hide = true, after_help = EXIT_CODES)]
     RadioPlanner {
         /// The mission file.
         mission: PathBuf,
@@ -154,7 +154,7 @@ enum Command {
         dump: Option<PathBuf>,
     },
     /// The formation planner process of a formation_carry mission (started by `sim`).
-    #[command(hide = true)]
+    #[command(hide = true, after_help = EXIT_CODES)]
     FormationPlanner {
         /// The mission file.
         mission: PathBuf,
@@ -163,7 +163,7 @@ enum Command {
         ns: String,
     },
     /// The world process of a hardware-in-the-loop run (started by `hil`).
-    #[command(hide = true)]
+    #[command(hide = true, after_help = EXIT_CODES)]
     World {
         /// The mission file.
         mission: PathBuf,

@@ -55,7 +55,7 @@ pub(crate) fn positive(v: f64) -> Check {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(format!("must be a finite number > 0, got {v}"))
+        Err(format!("must be a finite number > 0, got {}", num(v)))
     }
 }
 
@@ -64,7 +64,7 @@ pub(crate) fn non_negative(v: f64) -> Check {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(format!("must be a finite number >= 0, got {v}"))
+        Err(format!("must be a finite number >= 0, got {}", num(v)))
     }
 }
 
@@ -73,7 +73,7 @@ pub(crate) fn finite(v: f64) -> Check {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(format!("must be a finite number, got {v}"))
+        Err(format!("must be a finite number, got {}", num(v)))
     }
 }
 
@@ -82,6 +82,16 @@ pub(crate) fn within(v: f64, lo: f64, hi: f64) -> Check {
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(format!("must be between {lo} and {hi}, got {v}"))
+        Err(format!("must be between {lo} and {hi}, got {}", num(v)))
+    }
+}
+
+/// A number for an error message: very large or very small values in exponent form, so that
+/// `1e300` is not printed as three hundred digits.
+pub fn num(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }

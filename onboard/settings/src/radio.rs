@@ -449,7 +449,10 @@ pub(crate) fn within_open_low(v: f64, hi: f64) -> crate::Check {
     if v.is_finite() && v > 0.0 && v <= hi {
         Ok(())
     } else {
-        Err(format!("must be a number > 0 and at most {hi}, got {v}"))
+        Err(format!(
+            "must be a number > 0 and at most {hi}, got {}",
+            crate::num(v)
+        ))
     }
 }
 

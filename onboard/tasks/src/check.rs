@@ -9,7 +9,7 @@ pub fn positive(key: &str, v: f64) -> Result<(), ConfigIssue> {
     } else {
         Err(ConfigIssue::new(
             key,
-            format!("must be a finite number > 0, got {v}"),
+            format!("must be a finite number > 0, got {}", settings::num(v)),
         ))
     }
 }
@@ -21,7 +21,7 @@ pub fn within(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), ConfigIssue> {
     } else {
         Err(ConfigIssue::new(
             key,
-            format!("must be between {lo} and {hi}, got {v}"),
+            format!("must be between {lo} and {hi}, got {}", settings::num(v)),
         ))
     }
 }

@@ -48,7 +48,7 @@ pub const MAX_COORD_M: f64 = 1e5;
 fn within_extent(what: &str, coords: &[f64]) -> Result<(), String> {
     match coords.iter().find(|c| c.abs() > MAX_COORD_M) {
         Some(c) => Err(format!(
-            "{what}: coordinate {c} m lies beyond {MAX_COORD_M:.0} m from the origin"
+            "{what}: coordinate {c:e} m lies beyond {MAX_COORD_M:e} m from the origin"
         )),
         None => Ok(()),
     }

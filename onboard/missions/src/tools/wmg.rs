@@ -27,14 +27,25 @@ pub fn run(o: WmgOptions) -> Result<bool, MissionError> {
     args.predict = o.predict;
     args.want_map = o.png.is_some();
     if let Some(h) = &o.hyper {
-        args.hyper =
-            Some(parse_hyper(h).map_err(|e| MissionError::Usage(format!("--hyper: {e}")))?);
+        args.hyper = Some(parse_hyper(h).map_err(|e| MissionError::Usage(e.to_string()))?);
     }
+    // A picture that cannot be written is found before the fit, not after it.
+    let png = crate::run_sim::PictureTarget::open(o.png.as_deref())?;
     let report = run_wmg(&args).map_err(|e| MissionError::Usage(e.to_string()))?;
     for l in &report.layers {
         let h = l.grf.hyper();
+        let merged = if l.grf.len() < l.rows {
+            format!(
+                " (thinning merged {} rows closer than {} m to a kept one, or beyond {} samples)",
+                l.rows - l.grf.len(),
+                args.fit.min_spacing_m,
+                args.fit.max_samples
+            )
+        } else {
+            String::new()
+        };
         eprintln!(
-            "layer {:?}: {} rows, {} samples kept, C = {:.2} dBm, sigma_c = {:.2} dB, sigma_w = {:.2} m, sigma_n = {:.2} dB, \
+            "layer {:?}: {} rows, {} samples kept{merged}, C = {:.2} dBm, sigma_c = {:.2} dB, sigma_w = {:.2} m, sigma_n = {:.2} dB, \
              log marginal likelihood {:.2}{}",
             l.bssid,
             l.rows,
@@ -56,7 +67,7 @@ pub fn run(o: WmgOptions) -> Result<bool, MissionError> {
         report.points_written,
         args.out.display()
     );
-    if let (Some(png), Some(map)) = (&o.png, &report.map) {
+    if let (Some(png), Some(map)) = (&png, &report.map) {
         let g = map.grid();
         let mut picture = RadioMapPicture::new(
             format!("WMG radio map of {}", args.log.display()),
@@ -66,7 +77,7 @@ pub fn run(o: WmgOptions) -> Result<bool, MissionError> {
         );
         let log = NamedPath::solid("logged drive", report.log_points.clone(), palette(0));
         picture.paths.push(log);
-        pictures::write(png, &picture).map_err(|e| MissionError::Runtime(e.to_string()))?;
+        png.write(&picture)?;
     }
     Ok(true)
 }

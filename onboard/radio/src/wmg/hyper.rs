@@ -42,10 +42,10 @@ impl Hyper {
             self.sigma_n_db,
         ];
         if all.iter().any(|v| !v.is_finite()) {
-            return Err(format!("hyperparameters must be finite, got {self:?}"));
+            return Err(format!("hyperparameters must be finite, got {self}"));
         }
         if self.sigma_c_db <= 0.0 || self.sigma_w_m <= 0.0 || self.sigma_n_db <= 0.0 {
-            return Err(format!("σ_c, σ_w and σ_n must be positive, got {self:?}"));
+            return Err(format!("σ_c, σ_w and σ_n must be positive, got {self}"));
         }
         Ok(())
     }
@@ -103,5 +103,15 @@ mod tests {
             .validate()
             .is_err()
         );
+    }
+}
+
+impl core::fmt::Display for Hyper {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "C = {} dBm, σ_c = {} dB, σ_w = {} m, σ_n = {} dB",
+            self.mean_dbm, self.sigma_c_db, self.sigma_w_m, self.sigma_n_db
+        )
     }
 }
