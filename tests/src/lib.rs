@@ -4,15 +4,22 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-/// The workspace root.
+/// The workspace root; `ONBOARD_TEST_ROOT` points the tests at another checkout (with
+/// `ONBOARD_TEST_BIN`, to measure an older revision against today's tests).
 pub fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    std::env::var_os("ONBOARD_TEST_ROOT")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
 }
 
-/// The `onboard` binary, built (once per test process) with the same profile as the tests.
+/// The `onboard` binary, built (once per test process) with the same profile as the tests, or
+/// `ONBOARD_TEST_BIN` when set.
 pub fn onboard() -> &'static Path {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
+        if let Some(bin) = std::env::var_os("ONBOARD_TEST_BIN") {
+            return PathBuf::from(bin);
+        }
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let status = Command::new(cargo)
             .args(["build", "--quiet", "-p", "onboard", "--bin", "onboard"])

@@ -91,7 +91,7 @@ fn a_bad_graph_is_refused_naming_the_key() {
         "config = { lookahead_m = 0.8 }",
         "config = { lookahead_m = -0.8 }",
         "graph.tasks.path_follower.config.lookahead_m",
-        "must be a finite number > 0",
+        "must be between 0.01 and 20",
     );
     refused(
         "unknown-device",

@@ -115,9 +115,22 @@ fn bad_values_are_refused_before_anything_starts_naming_their_key() {
             "radio.aps[0].rss_d0_dbm",
         ),
     ];
-    for (base, name, edits, key) in cases {
-        refused(&edited(base, name, edits), key);
-    }
+    // Every case is tried, and the failures are listed together.
+    let failed: Vec<String> = cases
+        .iter()
+        .filter_map(|(base, name, edits, key)| {
+            let path = edited(base, name, edits);
+            std::panic::catch_unwind(|| refused(&path, key))
+                .err()
+                .map(|_| format!("{name} (key {key})"))
+        })
+        .collect();
+    assert!(
+        failed.is_empty(),
+        "{} of {} cases not refused as they should be: {failed:?}",
+        failed.len(),
+        cases.len()
+    );
 }
 
 #[test]

@@ -273,11 +273,30 @@ pub fn planner_main(
     Ok(true)
 }
 
-/// In a child process: when the parent that started it is gone (killed, even by `kill -9`),
+/// In a child process: panics are reported as an error line for the parent; and when the
+/// parent that started it is gone (killed, even by `kill -9`),
 /// stop like on SIGTERM, and exit for good if that has not ended the process within
 /// [`ORPHAN_GRACE`] (a planner deep in one long search). `PR_SET_PDEATHSIG` covers most cases;
 /// this covers a parent that died before it was set, or a thread that exited.
 pub fn watch_parent() {
+    // A panic (a defect) in a child still reaches the parent as one error line.
+    std::panic::set_hook(Box::new(|info| {
+        let what = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        let at = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        // One line: the parent keeps the last `error:` line as the child's reason.
+        eprintln!(
+            "error: panicked{at}: {} (a defect: please report it)",
+            what.replace('\n', " ")
+        );
+    }));
     let Some(parent) = std::env::var(PARENT_PID_ENV)
         .ok()
         .and_then(|p| p.parse::<libc::pid_t>().ok())

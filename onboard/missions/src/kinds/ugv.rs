@@ -357,6 +357,11 @@ impl Hooks<LockstepClock> for NavHooks<'_> {
         waiter: &mut Waiter,
     ) -> Result<(), MissionError> {
         let now = self.world.with(0, |w| w.now());
+        // A planner that stopped on its own (not the injected kill below) ends the run with its
+        // error, rather than a run that waits on answers that cannot come.
+        if let Some(e) = self.planner.failure() {
+            return Err(e);
+        }
         if self.kill_at.is_some_and(|t| now >= t) {
             self.kill_at = None;
             self.planner.kill();
