@@ -34,14 +34,46 @@ pub fn onboard() -> &'static Path {
     })
 }
 
-/// Runs `onboard ARGS` in the workspace root.
+/// The longest one `onboard` command of a test may take (`ONBOARD_TEST_TIMEOUT_S`, default
+/// 300 s): a hung command fails its test rather than the whole suite's time budget.
+pub fn command_timeout() -> std::time::Duration {
+    let s = std::env::var("ONBOARD_TEST_TIMEOUT_S")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(300);
+    std::time::Duration::from_secs(s)
+}
+
+/// Runs `onboard ARGS` in the workspace root; killed (and the test failed) after
+/// [`command_timeout`].
 pub fn run(args: &[&str]) -> Output {
-    Command::new(onboard())
+    let child = Command::new(onboard())
         .args(args)
         .current_dir(root())
         .env("RUST_LOG", "warn")
-        .output()
-        .expect("onboard runs")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("onboard runs");
+    let pid = child.id();
+    let timeout = command_timeout();
+    let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
+    let killer = std::thread::spawn(move || {
+        if done_rx.recv_timeout(timeout).is_err() {
+            // The command hung: end it so that the test fails with what it printed.
+            let _ = Command::new("kill").args(["-9", &pid.to_string()]).status();
+            return true;
+        }
+        false
+    });
+    let out = child.wait_with_output().expect("onboard runs");
+    let _ = done_tx.send(());
+    assert!(
+        !killer.join().unwrap_or(false),
+        "onboard {args:?} did not end within {timeout:?}; stderr:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
 }
 
 /// The last stdout line parsed as JSON.
