@@ -30,7 +30,7 @@ fn edited(base: &str, name: &str, edits: &[(&str, &str)]) -> PathBuf {
 /// `onboard sim` on `path` must exit 2 at once, naming `key` in one line.
 fn refused(path: &Path, key: &str) {
     let start = Instant::now();
-    let out = run(&["sim", path.to_str().unwrap()]);
+    let out = run(&["sim", path.to_str().expect("test set-up")]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{}: {err}", path.display());
     assert!(
@@ -51,12 +51,15 @@ fn refused(path: &Path, key: &str) {
     );
 }
 
+/// A bad-value case: base mission, name, (old, new) edits, the key the error must name.
+type Case<'a> = (&'a str, &'a str, &'a [(&'a str, &'a str)], &'a str);
+
 #[test]
 fn bad_values_are_refused_before_anything_starts_naming_their_key() {
     let demo = "demo.toml";
     let rcamp = "rcamp_scenario1.toml";
     let bounds = "bounds = { min_x = 0.0, min_y = 0.0, max_x = 40.0, max_y = 25.0 }";
-    let cases: &[(&str, &str, &[(&str, &str)], &str)] = &[
+    let cases: &[Case] = &[
         (
             demo,
             "grid_too_large",
@@ -137,7 +140,7 @@ fn bad_values_are_refused_before_anything_starts_naming_their_key() {
 fn an_rcamp_mission_without_access_points_names_radio_aps() {
     let path = scratch("rcamp_no_aps.toml");
     let src = root().join("config/missions/rcamp_scenario1.toml");
-    let text = std::fs::read_to_string(src).unwrap().replace(
+    let text = std::fs::read_to_string(src).expect("test set-up").replace(
         "robot = \"../robots/",
         &format!("robot = \"{}/", root().join("config/robots").display()),
     );
@@ -153,7 +156,7 @@ fn an_rcamp_mission_without_access_points_names_radio_aps() {
             kept.push('\n');
         }
     }
-    std::fs::write(&path, kept).unwrap();
+    std::fs::write(&path, kept).expect("test set-up");
     refused(&path, "radio.aps");
 }
 
@@ -164,11 +167,11 @@ fn a_missing_robot_file_names_the_mission_and_its_robot_key() {
         "missing_robot",
         &[("ugv.toml\"", "no_such_robot.toml\"")],
     );
-    let out = run(&["sim", path.to_str().unwrap()]);
+    let out = run(&["sim", path.to_str().expect("test set-up")]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
-        err.contains(path.to_str().unwrap()),
+        err.contains(path.to_str().expect("test set-up")),
         "names the mission: {err}"
     );
     assert!(err.contains("robot"), "names the key: {err}");
@@ -195,7 +198,7 @@ fn a_bad_picture_path_is_refused_before_the_mission_runs() {
 /// Pids of the processes whose parent is `parent`.
 fn children_of(parent: u32) -> Vec<u32> {
     let mut out = Vec::new();
-    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+    for entry in std::fs::read_dir("/proc").expect("test set-up").flatten() {
         let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
             continue;
         };
@@ -243,8 +246,8 @@ fn a_planner_dies_with_its_controller_even_on_kill_9() {
         std::thread::sleep(Duration::from_millis(20));
     };
     std::thread::sleep(Duration::from_millis(300));
-    sim.kill().unwrap(); // SIGKILL: no handler runs in the controller
-    sim.wait().unwrap();
+    sim.kill().expect("test set-up"); // SIGKILL: no handler runs in the controller
+    sim.wait().expect("test set-up");
     let killed = Instant::now();
     while alive(planner) {
         assert!(
@@ -276,7 +279,7 @@ fn a_sigint_stops_the_run_at_once_and_the_report_says_interrupted() {
     // SAFETY: signalling our own child.
     unsafe { libc::kill(sim.id() as libc::pid_t, libc::SIGINT) };
     let stopped = Instant::now();
-    let out = sim.wait_with_output().unwrap();
+    let out = sim.wait_with_output().expect("test set-up");
     let err = stderr(&out);
     assert!(
         stopped.elapsed() < Duration::from_secs(15),
@@ -329,7 +332,7 @@ fn a_lost_hil_world_is_reported_with_its_time_and_no_invented_truth() {
     std::thread::sleep(Duration::from_secs(3));
     // SAFETY: signalling a process of this test.
     unsafe { libc::kill(world as libc::pid_t, libc::SIGKILL) };
-    let out = hil.wait_with_output().unwrap();
+    let out = hil.wait_with_output().expect("test set-up");
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(1), "{err}");
     let report = last_json(&out);
@@ -337,16 +340,22 @@ fn a_lost_hil_world_is_reported_with_its_time_and_no_invented_truth() {
     let lost = &report["world_lost"];
     assert!(lost.is_object(), "{report}");
     assert!(
-        lost["reason"].as_str().unwrap().contains("signal 9"),
+        lost["reason"]
+            .as_str()
+            .expect("test set-up")
+            .contains("signal 9"),
         "{report}"
     );
     // Mission time, not the machine's uptime.
-    let at = lost["at_s"].as_f64().unwrap();
+    let at = lost["at_s"].as_f64().expect("test set-up");
     assert!((0.0..30.0).contains(&at), "lost at {at} s");
     // The truth figures are the world's last report, taken before the loss.
     let last = lost["last_truth_s"].as_f64().expect("truth was received");
     assert!(last <= at, "{report}");
-    assert!(report["path_length_m"].as_f64().unwrap() > 0.0, "{report}");
+    assert!(
+        report["path_length_m"].as_f64().expect("test set-up") > 0.0,
+        "{report}"
+    );
     assert!(err.contains("WORLD LOST"), "{err}");
 }
 
@@ -379,14 +388,14 @@ fn every_command_states_its_exit_codes_in_its_help() {
 #[test]
 fn a_bad_hyper_names_its_values_once_in_words() {
     let log = scratch("hyper_log.csv");
-    std::fs::write(&log, "t,x,y,rss_dbm\n0,1,1,-50\n1,2,2,-52\n").unwrap();
+    std::fs::write(&log, "t,x,y,rss_dbm\n0,1,1,-50\n1,2,2,-52\n").expect("test set-up");
     let out_csv = scratch("hyper_out.csv");
     let out = run(&[
         "wmg",
         "--log",
-        log.to_str().unwrap(),
+        log.to_str().expect("test set-up"),
         "--out",
-        out_csv.to_str().unwrap(),
+        out_csv.to_str().expect("test set-up"),
         "--hyper=-60,-1,2,3",
     ]);
     let err = stderr(&out);
@@ -400,17 +409,23 @@ fn a_bad_hyper_names_its_values_once_in_words() {
 fn far_world(name: &str, goal_x: f64) -> PathBuf {
     let src = root().join("onboard/formation/worlds/single_obstacle.json");
     let mut w: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(src).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(src).expect("test set-up"))
+            .expect("test set-up");
     w["goal"]["x"] = goal_x.into();
     let path = scratch(&format!("{name}.json"));
-    std::fs::write(&path, w.to_string()).unwrap();
+    std::fs::write(&path, w.to_string()).expect("test set-up");
     path
 }
 
 #[test]
 fn a_formation_goal_beyond_the_world_extent_is_refused() {
     let world = far_world("far_goal", 1e300);
-    let out = run(&["formation", "plan", "--world", world.to_str().unwrap()]);
+    let out = run(&[
+        "formation",
+        "plan",
+        "--world",
+        world.to_str().expect("test set-up"),
+    ]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("goal") && err.contains("1e300"), "{err}");
@@ -425,7 +440,7 @@ fn a_formation_plan_stops_at_its_time_limit() {
         "formation",
         "plan",
         "--world",
-        world.to_str().unwrap(),
+        world.to_str().expect("test set-up"),
         "--time-limit",
         "1",
         "--json",

@@ -66,12 +66,12 @@ mod tests {
     fn two_runs_of_one_mission_get_two_folders() {
         let root = std::env::temp_dir().join(format!("runs-test-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
-        let a = new_run_dir(&root, "m").unwrap();
-        let b = new_run_dir(&root, "m").unwrap();
-        let c = new_run_dir(&root, "m").unwrap();
+        let a = new_run_dir(&root, "m").expect("folder");
+        let b = new_run_dir(&root, "m").expect("folder");
+        let c = new_run_dir(&root, "m").expect("folder");
         assert_eq!(a, root.join("m"));
         assert_eq!(b, root.join("m-2"));
         assert_eq!(c, root.join("m-3"));
-        std::fs::remove_dir_all(&root).unwrap();
+        std::fs::remove_dir_all(&root).expect("removed");
     }
 }

@@ -110,7 +110,7 @@ impl PlanConfig {
     /// costs little, but nothing is gained by reading it more often).
     pub(crate) fn out_of_time(&self, iterations: usize, t0: std::time::Instant) -> bool {
         self.time_limit_s
-            .is_some_and(|l| iterations % 64 == 0 && t0.elapsed().as_secs_f64() >= l)
+            .is_some_and(|l| iterations.is_multiple_of(64) && t0.elapsed().as_secs_f64() >= l)
     }
 
     /// Checks the parameters; the error names the field.

@@ -66,6 +66,16 @@ impl Hyper {
     }
 }
 
+impl core::fmt::Display for Hyper {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "C = {} dBm, σ_c = {} dB, σ_w = {} m, σ_n = {} dB",
+            self.mean_dbm, self.sigma_c_db, self.sigma_w_m, self.sigma_n_db
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -103,15 +113,5 @@ mod tests {
             .validate()
             .is_err()
         );
-    }
-}
-
-impl core::fmt::Display for Hyper {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(
-            f,
-            "C = {} dBm, σ_c = {} dB, σ_w = {} m, σ_n = {} dB",
-            self.mean_dbm, self.sigma_c_db, self.sigma_w_m, self.sigma_n_db
-        )
     }
 }
