@@ -76,6 +76,19 @@ pub fn run(args: &[&str]) -> Output {
     out
 }
 
+/// Starts `onboard ARGS` in the workspace root with its output piped, for tests that signal it
+/// or its children while it runs.
+pub fn spawn(args: &[&str]) -> std::process::Child {
+    Command::new(onboard())
+        .args(args)
+        .current_dir(root())
+        .env("RUST_LOG", "warn")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("onboard runs")
+}
+
 /// The last stdout line parsed as JSON.
 pub fn last_json(out: &Output) -> serde_json::Value {
     let stdout = String::from_utf8_lossy(&out.stdout);

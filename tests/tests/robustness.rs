@@ -3,10 +3,9 @@
 //! controller leaves no child behind; an interrupted run says so.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use mission_tests::{last_json, onboard, root, run, scratch, stderr};
+use mission_tests::{last_json, root, run, scratch, spawn, stderr};
 
 /// A copy of `base` (a mission under `config/missions`) with `edits` applied (each `(old, new)`
 /// must match), written next to the scratch files with its robot path made absolute.
@@ -225,14 +224,7 @@ fn alive(pid: u32) -> bool {
 
 #[test]
 fn a_planner_dies_with_its_controller_even_on_kill_9() {
-    let mut sim = Command::new(onboard())
-        .args(["sim", "config/missions/demo.toml"])
-        .current_dir(root())
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("onboard runs");
+    let mut sim = spawn(&["sim", "config/missions/demo.toml"]);
     // Wait for its planner.
     let start = Instant::now();
     let planner = loop {
@@ -261,14 +253,7 @@ fn a_planner_dies_with_its_controller_even_on_kill_9() {
 
 #[test]
 fn a_sigint_stops_the_run_at_once_and_the_report_says_interrupted() {
-    let sim = Command::new(onboard())
-        .args(["sim", "config/missions/rcamp_scenario1.toml", "--json"])
-        .current_dir(root())
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("onboard runs");
+    let sim = spawn(&["sim", "config/missions/rcamp_scenario1.toml", "--json"]);
     // Until its radio planner is up, so the run is under way.
     let start = Instant::now();
     while children_of(sim.id()).is_empty() {
@@ -310,14 +295,7 @@ fn child_with_role(parent: u32, role: &str) -> Option<u32> {
 
 #[test]
 fn a_lost_hil_world_is_reported_with_its_time_and_no_invented_truth() {
-    let hil = Command::new(onboard())
-        .args(["hil", "tests/missions/short_hil.toml", "--json"])
-        .current_dir(root())
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("onboard runs");
+    let hil = spawn(&["hil", "tests/missions/short_hil.toml", "--json"]);
     let start = Instant::now();
     let world = loop {
         if let Some(w) = child_with_role(hil.id(), "world")
