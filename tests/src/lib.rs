@@ -47,14 +47,7 @@ pub fn command_timeout() -> std::time::Duration {
 /// Runs `onboard ARGS` in the workspace root; killed (and the test failed) after
 /// [`command_timeout`].
 pub fn run(args: &[&str]) -> Output {
-    let child = Command::new(onboard())
-        .args(args)
-        .current_dir(root())
-        .env("RUST_LOG", "warn")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("onboard runs");
+    let child = spawn(args);
     let pid = child.id();
     let timeout = command_timeout();
     let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
