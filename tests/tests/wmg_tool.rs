@@ -1,6 +1,6 @@
 //! The offline wireless map tool on a synthetic log-distance trace.
 
-use mission_tests::{run, scratch, stderr};
+use mission_tests::{last_json, run, scratch, stderr};
 
 /// RSS of an AP at (10, 10): RSS_d0 = -30 dBm at 1 m, eta = 3 (annex B eq. 1), plus a
 /// deterministic ±1.5 dB ripple standing in for shadowing.
@@ -79,4 +79,46 @@ fn wmg_fits_a_logged_trace_and_predicts_with_variance() {
     for f in [log, points, out] {
         let _ = std::fs::remove_file(f);
     }
+}
+
+#[test]
+fn wmg_says_how_many_samples_it_kept_and_can_keep_them_all() {
+    let log = scratch("wmg_dupes.csv");
+    // 60 rows at 30 positions: each position logged twice, 0.1 m apart along x.
+    let mut text = String::from("t,x,y,rss_dbm\n");
+    for k in 0..60 {
+        let x = (k / 2) as f64 * 0.1;
+        text.push_str(&format!("{k},{x},1.0,{:.2}\n", rss(x, 1.0)));
+    }
+    std::fs::write(&log, text).expect("log");
+    let out = scratch("wmg_dupes_out.csv");
+    let (l, o) = (log.to_str().expect("utf-8"), out.to_str().expect("utf-8"));
+    let thinned = run(&["wmg", "--log", l, "--out", o, "--json"]);
+    assert_eq!(thinned.status.code(), Some(0), "{}", stderr(&thinned));
+    let j = last_json(&thinned);
+    let kept = j["layers"][0]["samples_kept"].as_u64().expect("kept");
+    assert_eq!(j["layers"][0]["rows"], 60);
+    assert!(kept < 60, "0.5 m spacing over 3 m keeps few: {kept}");
+    assert!(
+        stderr(&thinned).contains("thinning left out"),
+        "{}",
+        stderr(&thinned)
+    );
+    let all = run(&[
+        "wmg",
+        "--log",
+        l,
+        "--out",
+        o,
+        "--json",
+        "--min-spacing",
+        "0",
+        "--max-samples",
+        "0",
+    ]);
+    assert_eq!(all.status.code(), Some(0), "{}", stderr(&all));
+    assert_eq!(last_json(&all)["layers"][0]["samples_kept"], 60);
+    let bad = run(&["wmg", "--log", l, "--out", o, "--min-spacing=-1"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(stderr(&bad).contains("--min-spacing"), "{}", stderr(&bad));
 }

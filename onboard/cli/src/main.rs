@@ -128,6 +128,17 @@ enum Command {
         /// Also draw the mean and variance maps.
         #[arg(long, value_name = "MAP.png")]
         png: Option<PathBuf>,
+        /// Keep no two samples closer than this, m (0: every row of the log).
+        #[arg(long, value_name = "M", default_value_t = 0.5)]
+        min_spacing: f64,
+        /// Keep at most this many samples per layer, widening the spacing (0: no cap; the fit
+        /// is O(n³) in the samples kept).
+        #[arg(long, value_name = "N", default_value_t = 500)]
+        max_samples: usize,
+        /// Print one JSON object (layers, rows, samples kept, hyperparameters) as the last line
+        /// of stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// The A* planner process (started by `sim`, `hil` and `timing`).
     #[command(hide = true, after_help = EXIT_CODES)]
@@ -352,7 +363,13 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
             hyper,
             out,
             png,
+            min_spacing,
+            max_samples,
+            json,
         } => outcome(tools::wmg::run(tools::wmg::WmgOptions {
+            min_spacing_m: min_spacing,
+            max_samples,
+            json,
             log,
             predict,
             hyper,

@@ -19,6 +19,12 @@ pub struct WmgOptions {
     pub out: PathBuf,
     /// Picture of the map.
     pub png: Option<PathBuf>,
+    /// Smallest spacing of the samples kept, m (0: every row).
+    pub min_spacing_m: f64,
+    /// Most samples kept per layer (0: no cap).
+    pub max_samples: usize,
+    /// Print the JSON line.
+    pub json: bool,
 }
 
 /// Fits the map and writes the predictions.
@@ -26,6 +32,14 @@ pub fn run(o: WmgOptions) -> Result<bool, MissionError> {
     let mut args = WmgArgs::new(o.log, o.out);
     args.predict = o.predict;
     args.want_map = o.png.is_some();
+    if !(o.min_spacing_m.is_finite() && o.min_spacing_m >= 0.0) {
+        return Err(MissionError::Usage(format!(
+            "--min-spacing: must be a finite number >= 0, got {}",
+            o.min_spacing_m
+        )));
+    }
+    args.fit.min_spacing_m = o.min_spacing_m;
+    args.fit.max_samples = o.max_samples;
     if let Some(h) = &o.hyper {
         args.hyper = Some(parse_hyper(h).map_err(|e| MissionError::Usage(e.to_string()))?);
     }
@@ -36,7 +50,8 @@ pub fn run(o: WmgOptions) -> Result<bool, MissionError> {
         let h = l.grf.hyper();
         let merged = if l.grf.len() < l.rows {
             format!(
-                " (thinning merged {} rows closer than {} m to a kept one, or beyond {} samples)",
+                " (thinning left out {} rows: closer than {} m to a kept one, or beyond {} \
+                 samples; --min-spacing 0 --max-samples 0 keeps every row)",
                 l.rows - l.grf.len(),
                 args.fit.min_spacing_m,
                 args.fit.max_samples
@@ -78,6 +93,30 @@ pub fn run(o: WmgOptions) -> Result<bool, MissionError> {
         let log = NamedPath::solid("logged drive", report.log_points.clone(), palette(0));
         picture.paths.push(log);
         png.write(&picture)?;
+    }
+    if o.json {
+        let layers: Vec<_> = report
+            .layers
+            .iter()
+            .map(|l| {
+                let h = l.grf.hyper();
+                serde_json::json!({
+                    "bssid": l.bssid, "rows": l.rows, "samples_kept": l.grf.len(),
+                    "mean_dbm": h.mean_dbm, "sigma_c_db": h.sigma_c_db,
+                    "sigma_w_m": h.sigma_w_m, "sigma_n_db": h.sigma_n_db,
+                    "log_marginal_likelihood": l.lml, "hyper_given": l.given_hyper,
+                })
+            })
+            .collect();
+        println!(
+            "{}",
+            serde_json::json!({
+                "layers": layers,
+                "min_spacing_m": args.fit.min_spacing_m,
+                "max_samples": args.fit.max_samples,
+                "points_written": report.points_written,
+            })
+        );
     }
     Ok(true)
 }

@@ -79,9 +79,9 @@ pub enum ToolError {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FitConfig {
-    /// Smallest spacing of the samples used, m.
+    /// Smallest spacing of the samples used, m (0: every row).
     pub min_spacing_m: f64,
-    /// Most samples used per layer.
+    /// Most samples used per layer (0: no cap; the fit is O(n³)).
     pub max_samples: usize,
     /// Cells along the longer side of the default grid.
     pub grid_cells: usize,
@@ -209,9 +209,19 @@ fn read(path: &Path) -> Result<String, ToolError> {
     })
 }
 
-/// Indices of rows kept by spatial sparsity (time order), at most `max` of them.
+/// Indices of rows kept by spatial sparsity (time order): no two closer than `min_spacing_m`
+/// (0: every row), and at most `max` of them (0: no cap), the spacing widened until they fit.
 pub fn thin(points: &[Point], min_spacing_m: f64, max: usize) -> Vec<usize> {
-    let mut spacing = min_spacing_m.max(1e-6);
+    let cap = if max == 0 { usize::MAX } else { max };
+    if min_spacing_m <= 0.0 && points.len() <= cap {
+        return (0..points.len()).collect();
+    }
+    // A cap with no spacing starts widening from 1 mm.
+    let mut spacing = if min_spacing_m > 0.0 {
+        min_spacing_m
+    } else {
+        1e-3
+    };
     loop {
         let mut tree = KdTree::new();
         let mut kept = Vec::new();
@@ -224,7 +234,7 @@ pub fn thin(points: &[Point], min_spacing_m: f64, max: usize) -> Vec<usize> {
                 kept.push(i);
             }
         }
-        if kept.len() <= max.max(1) {
+        if kept.len() <= cap {
             return kept;
         }
         // 30 % wider each round: a handful of rounds even for long logs.

@@ -205,3 +205,12 @@ fn thinning_keeps_spacing_and_the_cap() {
     assert!((95..=100).contains(&keep.len()), "{}", keep.len());
     assert!(thin(&pts, 0.5, 30).len() <= 30);
 }
+
+#[test]
+fn no_spacing_and_no_cap_keep_every_row_even_duplicates() {
+    let pts: Vec<Point> = (0..200).map(|k| [(k / 2) as f64 * 0.01, 0.0]).collect();
+    assert_eq!(thin(&pts, 0.0, 0), (0..200).collect::<Vec<_>>());
+    // A cap without spacing still ends, within the cap.
+    let capped = thin(&pts, 0.0, 50);
+    assert!(!capped.is_empty() && capped.len() <= 50, "{}", capped.len());
+}
