@@ -24,6 +24,11 @@ pub struct RunFigures {
     pub reconnect_time_s: Option<f64>,
     /// Times the link was lost in the autonomous phase (or ended the survey).
     pub link_losses: u32,
+    /// Time with the link down in the autonomous phase, s (ground truth).
+    pub disconnected_s: f64,
+    /// Every loss of the link over the whole run, each with its return (none: not back by the
+    /// end of the run).
+    pub outages: Vec<LinkOutage>,
     /// Every change of the link's AP over the whole run (ground truth): mission time, s, and the
     /// AP (1-based, as the mission lists them) or null when the link is lost.
     pub link_changes: Vec<(f64, Option<usize>)>,
@@ -54,6 +59,23 @@ pub struct SurveyFigures {
     pub waypoints_reached: u32,
     /// Whether teleoperation ended because the link was lost.
     pub ended_by_link_loss: bool,
+    /// Time with the link down, s (ground truth).
+    pub disconnected_s: f64,
+}
+
+/// One loss of the link and its return.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct LinkOutage {
+    /// `survey` or `autonomous`: the phase the link was lost in.
+    pub phase: &'static str,
+    /// Mission time of the loss, s.
+    pub lost_at_s: f64,
+    /// Time until the link was back, s.
+    pub reconnect_time_s: Option<f64>,
+    /// Distance driven until then, m.
+    pub reconnect_distance_m: Option<f64>,
+    #[serde(skip)]
+    lost_at_path_m: f64,
 }
 
 /// One cycle as the metrics see it.
@@ -86,6 +108,11 @@ pub struct RunMetrics {
     was_connected: bool,
     last_ap: Option<usize>,
     link_changes: Vec<(f64, Option<usize>)>,
+    outages: Vec<LinkOutage>,
+    /// The outage not yet over.
+    open_outage: Option<usize>,
+    last_t_s: Option<f64>,
+    auto_disconnected_s: f64,
     plans_received: u64,
     alloc_max: u64,
     cycles: u64,
@@ -108,11 +135,39 @@ impl RunMetrics {
         self.plans_received += 1;
     }
 
+    /// Every outage and its return, and the time with the link down, for either phase; returns
+    /// how long this cycle was down, s.
+    fn observe_link(&mut self, c: CycleView, phase: &'static str) -> f64 {
+        let dt = self.last_t_s.map_or(0.0, |t| (c.t_s - t).max(0.0));
+        self.last_t_s = Some(c.t_s);
+        if self.was_connected && !c.connected && self.open_outage.is_none() {
+            self.open_outage = Some(self.outages.len());
+            self.outages.push(LinkOutage {
+                phase,
+                lost_at_s: c.t_s,
+                reconnect_time_s: None,
+                reconnect_distance_m: None,
+                lost_at_path_m: c.path_m,
+            });
+        }
+        if c.connected
+            && let Some(o) = self
+                .open_outage
+                .take()
+                .and_then(|i| self.outages.get_mut(i))
+        {
+            o.reconnect_time_s = Some(c.t_s - o.lost_at_s);
+            o.reconnect_distance_m = Some(c.path_m - o.lost_at_path_m);
+        }
+        if c.connected { 0.0 } else { dt }
+    }
+
     /// A survey cycle; returns whether the link was lost in it.
     pub fn survey_cycle(&mut self, c: CycleView, waypoints_reached: u32) -> bool {
         self.survey_cycles += 1;
         self.survey_connected += u64::from(c.connected);
         self.survey.waypoints_reached = waypoints_reached;
+        self.survey.disconnected_s += self.observe_link(c, "survey");
         let lost = self.was_connected && !c.connected;
         self.was_connected = c.connected;
         lost
@@ -136,6 +191,7 @@ impl RunMetrics {
         if let Some(r) = c.link_rss_dbm {
             self.min_rss = Some(self.min_rss.map_or(r, |m| m.min(r)));
         }
+        self.auto_disconnected_s += self.observe_link(c, "autonomous");
         if self.was_connected && !c.connected {
             self.losses += 1;
             self.lost_at.get_or_insert((c.t_s, c.path_m));
@@ -176,6 +232,8 @@ impl RunMetrics {
             reconnect_distance_m: self.reconnect.map(|r| r.1),
             reconnect_time_s: self.reconnect.map(|r| r.0),
             link_losses: self.losses,
+            disconnected_s: self.auto_disconnected_s,
+            outages: self.outages,
             link_changes: self.link_changes,
             collisions: truth.collisions,
             min_clearance_m: truth.min_clearance_m,
@@ -222,6 +280,43 @@ mod tests {
         assert!(f.reached_goal);
         assert_eq!(f.survey.connected_fraction, 1.0);
         assert_eq!(f.time_s, 29.0);
+        assert_eq!(f.outages.len(), 1);
+        assert_eq!(f.outages[0].lost_at_s, 20.0);
+        assert_eq!(f.outages[0].reconnect_time_s, Some(10.0));
+        assert!((f.disconnected_s - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn every_outage_is_reported_with_its_return_in_both_phases() {
+        let mut m = RunMetrics::default();
+        for k in 0..20 {
+            // Down 5..8 s in the survey.
+            m.survey_cycle(at(f64::from(k), !(5..8).contains(&k)), 1);
+        }
+        m.end_survey(at(19.0, true), false);
+        for k in 20..60 {
+            // Down 25..27 s, and from 50 s to the end.
+            let up = !(25..27).contains(&k) && k < 50;
+            m.autonomous_cycle(at(f64::from(k), up), false);
+        }
+        let f = m.finish(&sim_hal::Truth::default(), String::new());
+        let o = &f.outages;
+        assert_eq!(o.len(), 3, "{o:?}");
+        assert_eq!(
+            (o[0].phase, o[0].lost_at_s, o[0].reconnect_time_s),
+            ("survey", 5.0, Some(3.0))
+        );
+        assert_eq!(
+            (o[1].phase, o[1].reconnect_distance_m),
+            ("autonomous", Some(2.0))
+        );
+        assert_eq!((o[2].lost_at_s, o[2].reconnect_time_s), (50.0, None));
+        assert!((f.survey.disconnected_s - 3.0).abs() < 1e-12);
+        assert!(
+            (f.disconnected_s - 12.0).abs() < 1e-12,
+            "{}",
+            f.disconnected_s
+        );
     }
 
     #[test]
