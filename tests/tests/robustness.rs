@@ -28,6 +28,8 @@ fn edited(base: &str, name: &str, edits: &[(&str, &str)]) -> PathBuf {
 
 /// `onboard sim` on `path` must exit 2 at once, naming `key` in one line.
 fn refused(path: &Path, key: &str) {
+    // Built before the clock starts: the first build of a test process takes its own time.
+    mission_tests::onboard();
     let start = Instant::now();
     let out = run(&["sim", path.to_str().expect("test set-up")]);
     let err = stderr(&out);
@@ -64,9 +66,18 @@ fn bad_values_are_refused_before_anything_starts_naming_their_key() {
             "grid_too_large",
             &[(
                 bounds,
+                "bounds = { min_x = 0.0, min_y = 0.0, max_x = 9e4, max_y = 25.0 }",
+            )],
+            "`world.bounds`: at planner.resolution_m = 0.1 m the planner's grid would have",
+        ),
+        (
+            demo,
+            "bounds_1e7",
+            &[(
+                bounds,
                 "bounds = { min_x = 0.0, min_y = 0.0, max_x = 1e7, max_y = 25.0 }",
             )],
-            "world.bounds",
+            "`world.bounds.max_x`: must be between -100000 and 100000, got 1e7",
         ),
         (
             demo,

@@ -216,7 +216,7 @@ impl MissionConfig {
                 .map_err(|n| {
                     format!(
                         "at planner.resolution_m = {} m the planner's grid would have {n:.3e} \
-                         cells, more than {MAX_GRID_CELLS:.0e}: shrink the world or coarsen \
+                         cells, more than {MAX_GRID_CELLS:e}: shrink the world or coarsen \
                          the grid",
                         self.planner.resolution_m
                     )
