@@ -71,6 +71,26 @@ fn scenario1_rcamp_stays_connected_where_the_baseline_loses_the_link() {
             < 1.0
     );
     assert!(j["baseline"]["link_losses"].as_u64().expect("number") >= 1);
+    // Every loss the baseline had is listed with its return (or none), and its time counted.
+    let outages = j["baseline"]["outages"].as_array().expect("outages");
+    assert!(!outages.is_empty(), "{}", j["baseline"]);
+    assert!(j["baseline"]["disconnected_s"].as_f64().expect("number") > 0.0);
+    // What each path optimised: the baseline plans shortest paths, RCAMP the hierarchical
+    // objective (after the survey legs, which are shortest paths for both).
+    let objectives = |run: &str| -> Vec<String> {
+        j[run]["plans"]
+            .as_array()
+            .expect("plans")
+            .iter()
+            .map(|p| p["objective"].as_str().expect("name").to_string())
+            .collect()
+    };
+    let (rc, base) = (objectives("rcamp"), objectives("baseline"));
+    assert!(rc.iter().any(|o| o == "hierarchical"), "{rc:?}");
+    assert!(
+        base.iter().all(|o| o == "survey" || o == "shortest_path"),
+        "{base:?}"
+    );
     // The mission's RSS log is what the offline map tool reads.
     let log = j["rcamp"]["rss_log"].as_str().expect("rss_log");
     let out = scratch("rcamp_scenario1_map.csv");

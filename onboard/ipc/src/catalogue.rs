@@ -166,7 +166,7 @@ pub const ROBOT_STATE: Service<RobotState> = Service::new("robot_state", "robot_
 pub const PLAN_REQUEST: Service<PlanRequest> =
     Service::new("plan_request", "plan_request/v1", 8).replied_by("plan");
 /// Plans, planner -> controller.
-pub const PLAN: Service<Plan> = Service::new("plan", "plan/v1", 8);
+pub const PLAN: Service<Plan> = Service::new("plan", "plan/v2", 8);
 /// Liveness probes, controller -> planner.
 pub const PLANNER_PING: Service<Ping> =
     Service::new("planner_ping", "planner_ping/v1", 8).replied_by("planner_pong");

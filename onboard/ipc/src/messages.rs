@@ -107,6 +107,33 @@ pub mod plan_status {
     pub const MAP_CHANGED: u32 = 5;
 }
 
+/// What a plan optimised (the radio planner's objectives of annex B; the A* planner's plans are
+/// [`plan_objective::SHORTEST_PATH`]).
+pub mod plan_objective {
+    /// Shortest path on the occupancy grid.
+    pub const SHORTEST_PATH: u32 = 0;
+    /// Annex B eq. 12 (distance and predicted RSS traded off).
+    pub const RCAMP: u32 = 1;
+    /// Predicted RSS at least `rss_min_dbm` all along, then shortest (§1.3.3).
+    pub const HIERARCHICAL: u32 = 2;
+    /// A survey leg (the operator's exploration): shortest path.
+    pub const SURVEY: u32 = 3;
+    /// Self-repair after a link loss (annex B §III-D).
+    pub const SELF_REPAIR: u32 = 4;
+
+    /// The objective's name in reports.
+    pub fn name(code: u32) -> &'static str {
+        match code {
+            SHORTEST_PATH => "shortest_path",
+            RCAMP => "rcamp_eq12",
+            HIERARCHICAL => "hierarchical",
+            SURVEY => "survey",
+            SELF_REPAIR => "self_repair",
+            _ => "unknown",
+        }
+    }
+}
+
 /// A path of waypoints, answering a [`PlanRequest`] or replanned after a map change.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -121,6 +148,11 @@ pub struct Plan {
     pub status: u32,
     /// How many entries of `waypoints` are in use.
     pub len: u32,
+    /// [`plan_objective`] code: what the path optimised.
+    pub objective: u32,
+    /// With [`plan_objective::HIERARCHICAL`]: the RSS floor the path keeps, dBm (the mission's
+    /// RSS_min, or lower where no path keeps it); 0 otherwise.
+    pub rss_min_dbm: f32,
     /// The path, from near the start to the goal.
     pub waypoints: [Point2; MAX_WAYPOINTS],
 }
@@ -133,6 +165,8 @@ impl Default for Plan {
             map_epoch: 0,
             status: plan_status::NO_PATH,
             len: 0,
+            objective: plan_objective::SHORTEST_PATH,
+            rss_min_dbm: 0.0,
             waypoints: [Point2::default(); MAX_WAYPOINTS],
         }
     }

@@ -10,7 +10,7 @@
 
 use std::time::Instant;
 
-use ipc::{MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, plan_status};
+use ipc::{MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, plan_objective, plan_status};
 use radio::Point;
 use radio::rcamp::{Objective, PlanError, Rcamp, self_repair};
 use radio::terrain::Terrain;
@@ -192,12 +192,22 @@ impl RadioPlanner {
         let (purpose, result) = if survey {
             (
                 PlanPurpose::Survey,
-                self.rcamp.shortest_path(start, goal).map(|p| p.waypoints),
+                self.rcamp
+                    .shortest_path(start, goal)
+                    .map(|p| (p.waypoints, (plan_objective::SURVEY, 0.0))),
             )
         } else if repair {
-            (PlanPurpose::Repair, self.repair_path(start, goal))
+            (
+                PlanPurpose::Repair,
+                self.repair_path(start, goal)
+                    .map(|w| (w, (plan_objective::SELF_REPAIR, 0.0))),
+            )
         } else {
-            (PlanPurpose::Goal, self.goal_path(start, goal))
+            (
+                PlanPurpose::Goal,
+                self.goal_path(start, goal)
+                    .map(|(w, o)| (w, objective_code(o))),
+            )
         };
         self.plan_seq += 1;
         let mut plan = Plan {
@@ -207,7 +217,9 @@ impl RadioPlanner {
             ..Plan::default()
         };
         match result {
-            Ok(waypoints) => {
+            Ok((waypoints, (objective, rss_min_dbm))) => {
+                plan.objective = objective;
+                plan.rss_min_dbm = rss_min_dbm;
                 let waypoints = fit_waypoints(&waypoints);
                 for (slot, p) in plan.waypoints.iter_mut().zip(&waypoints) {
                     *slot = Point2 { x: p[0], y: p[1] };
@@ -287,20 +299,21 @@ impl RadioPlanner {
     /// The global plan to the goal, its first stretch replaced by the local planner's path
     /// through the window around the robot (annex B §III-C.3: the global planner keeps the
     /// route, the local one the next metres, both replanned as the maps change).
-    fn goal_path(&self, start: Point, goal: Point) -> Result<Vec<Point>, PlanError> {
+    fn goal_path(&self, start: Point, goal: Point) -> Result<(Vec<Point>, Objective), PlanError> {
         let (global, objective) = self.global_path(start, goal)?;
         if self.cfg.kind != RadioPlannerKind::Rcamp {
-            return Ok(global);
+            return Ok((global, objective));
         }
-        Ok(self.with_field(
-            |field| match self.rcamp.plan_local(start, &global, field, objective) {
+        let path = self.with_field(|field| {
+            match self.rcamp.plan_local(start, &global, field, objective) {
                 Ok(local) => splice(&local.waypoints, &global),
                 Err(e) => {
                     log::debug!("local plan: {e}; following the global plan");
                     global
                 }
-            },
-        ))
+            }
+        });
+        Ok((path, objective))
     }
 
     /// The global plan and the objective it kept.
@@ -456,5 +469,16 @@ mod tests {
     #[test]
     fn bssids_are_named_as_the_radio_map_names_its_layers() {
         assert_eq!(bssid_text([2, 0, 0, 0, 0, 0x1a, 0, 0]), "02:00:00:00:00:1a");
+    }
+}
+
+/// A plan's objective as the message carries it: code and RSS floor.
+fn objective_code(o: Objective) -> (u32, f32) {
+    match o {
+        Objective::ShortestPath => (plan_objective::SHORTEST_PATH, 0.0),
+        Objective::Rcamp => (plan_objective::RCAMP, 0.0),
+        Objective::Hierarchical { rss_min_dbm } => {
+            (plan_objective::HIERARCHICAL, rss_min_dbm as f32)
+        }
     }
 }

@@ -38,6 +38,8 @@ pub struct RunFigures {
     pub min_clearance_m: f64,
     /// Plans received over the whole run.
     pub plans_received: u64,
+    /// Every path received (status OK) and the objective it was planned with.
+    pub plans: Vec<PlanNote>,
     /// Most allocations in one control cycle over the whole run.
     pub alloc_per_cycle_max: u64,
     /// Control cycles over the whole run.
@@ -61,6 +63,20 @@ pub struct SurveyFigures {
     pub ended_by_link_loss: bool,
     /// Time with the link down, s (ground truth).
     pub disconnected_s: f64,
+}
+
+/// A path the radio planner sent, and what it optimised.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct PlanNote {
+    /// Mission time it arrived, s.
+    pub t_s: f64,
+    /// The planner's plan number.
+    pub plan_seq: u64,
+    /// `shortest_path`, `rcamp_eq12`, `hierarchical`, `survey` or `self_repair`.
+    pub objective: &'static str,
+    /// With `hierarchical`: the RSS floor kept, dBm (the mission's RSS_min, or lower where
+    /// no path keeps it).
+    pub rss_min_dbm: Option<f64>,
 }
 
 /// One loss of the link and its return.
@@ -109,6 +125,7 @@ pub struct RunMetrics {
     last_ap: Option<usize>,
     link_changes: Vec<(f64, Option<usize>)>,
     outages: Vec<LinkOutage>,
+    plans: Vec<PlanNote>,
     /// The outage not yet over.
     open_outage: Option<usize>,
     last_t_s: Option<f64>,
@@ -130,9 +147,18 @@ impl RunMetrics {
         changed
     }
 
-    /// Counts a plan received.
-    pub fn plan_received(&mut self) {
+    /// Counts a plan received and notes what it optimised.
+    pub fn plan_received(&mut self, t_s: f64, p: &ipc::Plan) {
         self.plans_received += 1;
+        if p.status == ipc::plan_status::OK {
+            self.plans.push(PlanNote {
+                t_s,
+                plan_seq: p.plan_seq,
+                objective: ipc::plan_objective::name(p.objective),
+                rss_min_dbm: (p.objective == ipc::plan_objective::HIERARCHICAL)
+                    .then_some(f64::from(p.rss_min_dbm)),
+            });
+        }
     }
 
     /// Every outage and its return, and the time with the link down, for either phase; returns
@@ -238,6 +264,7 @@ impl RunMetrics {
             collisions: truth.collisions,
             min_clearance_m: truth.min_clearance_m,
             plans_received: self.plans_received,
+            plans: self.plans,
             alloc_per_cycle_max: self.alloc_max,
             cycles: self.cycles,
             survey: self.survey,

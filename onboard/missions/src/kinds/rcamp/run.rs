@@ -93,8 +93,8 @@ impl Hooks<LockstepClock> for RcampHooks<'_> {
                 t.y_m
             );
         }
-        if lp.read(self.slots.plan).is_some_and(|p| p.is_some()) {
-            self.m.plan_received();
+        if let Some(p) = lp.read(self.slots.plan).and_then(|p| *p) {
+            self.m.plan_received(c.t_s, &p);
         }
         if lp.read(self.slots.pong).is_some_and(|p| p.is_some()) {
             waiter.set_responsive(true);
