@@ -14,6 +14,7 @@ pub mod lockstep;
 mod noise;
 pub mod paced;
 pub mod points;
+pub mod tracks;
 pub mod ugv;
 
 pub use lockstep::{LockstepClock, LockstepWifi, LockstepWorld, SimBase};

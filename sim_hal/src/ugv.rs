@@ -69,6 +69,8 @@ pub struct UgvWorld {
     angular_noise: f64,
     noise: Gaussian,
     odom_fail: Option<(Nanos, Nanos)>,
+    // The tracks over CANopen, when the robot has them: they, not the command, move the body.
+    tracks: Option<crate::tracks::SimTracks>,
     // Metrics.
     in_contact: bool,
     truth: Truth,
@@ -121,6 +123,7 @@ impl UgvWorld {
             // A stream of its own, so that adding noise elsewhere does not change this one.
             noise: Gaussian::new(mission.seed ^ 0x6f64_6f6d),
             odom_fail,
+            tracks: None,
             in_contact: false,
             truth: Truth::default(),
         };
@@ -142,6 +145,17 @@ impl UgvWorld {
     /// World events that have fired since the last call (for the simulated mapping side).
     pub fn take_fired_events(&mut self) -> Vec<FiredEvent> {
         std::mem::take(&mut self.fired)
+    }
+
+    /// From now on the body moves as `tracks`' drives turn the sprockets (the drive base is the
+    /// real driver on their bus); commands to the world are ignored.
+    pub fn attach_tracks(&mut self, tracks: crate::tracks::SimTracks) {
+        self.tracks = Some(tracks);
+    }
+
+    /// The tracks, when attached.
+    pub fn tracks_mut(&mut self) -> Option<&mut crate::tracks::SimTracks> {
+        self.tracks.as_mut()
     }
 
     /// Sets the command the base follows from now on.
@@ -176,17 +190,11 @@ impl UgvWorld {
         } else {
             self.cmd
         };
-        let l = &self.limits;
-        let v_goal = target.linear_mps.clamp(-l.max_linear_mps, l.max_linear_mps);
-        let w_goal = target
-            .angular_radps
-            .clamp(-l.max_angular_radps, l.max_angular_radps);
-        self.v +=
-            (v_goal - self.v).clamp(-l.max_linear_accel_mps2 * dt, l.max_linear_accel_mps2 * dt);
-        self.w += (w_goal - self.w).clamp(
-            -l.max_angular_accel_radps2 * dt,
-            l.max_angular_accel_radps2 * dt,
-        );
+        if let Some(t) = self.tracks.as_mut() {
+            (self.v, self.w) = t.step_to(self.now_ns + dt_ns);
+        } else {
+            self.follow_command(target, dt);
+        }
 
         let (x0, y0) = (self.x, self.y);
         integrate_unicycle(&mut self.x, &mut self.y, &mut self.yaw, self.v, self.w, dt);
@@ -216,6 +224,21 @@ impl UgvWorld {
         }
         self.in_contact = contact;
         self.sync_truth();
+    }
+
+    /// Without tracks: the command within the robot's speed and acceleration limits.
+    fn follow_command(&mut self, target: VelocityCommand, dt: f64) {
+        let l = &self.limits;
+        let v_goal = target.linear_mps.clamp(-l.max_linear_mps, l.max_linear_mps);
+        let w_goal = target
+            .angular_radps
+            .clamp(-l.max_angular_radps, l.max_angular_radps);
+        self.v +=
+            (v_goal - self.v).clamp(-l.max_linear_accel_mps2 * dt, l.max_linear_accel_mps2 * dt);
+        self.w += (w_goal - self.w).clamp(
+            -l.max_angular_accel_radps2 * dt,
+            l.max_angular_accel_radps2 * dt,
+        );
     }
 
     fn fire_events(&mut self) {

@@ -102,6 +102,18 @@ enum Command {
     Run {
         /// The robot file (TOML).
         robot: PathBuf,
+        /// A mission file: its goals for the plan client and its map for the planner process.
+        #[arg(long, value_name = "MISSION.toml")]
+        mission: Option<PathBuf>,
+        /// iceoryx2 namespace (default `onboard`).
+        #[arg(long)]
+        ns: Option<String>,
+        /// Stop after this long, s (default: until SIGINT or SIGTERM).
+        #[arg(long)]
+        seconds: Option<f64>,
+        /// Print one JSON object as the last line of stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// Formation obstacle avoidance (CBP-RRT, annex A).
     #[command(subcommand)]
@@ -161,6 +173,19 @@ enum Command {
         /// iceoryx2 namespace of the run.
         #[arg(long)]
         ns: String,
+    },
+    /// The simulated CAN bus and track drives of a robot file in real time, bridged over
+    /// iceoryx2 for `onboard run` with `devices.canopen.transport = "hil"`, until SIGTERM.
+    #[command(hide = true)]
+    CanWorld {
+        /// The robot file.
+        robot: PathBuf,
+        /// iceoryx2 namespace of the run.
+        #[arg(long)]
+        ns: String,
+        /// Print one JSON object with the drives' end state as the last line of stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// The world process of a hardware-in-the-loop run (started by `hil`).
     #[command(hide = true)]
@@ -307,7 +332,24 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
             json,
         })),
         Command::Replay { record, json } => outcome(missions::replay::run(&record, json)),
-        Command::Run { robot } => outcome(missions::real::run(&robot)),
+        Command::Run {
+            robot,
+            mission,
+            ns,
+            seconds,
+            json,
+        } => outcome(missions::real::run(
+            &robot,
+            &missions::real::RunOptions {
+                mission,
+                ns,
+                seconds,
+                json,
+            },
+        )),
+        Command::CanWorld { robot, ns, json } => {
+            outcome(missions::can_world::run(&robot, &ns, json))
+        }
         Command::Formation(FormationCommand::Plan {
             world,
             method,

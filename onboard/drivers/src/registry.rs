@@ -17,7 +17,8 @@ pub const ROLES: &[Role] = &[
     Role {
         key: "drive_base",
         what: "drive base",
-        drivers: &[],
+        // Two CiA 402 track drives over CANopen (`crate::tracks`, `devices.canopen`).
+        drivers: &["canopen_tracks"],
     },
     Role {
         key: "wifi",

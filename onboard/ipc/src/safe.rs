@@ -25,11 +25,17 @@ pub enum SafeReason {
     BadSetpoint = 6,
     /// A task could not compute its outputs; its safe output was used.
     TaskFault = 7,
+    /// A device's link is lost: a CAN bus-off, a drive's heartbeat or PDOs missing, a reboot.
+    LinkLost = 8,
+    /// A drive reports a fault of its own (an EMCY such as over-current).
+    DriveFault = 9,
+    /// A device's bus carries too many corrupted frames to be trusted.
+    BusErrors = 10,
 }
 
 impl SafeReason {
     /// Every reason, in bit order.
-    pub const ALL: [Self; 8] = [
+    pub const ALL: [Self; 11] = [
         Self::Odometry,
         Self::PlannerLost,
         Self::Overrun,
@@ -38,6 +44,9 @@ impl SafeReason {
         Self::SetpointFeed,
         Self::BadSetpoint,
         Self::TaskFault,
+        Self::LinkLost,
+        Self::DriveFault,
+        Self::BusErrors,
     ];
 
     /// The reason's bit in a [`SafeReasons`] set.
@@ -56,6 +65,9 @@ impl SafeReason {
             Self::SetpointFeed => "setpoint feed starved",
             Self::BadSetpoint => "bad setpoint",
             Self::TaskFault => "task fault",
+            Self::LinkLost => "device link lost",
+            Self::DriveFault => "drive fault",
+            Self::BusErrors => "bus errors",
         }
     }
 }
@@ -135,6 +147,6 @@ mod tests {
         assert_eq!(r.to_string(), "odometry stale, no path");
         assert_eq!(SafeReasons(1 << 30).to_string(), "unknown bits 0x40000000");
         let bits: Vec<u32> = SafeReason::ALL.iter().map(|r| r.bit()).collect();
-        assert_eq!(bits, (0..8).map(|i| 1 << i).collect::<Vec<_>>());
+        assert_eq!(bits, (0..11).map(|i| 1 << i).collect::<Vec<_>>());
     }
 }

@@ -9,6 +9,8 @@
 //! - [`recording`], [`report`], [`paths`], [`signals`], [`error`].
 #![warn(missing_docs)]
 
+pub mod can_report;
+pub mod can_world;
 pub mod children;
 pub mod driver;
 pub mod error;

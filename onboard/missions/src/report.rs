@@ -88,6 +88,9 @@ pub struct MissionReport {
     /// The record, when one was written.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub record: Option<RecordInfo>,
+    /// The CANopen drive base's bus and faults, for a robot with one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub can: Option<crate::can_report::CanReport>,
 }
 
 /// What was recorded.
@@ -131,6 +134,9 @@ impl MissionReport {
             self.safe_state.time_s,
             ipc::SafeReasons(self.safe_state.reasons_seen),
         );
+        if let Some(c) = &self.can {
+            eprintln!("{}", c.summary());
+        }
         if json {
             match serde_json::to_string(self) {
                 Ok(s) => println!("{s}"),
@@ -218,6 +224,7 @@ impl MissionReport {
             interrupted: facts.interrupted,
             stats,
             record,
+            can: None,
         }
     }
 }

@@ -4,12 +4,16 @@
 //!   mission's simulated WiFi adapters (none without a `[radio]` section). The adapters are
 //!   shared with the mission, which reads their ground truth between cycles and keeps them
 //!   across the graphs of a run's phases.
+//!   A robot with a CANopen drive base (`devices.canopen`) gets the real tracked-base driver on
+//!   the world's simulated bus, brought up to operation enabled at start-up.
 //! - A team of point robots (`point_robot`, `setpoint_feed`): `sim_hal::points`, and the
 //!   trajectory thread fed by the formation planner over iceoryx2.
 
 use std::cell::{RefCell, RefMut};
 use std::rc::Rc;
 
+use drivers::tracks::{TrackedBase, TrackedBaseConfig};
+use hal::base::Odometry;
 use hal::wifi::{AdapterPlacement, WifiAdapters, WifiReadings};
 use hal::{Device, ErrorKind, Nanos};
 use runtime::assemble::{DeviceFactory, unknown_device};
@@ -19,6 +23,7 @@ use runtime::hardware::{
 use runtime::ipc_ports::IpcSetup;
 use runtime::{Endpoint, GraphError, PortBinder};
 use settings::graph::{DeviceSpec, GraphSpec};
+use sim_hal::can::SimCanPort;
 use sim_hal::points::PointsLockstep;
 use sim_hal::{LockstepWifi, LockstepWorld};
 use tasks::formation::{FeedConfig, SetpointFeed};
@@ -76,6 +81,38 @@ pub struct UgvDevices {
     pub world: LockstepWorld,
     /// Its WiFi adapters.
     pub wifi: SharedWifi,
+    /// The CANopen tracked base's set-up and its odometry's start, for a robot with one: the
+    /// drive base is then the real driver on the world's simulated bus.
+    pub tracks: Option<(TrackedBaseConfig, Odometry)>,
+}
+
+/// The tracked base over the world's simulated bus, as the graph's drive base.
+pub type SimTrackedBase = TrackedBase<SimCanPort>;
+
+/// How long the simulated drives may take to reach operation enabled (start-up), ns: ten
+/// times what a bring-up takes (~0.2 s: boot, 26 SDO round trips, the enable sequence).
+const BRING_UP_TIMEOUT_NS: Nanos = 2_000_000_000;
+
+impl UgvDevices {
+    fn tracked_base(
+        &mut self,
+        spec: &DeviceSpec,
+        cfg: TrackedBaseConfig,
+        start: Odometry,
+    ) -> Result<SimTrackedBase, GraphError> {
+        let err = |reason: String| GraphError {
+            key: format!("{}.kind", GraphSpec::device_key(&spec.name)),
+            reason,
+        };
+        let port = self
+            .world
+            .with(None, |w| w.tracks_mut().map(|t| t.port()))
+            .ok_or_else(|| err("the world has no simulated tracks".into()))?;
+        let mut base = TrackedBase::new(cfg, port, start);
+        base.bring_up(&mut self.world.clock(), BRING_UP_TIMEOUT_NS)
+            .map_err(|e| err(format!("devices.canopen: {e}")))?;
+        Ok(base)
+    }
 }
 
 impl DeviceFactory for UgvDevices {
@@ -85,7 +122,13 @@ impl DeviceFactory for UgvDevices {
         ports: &mut PortBinder<'_>,
     ) -> Result<Box<dyn Endpoint>, GraphError> {
         match spec.kind.as_str() {
-            DRIVE_BASE => DriveBaseEndpoint::bind(self.world.base(), ports),
+            DRIVE_BASE => match self.tracks {
+                Some((cfg, start)) => {
+                    let base = self.tracked_base(spec, cfg, start)?;
+                    DriveBaseEndpoint::bind(base, ports)
+                }
+                None => DriveBaseEndpoint::bind(self.world.base(), ports),
+            },
             WIFI => WifiEndpoint::bind(self.wifi.clone(), ports),
             _ => Err(unknown_device(spec, "simulated UGV", &[DRIVE_BASE, WIFI])),
         }

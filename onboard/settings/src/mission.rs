@@ -36,6 +36,9 @@ pub struct MissionConfig {
     /// Fault injection.
     #[serde(default)]
     pub faults: Faults,
+    /// The simulated CAN bus and track drives (a robot with `devices.canopen`).
+    #[serde(default)]
+    pub can: crate::canopen::CanSim,
     /// Communication-aware navigation (the radio planner), for the `rcamp` task set.
     #[serde(default)]
     pub rcamp: Option<crate::rcamp::RcampMission>,
@@ -183,6 +186,7 @@ impl MissionConfig {
         let mut v = Validator::new();
         v.check("duration_s", positive(self.duration_s));
         self.world.validate(&mut v);
+        self.can.validate(&mut v);
         v.check("start.x", finite(self.start.x));
         v.check("start.y", finite(self.start.y));
         v.check("start.yaw", finite(self.start.yaw));

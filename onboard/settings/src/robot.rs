@@ -153,6 +153,9 @@ pub struct Devices {
     /// Force sensor driver name.
     #[serde(default)]
     pub force_sensor: Option<String>,
+    /// The CANopen drive base (`drive_base = "canopen_tracks"`): bus and track drives.
+    #[serde(default)]
+    pub canopen: Option<crate::canopen::CanopenSettings>,
 }
 
 impl RobotConfig {
@@ -220,6 +223,9 @@ impl RobotConfig {
         let d = &self.devices;
         let radio = self.radio_or_default();
         crate::wifi_devices::validate(&d.wifi, &d.wifi_reader, &radio.adapters, &mut v);
+        if let Some(c) = &d.canopen {
+            c.validate(self.control.rate_hz, &mut v);
+        }
         if self.control.rate_hz.is_finite() && self.control.rate_hz > 0.0 {
             self.graph.validate(1e6 / self.control.rate_hz, &mut v);
         }

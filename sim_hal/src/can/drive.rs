@@ -48,6 +48,10 @@ pub struct SimDriveConfig {
     /// CSP position loop gain, 1/s (our choice: 50/s, ten times below the velocity loop's
     /// bandwidth of 1/5 ms, so the cascade stays well damped).
     pub position_gain_per_s: f64,
+    /// Operation enabled without a SYNC for this long: the master is lost, the drive faults
+    /// with EMCY 0x8130 and ramps down (our choice: 100 ms, ten periods of a 100 Hz SYNC;
+    /// 0 disables the watchdog).
+    pub sync_watchdog_ns: Nanos,
 }
 
 impl SimDriveConfig {
@@ -61,6 +65,7 @@ impl SimDriveConfig {
             boot_ns: 50_000_000,
             quick_stop_decel_radps2: 5_000.0,
             position_gain_per_s: 50.0,
+            sync_watchdog_ns: 100_000_000,
         }
     }
 }
@@ -179,6 +184,7 @@ impl SimDrive {
         self.machine = Cia402Device::new(QUICK_STOP_RAMP_THEN_DISABLE);
         self.boot_at = Some(now + self.cfg.boot_ns);
         self.frozen = false;
+        self.last_sync_ns = None;
     }
 
     fn counts_per_rad(&self) -> f64 {
@@ -380,6 +386,16 @@ impl SimCanDevice for SimDrive {
             self.publish_actuals();
         }
         self.advance(now, tx);
+        let wd = self.cfg.sync_watchdog_ns;
+        if wd > 0
+            && !self.frozen
+            && self.machine.state() == State::OperationEnabled
+            && self
+                .last_sync_ns
+                .is_some_and(|t| now.saturating_sub(t) > wd)
+        {
+            self.trip(emcy::code::HEARTBEAT, tx);
+        }
         self.node.poll(now, tx);
         if self.frozen {
             // The timers run on; nothing leaves the frozen firmware.

@@ -13,7 +13,7 @@ use ipc::catalogue;
 use ipc::node::IpcError;
 use ipc::{CanFrameMsg, can_flags};
 
-use super::network::{SharedCanNetwork, SimCanNetwork};
+use super::network::SharedCanNetwork;
 
 /// The world's bridge step: 250 µs (our choice: a quarter of the fastest 1 kHz control period,
 /// so a frame waits at most that long on either side of the bridge).
@@ -64,9 +64,10 @@ pub fn decode_msg(m: &CanFrameMsg) -> Result<CanFrame, CanFault> {
 }
 
 /// Runs `net` in real time on `clock` until `stop` is set, bridging one node of its bus to the
-/// controller's [`HilCanBus`] over iceoryx2.
+/// controller's [`HilCanBus`] over iceoryx2 (the caller keeps a handle on `net` to read its
+/// devices afterwards).
 pub fn run_can_world(
-    net: SimCanNetwork,
+    net: SharedCanNetwork,
     mut clock: impl Clock,
     node: &ipc::IpcNode,
     namespace: &str,
@@ -75,7 +76,6 @@ pub fn run_can_world(
 ) -> Result<(), IpcError> {
     let rx_pub = catalogue::HIL_CAN_RX.publisher(node, namespace, robot)?;
     let tx_sub = catalogue::HIL_CAN_TX.subscriber(node, namespace, robot)?;
-    let net = SharedCanNetwork::new(net);
     let mut port = net.port();
     let t0 = clock.now();
     let mut k = 0u64;

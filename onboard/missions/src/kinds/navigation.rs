@@ -9,7 +9,11 @@ use pictures::MissionTrace;
 use sim_hal::Truth;
 
 use super::ugv::{CycleObserver, MissionFiles, NavHooks, lockstep_loop, start_astar, ugv_world};
+use runtime::hardware::DriveBaseEndpoint;
+
+use crate::can_report::CanReport;
 use crate::driver::{Pacing, Waiter, drive};
+use crate::sim::{SimTrackedBase, UgvDevices};
 use crate::error::MissionError;
 use crate::recording::Recording;
 use crate::report::{FinalTruth, MissionReport};
@@ -55,6 +59,7 @@ pub fn run_lockstep(
         signals::stop_flag(),
     )?;
     let stats = lp.summary();
+    let can = can_figures(&mut lp, &devices, robot);
     let sink = lp.shut_down();
     if let Some(r) = rec {
         r.detach(sink);
@@ -74,10 +79,36 @@ pub fn run_lockstep(
         min_clearance_m: t.min_clearance_m,
         path_length_m: t.path_length_m,
     };
+    let mut report = MissionReport::new(mission, facts, truth, stats, None);
+    report.can = can;
     Ok(NavigationRun {
-        report: MissionReport::new(mission, facts, truth, stats, None),
+        report,
         trace: std::mem::take(&mut hooks.trace),
     })
+}
+
+/// The CANopen base's figures, for a robot with one: the world's bus and the driver's counters.
+pub fn can_figures<C: hal::Clock>(
+    lp: &mut crate::driver::Loop<C>,
+    devices: &UgvDevices,
+    robot: &settings::RobotConfig,
+) -> Option<CanReport> {
+    devices.tracks?;
+    let bus = devices.world.with(None, |w| {
+        let now = w.now();
+        w.tracks_mut().map(|t| t.figures(now))
+    })?;
+    let name = &robot
+        .graph
+        .devices
+        .iter()
+        .find(|d| d.kind == runtime::hardware::DRIVE_BASE)?
+        .name;
+    let base = lp
+        .endpoint::<DriveBaseEndpoint<SimTrackedBase>>(name)?
+        .device_mut()
+        .report();
+    Some(CanReport::new(bus, base))
 }
 
 /// Runs the mission at `mission_path` once; the record, when asked for, goes to `record`.

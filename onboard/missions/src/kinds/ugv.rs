@@ -80,9 +80,30 @@ pub fn ugv_world(
     mission: &MissionConfig,
     robot: &RobotConfig,
 ) -> Result<UgvDevices, MissionError> {
-    let world = LockstepWorld::new(UgvWorld::new(mission, robot));
+    let mut w = UgvWorld::new(mission, robot);
+    let tracks = match (
+        sim_hal::tracks::SimTracks::new(mission, robot),
+        drivers::tracks::TrackedBaseConfig::from_robot(robot),
+    ) {
+        (Some(t), Some(cfg)) => {
+            w.attach_tracks(t);
+            let start = hal::base::Odometry {
+                x_m: mission.start.x,
+                y_m: mission.start.y,
+                yaw_rad: mission.start.yaw,
+                ..Default::default()
+            };
+            Some((cfg, start))
+        }
+        _ => None,
+    };
+    let world = LockstepWorld::new(w);
     let wifi = SharedWifi::new(world.wifi(files.sim_wifi(mission, robot)?));
-    Ok(UgvDevices { world, wifi })
+    Ok(UgvDevices {
+        world,
+        wifi,
+        tracks,
+    })
 }
 
 /// The loop of `robot`'s graph for `goals` on `devices`' world, activated (start-up).

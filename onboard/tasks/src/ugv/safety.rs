@@ -83,6 +83,13 @@ impl Task for UgvSafety {
         }
         if let Some(kind) = *io.read(self.base_fault)? {
             r.insert(SafeReason::DeviceFault);
+            // What the base's error says, by name (the CANopen base's faults map to these).
+            match kind {
+                ErrorKind::Disconnected | ErrorKind::Timeout => r.insert(SafeReason::LinkLost),
+                ErrorKind::DeviceFault => r.insert(SafeReason::DriveFault),
+                ErrorKind::InvalidData => r.insert(SafeReason::BusErrors),
+                _ => {}
+            }
             cx.event(EventKind::DeviceFault { kind });
         }
         self.report(r, cx);

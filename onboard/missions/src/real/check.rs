@@ -1,37 +1,7 @@
-//! `onboard run`: the real hardware. Refuses clearly, naming the device, while a device the robot
-//! needs has no real driver yet.
+//! Which devices of a robot file have no real driver yet, so `onboard run` refuses clearly,
+//! naming the device.
 
-use std::path::Path;
-
-use settings::robot::{Backend, RobotKind};
-
-use crate::error::MissionError;
-
-/// Checks the robot file against the drivers that exist and starts what can start.
-pub fn run(robot_path: &Path) -> Result<bool, MissionError> {
-    let robot = settings::load_robot(robot_path)?;
-    if robot.backend != Backend::Real {
-        return Err(MissionError::Usage(format!(
-            "{}: backend = \"sim\"; `onboard run` drives real hardware (use `onboard sim MISSION.toml` for the simulator)",
-            robot_path.display()
-        )));
-    }
-    let missing = missing_drivers(&robot);
-    if let Some(first) = missing.first() {
-        return Err(MissionError::Usage(format!(
-            "{}: {first}",
-            robot_path.display()
-        )));
-    }
-    // Every device has a driver: open what exists so a wrong interface name is reported now.
-    if let Some(can) = &robot.devices.can {
-        drivers::can::open(can).map_err(|e| MissionError::Usage(e.to_string()))?;
-    }
-    Err(MissionError::Usage(format!(
-        "{}: no real drive base driver exists yet, so the UGV task set cannot run",
-        robot_path.display()
-    )))
-}
+use settings::robot::RobotKind;
 
 /// One line per device the robot needs that has no real driver.
 pub fn missing_drivers(robot: &settings::RobotConfig) -> Vec<String> {
