@@ -204,7 +204,7 @@ pub enum Track {
 }
 
 /// Fault scripts of the simulated bus and drives (mission time, s).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CanFaults {
     /// The controller's CAN node goes bus-off at this time.
@@ -229,6 +229,21 @@ pub struct CanFaults {
     /// Probability that a frame is corrupted meanwhile.
     #[serde(default = "default_corrupt")]
     pub corrupt_probability: f64,
+}
+
+impl Default for CanFaults {
+    /// No fault.
+    fn default() -> Self {
+        Self {
+            bus_off_at_s: None,
+            over_current_at_s: None,
+            over_current_for_s: default_block(),
+            over_current_track: Track::Left,
+            corrupt_from_s: None,
+            corrupt_until_s: None,
+            corrupt_probability: default_corrupt(),
+        }
+    }
 }
 
 fn default_block() -> f64 {

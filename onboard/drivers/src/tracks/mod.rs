@@ -156,6 +156,8 @@ pub struct BaseReport {
     pub frames_dropped: u64,
     /// Cycles run.
     pub cycles: u64,
+    /// Bus restarts the controller refused.
+    pub restart_failures: u32,
 }
 
 /// The tracked base on bus `B`.
@@ -290,6 +292,12 @@ impl<B: CanBus + CanController> TrackedBase<B> {
         self.last_counts = Some(counts);
     }
 
+    /// More bus errors than the limit in the current window.
+    fn bus_storm(&self, now: Nanos) -> bool {
+        let (start, n) = self.bus_errors_window;
+        n > BUS_ERROR_LIMIT && now.saturating_sub(start) <= BUS_ERROR_WINDOW_NS
+    }
+
     /// Declares a fault the drives or the bus show, if none is held.
     fn watch(&mut self, now: Nanos) {
         let drive = (0..2).find_map(|k| {
@@ -297,7 +305,7 @@ impl<B: CanBus + CanController> TrackedBase<B> {
             (st.phase == DrivePhase::Faulted)
                 .then_some((k, st.fault.map_or(BaseFault::DriveFault, BaseFault::of)))
         });
-        let storm = self.bus_errors_window.1 > BUS_ERROR_LIMIT;
+        let storm = self.bus_storm(now);
         let seen = match drive {
             Some((k, f)) => Some((f, Some(k))),
             None if storm => Some((BaseFault::BusErrors, None)),
@@ -312,12 +320,9 @@ impl<B: CanBus + CanController> TrackedBase<B> {
             } else {
                 track
             };
+            // Not logged here: a log line may allocate inside the cycle. The report and the
+            // safety task's events (logged between cycles) name it.
             self.report.faults[fault as usize] += 1;
-            log::warn!(
-                "tracks: {} ({}), stopping",
-                fault.name(),
-                track.map_or("bus", |k| if k == 0 { "left" } else { "right" })
-            );
             self.fault = Some(ActiveFault {
                 fault,
                 track,
@@ -340,10 +345,8 @@ impl<B: CanBus + CanController> TrackedBase<B> {
         let Some(mut f) = self.fault else {
             return;
         };
-        let quiet = now.saturating_sub(self.bus_errors_window.0) > BUS_ERROR_WINDOW_NS
-            || self.bus_errors_window.1 <= BUS_ERROR_LIMIT;
+        let quiet = !self.bus_storm(now);
         if self.is_enabled() && self.bus.bus_state() != BusState::BusOff && quiet && f.stop_sent {
-            log::info!("tracks: recovered from {}", f.fault.name());
             self.report.recoveries += 1;
             self.fault = None;
             return;
@@ -352,14 +355,13 @@ impl<B: CanBus + CanController> TrackedBase<B> {
             return;
         }
         if f.attempts >= self.cfg.max_recoveries {
-            log::error!("tracks: {} latched after {} recoveries", f.fault.name(), f.attempts);
             self.report.latched = Some(f.fault);
             return;
         }
         if self.bus.bus_state() == BusState::BusOff {
             // Restart first; the drives are brought up again once the node is back.
-            if let Err(e) = self.bus.restart() {
-                log::warn!("tracks: bus restart failed: {e:?}");
+            if self.bus.restart().is_err() {
+                self.report.restart_failures += 1;
             }
             f.next_attempt_ns = now + self.cfg.period_ns * 10;
         } else {

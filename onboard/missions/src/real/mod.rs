@@ -26,7 +26,6 @@ use settings::canopen::CanTransport;
 use settings::graph::DeviceSpec;
 use settings::robot::Backend;
 
-use crate::children::ChildProcess;
 use crate::driver::{Flow, Hooks, Loop, Pacing, Waiter, drive};
 use crate::error::MissionError;
 pub use bus::RealCanBus;
