@@ -124,9 +124,16 @@ impl SimTracks {
     }
 
     /// The drive of `track` (ground truth, fault injection), between cycles.
-    pub fn with_drive<R>(&self, track: Track, fallback: R, f: impl FnOnce(&mut SimDrive) -> R) -> R {
+    pub fn with_drive<R>(
+        &self,
+        track: Track,
+        fallback: R,
+        f: impl FnOnce(&mut SimDrive) -> R,
+    ) -> R {
         let node = self.nodes[track as usize];
-        self.net.with(None, |n| n.device_mut::<SimDrive>(node).map(f)).unwrap_or(fallback)
+        self.net
+            .with(None, |n| n.device_mut::<SimDrive>(node).map(f))
+            .unwrap_or(fallback)
     }
 
     /// Runs the fault script and the bus to `now`; the body twist (v, ω) the tracks give.
@@ -166,8 +173,16 @@ impl SimTracks {
             .is_some_and(|at| (at..at + secs_to_nanos(f.over_current_for_s)).contains(&now));
         if blocked != self.blocked {
             self.blocked = blocked;
-            log::warn!("sim: the {:?} track is {}", f.over_current_track, if blocked { "blocked" } else { "free" });
-            let load = if blocked { BLOCKED_LOAD_NM } else { ROLLING_LOAD_NM };
+            log::warn!(
+                "sim: the {:?} track is {}",
+                f.over_current_track,
+                if blocked { "blocked" } else { "free" }
+            );
+            let load = if blocked {
+                BLOCKED_LOAD_NM
+            } else {
+                ROLLING_LOAD_NM
+            };
             self.with_drive(f.over_current_track, (), |d| d.set_load_nm(load));
         }
         let corrupting = t(f.corrupt_from_s).is_some_and(|from| {
@@ -175,7 +190,11 @@ impl SimTracks {
         });
         if corrupting != self.corrupting {
             self.corrupting = corrupting;
-            let p = if corrupting { f.corrupt_probability } else { 0.0 };
+            let p = if corrupting {
+                f.corrupt_probability
+            } else {
+                0.0
+            };
             self.net.with((), |n| n.bus.faults.corrupt_probability = p);
         }
     }

@@ -244,7 +244,15 @@ fn a_drive_in_a_world_process_is_brought_up_over_iceoryx2() {
             net.add_device(Box::new(
                 SimDrive::new(SimDriveConfig::new(3, "d")).expect("valid"),
             ));
-            hil::run_can_world(sim_hal::can::SharedCanNetwork::new(net), RealClock::default(), &node, &ns, "ugv1", &stop).expect("runs");
+            hil::run_can_world(
+                sim_hal::can::SharedCanNetwork::new(net),
+                RealClock::default(),
+                &node,
+                &ns,
+                "ugv1",
+                &stop,
+            )
+            .expect("runs");
         })
     };
     let node = ipc::open_node(

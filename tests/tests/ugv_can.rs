@@ -54,7 +54,10 @@ fn fault_mission(file: &str, fault: &str, reason: &str) -> serde_json::Value {
     let out = run(&["sim", file, "--json"]);
     let v = last_json(&out);
     let can = &v["can"];
-    assert!(num(&can["faults"], fault) >= 1.0, "{fault} not detected: {can}");
+    assert!(
+        num(&can["faults"], fault) >= 1.0,
+        "{fault} not detected: {can}"
+    );
     assert!(num(can, "detect_to_stop_cycles_max") <= 2.0, "{can}");
     assert!(num(can, "recoveries") >= 1.0, "{can}");
     assert!(can["latched"].is_null(), "{can}");
@@ -147,13 +150,19 @@ fn onboard_run_drives_the_simulated_bus_in_another_process_and_stops_safely_on_s
     assert!(took < Duration::from_secs(3), "stopped after {took:?}");
     let v = last_json(&out);
     assert!(num(&v, "bring_up_cycles") > 0.0, "{v}");
-    assert!(num(&v, "odometry_distance_m") > 0.3, "the base moved: {v}\n{err}");
+    assert!(
+        num(&v, "odometry_distance_m") > 0.3,
+        "the base moved: {v}\n{err}"
+    );
     assert_eq!(v["safe_state_confirmed"], true, "{v}\n{err}");
     assert_eq!(v["interrupted"], true);
     let w = last_json(&world_out);
     for d in w["drives"].as_array().expect("drives") {
         assert_eq!(d["state"], "SwitchOnDisabled", "{w}");
-        assert!(d["sprocket_radps"].as_f64().expect("speed").abs() < 1e-3, "{w}");
+        assert!(
+            d["sprocket_radps"].as_f64().expect("speed").abs() < 1e-3,
+            "{w}"
+        );
         assert!(d["sprocket_rad"].as_f64().expect("travel") > 1.0, "{w}");
     }
 }

@@ -39,7 +39,13 @@ fn main() {
         gear_ratio: 50.0,
         rated_torque_nm: 0.32,
     };
-    let drive = |n| DriveConfig::new(NodeId::new(n).expect("valid"), CyclicMode::Velocity, scaling);
+    let drive = |n| {
+        DriveConfig::new(
+            NodeId::new(n).expect("valid"),
+            CyclicMode::Velocity,
+            scaling,
+        )
+    };
     let cfg = TrackedBaseConfig {
         left: drive(1),
         right: drive(2),
@@ -61,13 +67,16 @@ fn main() {
     };
     let mut net = SimCanNetwork::new(BusConfig::default());
     for n in [1, 2] {
-        net.add_device(Box::new(SimDrive::new(SimDriveConfig::new(n, "track")).expect("valid")));
+        net.add_device(Box::new(
+            SimDrive::new(SimDriveConfig::new(n, "track")).expect("valid"),
+        ));
     }
     let net = SharedCanNetwork::new(net);
     let port = net.port();
     let mut clock = NetClock(net.clone(), 0);
     let mut base = TrackedBase::new(cfg, port, Odometry::default());
-    base.bring_up(&mut clock, 2_000_000_000).expect("brought up");
+    base.bring_up(&mut clock, 2_000_000_000)
+        .expect("brought up");
     let cmd = VelocityCommand {
         linear_mps: 0.6,
         angular_radps: 0.3,

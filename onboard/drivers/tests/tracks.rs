@@ -29,7 +29,13 @@ fn config() -> TrackedBaseConfig {
         gear_ratio: 50.0,
         rated_torque_nm: 0.32,
     };
-    let drive = |n| DriveConfig::new(NodeId::new(n).expect("valid"), CyclicMode::Velocity, scaling);
+    let drive = |n| {
+        DriveConfig::new(
+            NodeId::new(n).expect("valid"),
+            CyclicMode::Velocity,
+            scaling,
+        )
+    };
     TrackedBaseConfig {
         left: drive(1),
         right: drive(2),
@@ -137,7 +143,10 @@ fn twist(v: f64, w: f64) -> VelocityCommand {
 #[test]
 fn drives_and_turns_with_odometry_from_the_encoders() {
     let mut rig = Rig::new(1);
-    let a0 = [rig.sim(0, |d| d.output_rad()), rig.sim(1, |d| d.output_rad())];
+    let a0 = [
+        rig.sim(0, |d| d.output_rad()),
+        rig.sim(1, |d| d.output_rad()),
+    ];
     // The base ramps within its acceleration limit: 0.8 m/s² from rest.
     rig.cycle(twist(5.0, 0.0)).expect("enabled");
     let o = rig.base.read_odometry(rig.clock.now);
@@ -148,17 +157,29 @@ fn drives_and_turns_with_odometry_from_the_encoders() {
     let [wl, wr] = rig.sprocket_speeds();
     let g = config().geometry;
     let (l, r) = g.sprocket_speeds(twist(0.5, 0.3));
-    assert!((wl - l).abs() < 0.02 && (wr - r).abs() < 0.02, "{wl} {wr} vs {l} {r}");
+    assert!(
+        (wl - l).abs() < 0.02 && (wr - r).abs() < 0.02,
+        "{wl} {wr} vs {l} {r}"
+    );
     // Odometry is the arc the sprocket angles give with the slip prior, one SYNC behind (the
     // TPDO carries the position at the last SYNC: 10 ms at 0.5 m/s, 0.3 rad/s).
     let o = rig.base.read_odometry(rig.clock.now).value;
-    let a1 = [rig.sim(0, |d| d.output_rad()), rig.sim(1, |d| d.output_rad())];
+    let a1 = [
+        rig.sim(0, |d| d.output_rad()),
+        rig.sim(1, |d| d.output_rad()),
+    ];
     let (ds, dth) = g.body_increment(a1[0] - a0[0], a1[1] - a0[1]);
     let lag = 0.3 * 0.011;
-    assert!((o.yaw_rad - hal::angle::wrap(dth)).abs() < lag, "{o:?} vs {dth}");
+    assert!(
+        (o.yaw_rad - hal::angle::wrap(dth)).abs() < lag,
+        "{o:?} vs {dth}"
+    );
     let chord = o.x_m.hypot(o.y_m);
     let expected_chord = 2.0 * ds / dth * (dth / 2.0).sin();
-    assert!((chord - expected_chord).abs() < 0.5 * 0.011, "{chord} vs {expected_chord}");
+    assert!(
+        (chord - expected_chord).abs() < 0.5 * 0.011,
+        "{chord} vs {expected_chord}"
+    );
     assert!((o.linear_mps - 0.5).abs() < 0.02 && (o.angular_radps - 0.3).abs() < 0.02);
     assert_eq!(rig.allocations, 0);
 }
@@ -231,7 +252,11 @@ fn bus_off_in_the_middle_of_a_motion_stops_the_base_and_a_restart_recovers() {
             ok += 1;
         }
     }
-    assert!(ok > 100, "recovered for {ok} cycles: {:?}", rig.base.fault());
+    assert!(
+        ok > 100,
+        "recovered for {ok} cycles: {:?}",
+        rig.base.fault()
+    );
     let r = rig.base.report();
     assert_eq!(r.faults[BaseFault::BusOff as usize], 1);
     assert_eq!((r.recoveries, r.latched), (1, None));
@@ -246,7 +271,8 @@ fn corrupted_frames_are_counted_and_a_storm_stops_the_base_until_it_passes() {
         .net
         .with((), |n| n.bus.faults.corrupt_probability = 0.005);
     for _ in 0..300 {
-        rig.cycle(twist(0.5, 0.0)).expect("a few errors are tolerated");
+        rig.cycle(twist(0.5, 0.0))
+            .expect("a few errors are tolerated");
     }
     assert!(rig.base.report().bus_errors > 0);
     rig.clock
@@ -275,7 +301,11 @@ fn corrupted_frames_are_counted_and_a_storm_stops_the_base_until_it_passes() {
             ok += 1;
         }
     }
-    assert!(ok > 100, "recovered for {ok} cycles: {:?}", rig.base.fault());
+    assert!(
+        ok > 100,
+        "recovered for {ok} cycles: {:?}",
+        rig.base.fault()
+    );
     assert_eq!(rig.allocations, 0);
 }
 

@@ -75,7 +75,11 @@ impl CanReport {
 
     /// One summary line.
     pub fn summary(&self) -> String {
-        let faults: Vec<String> = self.faults.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        let faults: Vec<String> = self
+            .faults
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
         format!(
             "CAN {} kbit/s: load {:.1} %, latency p99 {:.0} µs, {} frames ({} corrupted); faults: {}; {} recovered{}; stop within {} cycles",
             self.bit_rate / 1000,
@@ -83,9 +87,14 @@ impl CanReport {
             self.latency_p99_us,
             self.frames,
             self.corrupted_frames,
-            if faults.is_empty() { "none".into() } else { faults.join(", ") },
+            if faults.is_empty() {
+                "none".into()
+            } else {
+                faults.join(", ")
+            },
             self.recoveries,
-            self.latched.map_or(String::new(), |l| format!(", {l} latched")),
+            self.latched
+                .map_or(String::new(), |l| format!(", {l} latched")),
             self.detect_to_stop_cycles_max
         )
     }

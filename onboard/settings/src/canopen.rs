@@ -289,3 +289,56 @@ impl CanSim {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    fn robot_with(extra: &str) -> Result<crate::RobotConfig, String> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robots");
+        let tmp = std::env::temp_dir().join(format!(
+            "canopen-{}-{}.toml",
+            std::process::id(),
+            extra.len()
+        ));
+        std::fs::write(
+            &tmp,
+            format!("base = {:?}\n{extra}\n", dir.join("ugv_can.toml")),
+        )
+        .expect("write");
+        let r = crate::load_robot(&tmp).map_err(|e| e.to_string());
+        let _ = std::fs::remove_file(&tmp);
+        r
+    }
+
+    #[test]
+    fn the_can_robot_loads_and_bad_values_are_named_by_key() {
+        let r = robot_with("").expect("loads");
+        let c = r.devices.canopen.expect("canopen");
+        assert_eq!((c.tracks.left_node, c.tracks.right_node), (1, 2));
+        assert_eq!(c.sync_divisor(r.control.rate_hz), 1);
+        for (extra, key) in [
+            (
+                "[devices.canopen.tracks]\nslip_factor = 0.7",
+                "devices.canopen.tracks.slip_factor",
+            ),
+            (
+                "[devices.canopen.tracks]\nright_node = 1",
+                "devices.canopen.tracks.right_node",
+            ),
+            (
+                "[devices.canopen.tracks]\nleft_node = 200",
+                "devices.canopen.tracks.left_node",
+            ),
+            (
+                "[devices.canopen]\nsync_rate_hz = 30",
+                "devices.canopen.sync_rate_hz",
+            ),
+            ("[devices.canopen]\ntransport = \"vcan\"", "transport"),
+            ("[devices.canopen.tracks]\nsprocket = 0.1", "sprocket"),
+        ] {
+            let e = robot_with(extra).expect_err(extra);
+            assert!(e.contains(key), "{extra}: {e}");
+        }
+    }
+}

@@ -116,9 +116,16 @@ mod tests {
     fn a_full_circle_returns_to_the_start() {
         let mut o = Odometry::default();
         for _ in 0..1000 {
-            integrate(&mut o, 2.0 * core::f64::consts::PI / 1000.0, core::f64::consts::TAU / 1000.0);
+            integrate(
+                &mut o,
+                2.0 * core::f64::consts::PI / 1000.0,
+                core::f64::consts::TAU / 1000.0,
+            );
         }
-        assert!(o.x_m.abs() < 1e-9 && o.y_m.abs() < 1e-9 && o.yaw_rad.abs() < 1e-9, "{o:?}");
+        assert!(
+            o.x_m.abs() < 1e-9 && o.y_m.abs() < 1e-9 && o.yaw_rad.abs() < 1e-9,
+            "{o:?}"
+        );
     }
 
     #[test]

@@ -280,8 +280,16 @@ impl<B: CanBus + CanController> TrackedBase<B> {
         let stamp = s[0].stamp_ns.max(s[1].stamp_ns);
         if let Some(last) = self.last_counts {
             // Increments wrap like the drive's 32-bit counter.
-            let dl = self.cfg.left.scaling.to_rad(counts[0].wrapping_sub(last[0]));
-            let dr = self.cfg.right.scaling.to_rad(counts[1].wrapping_sub(last[1]));
+            let dl = self
+                .cfg
+                .left
+                .scaling
+                .to_rad(counts[0].wrapping_sub(last[0]));
+            let dr = self
+                .cfg
+                .right
+                .scaling
+                .to_rad(counts[1].wrapping_sub(last[1]));
             let (ds, dth) = self.cfg.geometry.body_increment(dl, dr);
             integrate(&mut self.odom, ds, dth);
         }
@@ -454,7 +462,9 @@ impl<B: CanBus + CanController> DriveBase for TrackedBase<B> {
         self.watch(now);
         let fresh_within = 2 * self.cfg.period_ns * u64::from(self.cfg.sync_divisor);
         match self.fault {
-            Some(f) if self.last_counts.is_none() => Reading::failed(self.odom, f.fault.kind(), now),
+            Some(f) if self.last_counts.is_none() => {
+                Reading::failed(self.odom, f.fault.kind(), now)
+            }
             _ if self.last_counts.is_some() => {
                 Reading::fresh(self.odom, self.odom_stamp_ns).aged(now, fresh_within)
             }

@@ -13,11 +13,11 @@ use runtime::hardware::DriveBaseEndpoint;
 
 use crate::can_report::CanReport;
 use crate::driver::{Pacing, Waiter, drive};
-use crate::sim::{SimTrackedBase, UgvDevices};
 use crate::error::MissionError;
 use crate::recording::Recording;
 use crate::report::{FinalTruth, MissionReport};
 use crate::signals;
+use crate::sim::{SimTrackedBase, UgvDevices};
 
 /// What a lock-step navigation run gives back besides its report.
 pub struct NavigationRun {

@@ -149,15 +149,21 @@ fn open_bus(
     setup: &IpcSetup,
     node: &ipc::IpcNode,
 ) -> Result<RealCanBus, MissionError> {
-    let c = robot
-        .devices
-        .canopen
-        .as_ref()
-        .ok_or_else(|| refuse(robot_path, "devices.canopen", "the canopen_tracks base needs it"))?;
+    let c = robot.devices.canopen.as_ref().ok_or_else(|| {
+        refuse(
+            robot_path,
+            "devices.canopen",
+            "the canopen_tracks base needs it",
+        )
+    })?;
     match c.transport {
         CanTransport::Socketcan => {
             let iface = robot.devices.can.as_deref().ok_or_else(|| {
-                refuse(robot_path, "devices.can", "transport = \"socketcan\" needs the interface")
+                refuse(
+                    robot_path,
+                    "devices.can",
+                    "transport = \"socketcan\" needs the interface",
+                )
             })?;
             let bus = drivers::can::open(iface)
                 .map_err(|e| MissionError::Runtime(format!("devices.can: {e}")))?;
@@ -174,7 +180,9 @@ fn open_bus(
                 &setup.namespace,
                 &setup.robot,
             )
-            .map_err(|e| MissionError::Runtime(format!("devices.canopen.transport = \"hil\": {e:?}")))?;
+            .map_err(|e| {
+                MissionError::Runtime(format!("devices.canopen.transport = \"hil\": {e:?}"))
+            })?;
             Ok(RealCanBus::Hil(bus))
         }
     }
@@ -191,7 +199,10 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
         )));
     }
     if let Some(first) = missing_drivers(&robot).first() {
-        return Err(MissionError::Usage(format!("{}: {first}", robot_path.display())));
+        return Err(MissionError::Usage(format!(
+            "{}: {first}",
+            robot_path.display()
+        )));
     }
     if !robot.devices.wifi.is_empty() {
         return Err(refuse(
@@ -200,8 +211,13 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
             "`onboard run` does not drive WiFi adapters yet (the Linux driver runs in `onboard timing`); remove them",
         ));
     }
-    let cfg = TrackedBaseConfig::from_robot(&robot)
-        .ok_or_else(|| refuse(robot_path, "devices.canopen", "the canopen_tracks base needs it"))?;
+    let cfg = TrackedBaseConfig::from_robot(&robot).ok_or_else(|| {
+        refuse(
+            robot_path,
+            "devices.canopen",
+            "the canopen_tracks base needs it",
+        )
+    })?;
     let mission = match &opts.mission {
         Some(p) => Some(settings::load_mission(p)?.0),
         None => None,
@@ -266,10 +282,17 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
     // Brought up last, so SYNC follows without a pause (drives watch it).
     let bring_up_cycles = lp
         .endpoint::<DriveBaseEndpoint<RealTrackedBase>>(&base_name)
-        .ok_or_else(|| MissionError::Runtime(format!("{}: no drive base in the graph", robot_path.display())))?
+        .ok_or_else(|| {
+            MissionError::Runtime(format!(
+                "{}: no drive base in the graph",
+                robot_path.display()
+            ))
+        })?
         .device_mut()
         .bring_up(&mut MonotonicClock, BRING_UP_TIMEOUT_NS)
-        .map_err(|e| MissionError::Runtime(format!("{}: devices.canopen: {e}", robot_path.display())))?;
+        .map_err(|e| {
+            MissionError::Runtime(format!("{}: devices.canopen: {e}", robot_path.display()))
+        })?;
     log::info!("tracks: both drives operation enabled after {bring_up_cycles} cycles");
     let mut hooks = RealHooks {
         odometry: lp
@@ -292,10 +315,11 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
     )?;
     let stats = lp.summary();
     log::info!("stopping: quick stop, every device to its safe state");
-    let (confirmed, states, faults) = match lp.endpoint::<DriveBaseEndpoint<RealTrackedBase>>(&base_name) {
-        Some(e) => quick_stop(e.device_mut()),
-        None => (false, Default::default(), 0),
-    };
+    let (confirmed, states, faults) =
+        match lp.endpoint::<DriveBaseEndpoint<RealTrackedBase>>(&base_name) {
+            Some(e) => quick_stop(e.device_mut()),
+            None => (false, Default::default(), 0),
+        };
     let _ = lp.shut_down();
     drop(rt_report.guard);
     if let Some(p) = planner.as_mut() {
@@ -319,7 +343,11 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
         report.robot,
         report.cycles,
         report.odometry_distance_m,
-        if confirmed { "confirmed" } else { "NOT confirmed" },
+        if confirmed {
+            "confirmed"
+        } else {
+            "NOT confirmed"
+        },
         report.drive_states[0],
         report.drive_states[1]
     );
@@ -357,7 +385,10 @@ fn quick_stop(base: &mut RealTrackedBase) -> (bool, [String; 2], u32) {
         }
     }
     let s = base.drive_status();
-    let name = |k: usize| s[k].state.map_or("unknown".to_string(), |st| format!("{st:?}"));
+    let name = |k: usize| {
+        s[k].state
+            .map_or("unknown".to_string(), |st| format!("{st:?}"))
+    };
     let faults = base.report().faults.iter().sum();
     (confirmed, [name(0), name(1)], faults)
 }
