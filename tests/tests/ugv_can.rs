@@ -112,7 +112,7 @@ fn corrupted_frames_are_counted_and_survived() {
 fn onboard_run_drives_the_simulated_bus_in_another_process_and_stops_safely_on_sigterm() {
     let ns = format!("canrun{}", std::process::id());
     let robot = "tests/robots/ugv_can_hil.toml";
-    let mut world = Command::new(onboard())
+    let world = Command::new(onboard())
         .args(["can-world", robot, "--ns", &ns, "--json"])
         .current_dir(root())
         .env("RUST_LOG", "warn")
