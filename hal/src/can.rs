@@ -316,6 +316,60 @@ impl Frame for CanFrame {
     }
 }
 
+/// Frames a [`CanRxLog`] holds (our choice: two drives answer a SYNC with four TPDOs, plus
+/// heartbeats and an EMCY now and then; 16 leaves room, and a fixed array keeps a record's cycle
+/// small).
+pub const RX_LOG_FRAMES: usize = 16;
+
+/// What a driver received from its bus in one cycle, as a record keeps it: the frames in order
+/// (the first [`RX_LOG_FRAMES`]; `overflow` counts the rest) and the faults the bus reported.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CanRxLog {
+    /// The frames; the first `count` are valid.
+    pub frames: [CanFrame; RX_LOG_FRAMES],
+    /// Frames held.
+    pub count: u8,
+    /// Frames received that did not fit.
+    pub overflow: u8,
+    /// Faults reported ([`CanFault::code`]), the first four.
+    pub faults: [u8; 4],
+    /// Faults reported, all.
+    pub fault_count: u8,
+}
+
+impl CanRxLog {
+    /// Empties the log for a new cycle.
+    pub fn clear(&mut self) {
+        self.count = 0;
+        self.overflow = 0;
+        self.fault_count = 0;
+    }
+
+    /// Adds a received frame or fault.
+    pub fn push(&mut self, r: Result<&CanFrame, CanFault>) {
+        match r {
+            Ok(f) => match self.frames.get_mut(usize::from(self.count)) {
+                Some(slot) => {
+                    *slot = *f;
+                    self.count += 1;
+                }
+                None => self.overflow = self.overflow.saturating_add(1),
+            },
+            Err(e) => {
+                if let Some(slot) = self.faults.get_mut(usize::from(self.fault_count)) {
+                    *slot = e.code();
+                }
+                self.fault_count = self.fault_count.saturating_add(1);
+            }
+        }
+    }
+
+    /// The frames held.
+    pub fn frames(&self) -> &[CanFrame] {
+        &self.frames[..usize::from(self.count).min(RX_LOG_FRAMES)]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -350,5 +404,22 @@ mod tests {
             crate::Error::kind(&CanFault::BusOff),
             crate::ErrorKind::Disconnected
         );
+    }
+
+    #[test]
+    fn a_rx_log_keeps_frames_and_faults_and_counts_the_overflow() {
+        let mut log = CanRxLog::default();
+        let f = CanFrame::standard(0x181, &[1, 2]).expect("valid");
+        for _ in 0..RX_LOG_FRAMES + 3 {
+            log.push(Ok(&f));
+        }
+        log.push(Err(CanFault::BusOff));
+        assert_eq!((log.frames().len(), log.overflow), (RX_LOG_FRAMES, 3));
+        assert_eq!(
+            (log.fault_count, log.faults[0]),
+            (1, CanFault::BusOff.code())
+        );
+        log.clear();
+        assert!(log.frames().is_empty() && log.fault_count == 0);
     }
 }

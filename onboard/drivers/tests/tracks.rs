@@ -154,6 +154,10 @@ fn drives_and_turns_with_odometry_from_the_encoders() {
     for _ in 0..300 {
         rig.cycle(twist(0.5, 0.3)).expect("enabled");
     }
+    // What the last read took from the bus is kept for the record: the four TPDOs at least.
+    let log = rig.base.rx_log();
+    assert!(log.count >= 4 && log.overflow == 0, "{log:?}");
+    assert!(log.frames().iter().all(|f| f.standard_id().is_some()));
     let [wl, wr] = rig.sprocket_speeds();
     let g = config().geometry;
     let (l, r) = g.sprocket_speeds(twist(0.5, 0.3));

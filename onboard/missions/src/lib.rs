@@ -26,5 +26,6 @@ pub mod signals;
 pub mod sim;
 pub mod timing;
 pub mod tools;
+pub mod tracks_endpoint;
 
 pub use error::MissionError;

@@ -28,6 +28,8 @@ use sim_hal::points::PointsLockstep;
 use sim_hal::{LockstepWifi, LockstepWorld};
 use tasks::formation::{FeedConfig, SetpointFeed};
 
+use crate::tracks_endpoint::TrackedBaseEndpoint;
+
 /// The device kind of the formation's setpoint feed.
 pub const SETPOINT_FEED: &str = "setpoint_feed";
 
@@ -125,7 +127,7 @@ impl DeviceFactory for UgvDevices {
             DRIVE_BASE => match self.tracks {
                 Some((cfg, start)) => {
                     let base = self.tracked_base(spec, cfg, start)?;
-                    DriveBaseEndpoint::bind(base, ports)
+                    TrackedBaseEndpoint::bind(base, ports)
                 }
                 None => DriveBaseEndpoint::bind(self.world.base(), ports),
             },

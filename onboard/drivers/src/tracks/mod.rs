@@ -24,7 +24,7 @@ use canopen::emcy;
 use canopen::io::{self, TxQueue};
 use canopen::sync::SyncProducer;
 use hal::base::{DriveBase, Odometry, VelocityCommand};
-use hal::can::{BusState, CanBus, CanController, CanFault};
+use hal::can::{BusState, CanBus, CanController, CanFault, CanRxLog};
 use hal::{ErrorKind, Nanos, Reading};
 
 pub use bring_up::BringUpError;
@@ -178,6 +178,7 @@ pub struct TrackedBase<B> {
     quick_stop: bool,
     reset_pulse: bool,
     bus_errors_window: (Nanos, u32),
+    rx_log: CanRxLog,
     report: BaseReport,
 }
 
@@ -197,6 +198,7 @@ impl<B: CanBus + CanController> TrackedBase<B> {
             quick_stop: false,
             reset_pulse: false,
             bus_errors_window: (0, 0),
+            rx_log: CanRxLog::default(),
             report: BaseReport::default(),
             cfg,
             bus,
@@ -233,13 +235,21 @@ impl<B: CanBus + CanController> TrackedBase<B> {
         self.status.iter().all(DriveStatus::is_enabled)
     }
 
+    /// What the last read step received (the hal input a record keeps).
+    pub fn rx_log(&self) -> &CanRxLog {
+        &self.rx_log
+    }
+
     /// The read step: every waiting frame to the drivers, then odometry.
     fn pump(&mut self, now: Nanos) {
         let drives = &mut self.drives;
         let report = &mut self.report;
         let window = &mut self.bus_errors_window;
+        let log = &mut self.rx_log;
+        log.clear();
         io::receive(&mut self.bus, RX_PER_CYCLE, |r| match r {
             Ok(f) => {
+                log.push(Ok(&f));
                 report.frames_rx += 1;
                 for d in drives.iter_mut() {
                     if d.on_frame(now, &f) {
@@ -248,6 +258,7 @@ impl<B: CanBus + CanController> TrackedBase<B> {
                 }
             }
             Err(fault) => {
+                log.push(Err(fault));
                 if !matches!(fault, CanFault::Restarted | CanFault::ErrorPassive) {
                     drives.iter_mut().for_each(|d| d.on_bus_fault(fault));
                 }

@@ -9,7 +9,7 @@ use pictures::MissionTrace;
 use sim_hal::Truth;
 
 use super::ugv::{CycleObserver, MissionFiles, NavHooks, lockstep_loop, start_astar, ugv_world};
-use runtime::hardware::DriveBaseEndpoint;
+use sim_hal::can::SimCanPort;
 
 use crate::can_report::CanReport;
 use crate::driver::{Pacing, Waiter, drive};
@@ -17,7 +17,8 @@ use crate::error::MissionError;
 use crate::recording::Recording;
 use crate::report::{FinalTruth, MissionReport};
 use crate::signals;
-use crate::sim::{SimTrackedBase, UgvDevices};
+use crate::sim::UgvDevices;
+use crate::tracks_endpoint::TrackedBaseEndpoint;
 
 /// What a lock-step navigation run gives back besides its report.
 pub struct NavigationRun {
@@ -105,7 +106,7 @@ pub fn can_figures<C: hal::Clock>(
         .find(|d| d.kind == runtime::hardware::DRIVE_BASE)?
         .name;
     let base = lp
-        .endpoint::<DriveBaseEndpoint<SimTrackedBase>>(name)?
+        .endpoint::<TrackedBaseEndpoint<SimCanPort>>(name)?
         .device_mut()
         .report();
     Some(CanReport::new(bus, base))

@@ -18,7 +18,7 @@ use hal::base::{DriveBase, Odometry, VelocityCommand};
 use hal::wifi::NoWifi;
 use hal::{Clock, Device, Nanos};
 use runtime::assemble::{DeviceFactory, build_graph, unknown_device};
-use runtime::hardware::{DRIVE_BASE, DriveBaseEndpoint, WIFI, WifiEndpoint};
+use runtime::hardware::{DRIVE_BASE, WIFI, WifiEndpoint};
 use runtime::ipc_ports::IpcSetup;
 use runtime::{BuildContext, ControlLoop, Endpoint, GraphError, PortBinder, rt};
 use serde::Serialize;
@@ -28,6 +28,7 @@ use settings::robot::Backend;
 
 use crate::driver::{Flow, Hooks, Loop, Pacing, Waiter, drive};
 use crate::error::MissionError;
+use crate::tracks_endpoint::TrackedBaseEndpoint;
 pub use bus::RealCanBus;
 pub use check::missing_drivers;
 
@@ -95,7 +96,7 @@ impl DeviceFactory for RealDevices {
     ) -> Result<Box<dyn Endpoint>, GraphError> {
         match spec.kind.as_str() {
             DRIVE_BASE => match self.base.take() {
-                Some(b) => DriveBaseEndpoint::bind(b, ports),
+                Some(b) => TrackedBaseEndpoint::bind(b, ports),
                 None => Err(GraphError {
                     key: format!("graph.devices.{}.kind", spec.name),
                     reason: "a second drive base: the robot has one".into(),
@@ -281,7 +282,7 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
         .unwrap_or_default();
     // Brought up last, so SYNC follows without a pause (drives watch it).
     let bring_up_cycles = lp
-        .endpoint::<DriveBaseEndpoint<RealTrackedBase>>(&base_name)
+        .endpoint::<TrackedBaseEndpoint<RealCanBus>>(&base_name)
         .ok_or_else(|| {
             MissionError::Runtime(format!(
                 "{}: no drive base in the graph",
@@ -316,7 +317,7 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
     let stats = lp.summary();
     log::info!("stopping: quick stop, every device to its safe state");
     let (confirmed, states, faults) =
-        match lp.endpoint::<DriveBaseEndpoint<RealTrackedBase>>(&base_name) {
+        match lp.endpoint::<TrackedBaseEndpoint<RealCanBus>>(&base_name) {
             Some(e) => quick_stop(e.device_mut()),
             None => (false, Default::default(), 0),
         };
