@@ -83,6 +83,14 @@ struct Rig {
 }
 
 impl Rig {
+    /// Cycles (at most `max`) until both sprockets turn slower than 0.01 rad/s.
+    fn cycles_to_standstill(&mut self, cmd: VelocityCommand, max: usize) -> Option<usize> {
+        (1..=max).find(|_| {
+            let _ = self.cycle(cmd);
+            self.sprocket_speeds().iter().all(|w| w.abs() < 0.01)
+        })
+    }
+
     fn new(seed: u64) -> Self {
         let mut net = SimCanNetwork::new(BusConfig {
             seed,
@@ -211,12 +219,11 @@ fn a_blocked_track_trips_over_current_both_stop_and_a_fault_reset_recovers() {
     assert_eq!(r.faults[BaseFault::OverCurrent as usize], 1);
     assert!(r.detect_to_stop_cycles_max <= 2, "{r:?}");
     rig.sim(0, |d| d.set_load_nm(0.0));
-    // The other track ramps down; the faulted one is stopped by its fault reaction.
-    for _ in 0..40 {
-        let _ = rig.cycle(twist(0.5, 0.0));
-    }
-    let [wl, wr] = rig.sprocket_speeds();
-    assert!(wl.abs() < 1e-2 && wr.abs() < 1e-2, "{wl} {wr}");
+    // The other track is commanded to zero; the faulted one stops in its fault reaction.
+    let n = rig
+        .cycles_to_standstill(twist(0.5, 0.0), 40)
+        .expect("both tracks stop");
+    eprintln!("over-current: both tracks at standstill {n} cycles after detection");
     // After the recovery delay, a fault reset; the base drives again.
     let mut ok = 0;
     for _ in 0..200 {
@@ -244,11 +251,13 @@ fn bus_off_in_the_middle_of_a_motion_stops_the_base_and_a_restart_recovers() {
     assert_eq!((f.fault, f.track), (BaseFault::BusOff, None));
     assert!(rig.base.report().detect_to_stop_cycles_max <= 2);
     // The drives lose SYNC: their watchdog (100 ms) faults them and they ramp down.
-    for _ in 0..30 {
+    let n = rig
+        .cycles_to_standstill(twist(0.8, 0.0), 30)
+        .expect("both tracks stop");
+    eprintln!("bus-off: both tracks at standstill {n} cycles after detection");
+    for _ in 0..5 {
         let _ = rig.cycle(twist(0.8, 0.0));
     }
-    let [wl, wr] = rig.sprocket_speeds();
-    assert!(wl.abs() < 1e-2 && wr.abs() < 1e-2, "{wl} {wr}");
     assert_eq!(rig.sim(0, |d| d.state()), State::Fault);
     let mut ok = 0;
     for _ in 0..400 {
@@ -296,6 +305,10 @@ fn corrupted_frames_are_counted_and_a_storm_stops_the_base_until_it_passes() {
         "{f:?}"
     );
     assert!(rig.base.report().detect_to_stop_cycles_max <= 2);
+    let n = rig
+        .cycles_to_standstill(twist(0.5, 0.0), 30)
+        .expect("both tracks stop");
+    eprintln!("bus-error storm: both tracks at standstill {n} cycles after detection");
     rig.clock
         .net
         .with((), |n| n.bus.faults.corrupt_probability = 0.0);
@@ -321,7 +334,11 @@ fn quick_stop_is_the_safe_state() {
     }
     let now = rig.clock.now;
     hal::Device::safe_state(&mut rig.base, now).expect("sent");
-    for _ in 0..30 {
+    let n = rig
+        .cycles_to_standstill(twist(0.8, 0.5), 30)
+        .expect("both tracks stop");
+    eprintln!("quick stop: both tracks at standstill {n} cycles after the safe state");
+    for _ in 0..5 {
         let _ = rig.cycle(twist(0.8, 0.5));
     }
     assert_eq!(rig.sim(0, |d| d.state()), State::SwitchOnDisabled);

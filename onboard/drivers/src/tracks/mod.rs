@@ -365,7 +365,15 @@ impl<B: CanBus + CanController> TrackedBase<B> {
             return;
         };
         let quiet = !self.bus_storm(now);
-        if self.is_enabled() && self.bus.bus_state() != BusState::BusOff && quiet && f.stop_sent {
+        // Stopped for the recovery delay at least, whatever the fault: a bus that calmed down
+        // for a moment or a drive that was never disabled does not restart the motion at once.
+        let waited = now.saturating_sub(f.since_ns) >= self.cfg.recovery_delay_ns;
+        if waited
+            && self.is_enabled()
+            && self.bus.bus_state() != BusState::BusOff
+            && quiet
+            && f.stop_sent
+        {
             self.report.recoveries += 1;
             self.fault = None;
             return;
