@@ -40,8 +40,27 @@ fn ugv_can_crosses_the_yard_with_the_bus_figures_in_its_report() {
     assert!(num(can, "latency_p99_us") > 0.0);
     assert_eq!(num(can, "faults_total"), 0.0, "{can}");
 
-    // The CAN frames' effect reaches the tasks through the base's slots, which are recorded:
-    // replay is bit-identical.
+    // Lock-step and seeded: a second run records the same bytes (the CAN frames the driver
+    // read, `base.frames`, included).
+    let rec2 = scratch("ugv_can2.bin");
+    let out2 = run(&[
+        "sim",
+        "config/missions/ugv_can.toml",
+        "--json",
+        "--record",
+        rec2.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(out2.status.code(), out.status.code());
+    let (a, b) = (
+        std::fs::read(&rec).expect("a"),
+        std::fs::read(&rec2).expect("b"),
+    );
+    assert!(
+        a.len() > 100_000 && a == b,
+        "two runs recorded different inputs"
+    );
+
+    // The base's slots feed the tasks again: replay is bit-identical.
     let out = run(&["replay", rec.to_str().expect("utf-8"), "--json"]);
     let r = last_json(&out);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
