@@ -9,6 +9,8 @@
 //! - [`recording`], [`report`], [`paths`], [`signals`], [`error`].
 #![warn(missing_docs)]
 
+pub mod can_report;
+pub mod can_world;
 pub mod children;
 pub mod driver;
 pub mod error;
@@ -24,5 +26,6 @@ pub mod signals;
 pub mod sim;
 pub mod timing;
 pub mod tools;
+pub mod tracks_endpoint;
 
 pub use error::MissionError;

@@ -93,6 +93,9 @@ pub struct MissionReport {
     /// The record, when one was written.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub record: Option<RecordInfo>,
+    /// The CANopen drive base's bus and faults, for a robot with one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub can: Option<crate::can_report::CanReport>,
 }
 
 /// What was recorded.
@@ -151,6 +154,9 @@ impl MissionReport {
             self.safe_state.time_s,
             ipc::SafeReasons(self.safe_state.reasons_seen),
         );
+        if let Some(c) = &self.can {
+            eprintln!("{}", c.summary());
+        }
         if json {
             match serde_json::to_string(self) {
                 Ok(s) => println!("{s}"),
@@ -255,6 +261,7 @@ impl MissionReport {
             world_lost: facts.world_lost,
             stats,
             record,
+            can: None,
         }
     }
 }
