@@ -248,7 +248,11 @@ fn a_planner_dies_with_its_controller_even_on_kill_9() {
         );
         std::thread::sleep(Duration::from_millis(20));
     };
-    std::thread::sleep(Duration::from_millis(300));
+    // At once, while the run is surely under way (a lock-step demo takes well under a second).
+    assert!(
+        sim.try_wait().expect("test set-up").is_none(),
+        "the run ended before it could be killed: the test proves nothing"
+    );
     sim.kill().expect("test set-up"); // SIGKILL: no handler runs in the controller
     sim.wait().expect("test set-up");
     let killed = Instant::now();
@@ -271,7 +275,8 @@ fn a_sigint_stops_the_run_at_once_and_the_report_says_interrupted() {
         assert!(start.elapsed() < Duration::from_secs(30), "no planner");
         std::thread::sleep(Duration::from_millis(20));
     }
-    std::thread::sleep(Duration::from_secs(2));
+    // At once: the first (RCAMP) run takes about a second of wall time in lock-step, and the
+    // signal must land inside it.
     // SAFETY: signalling our own child.
     unsafe { libc::kill(sim.id() as libc::pid_t, libc::SIGINT) };
     let stopped = Instant::now();
