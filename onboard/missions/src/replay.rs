@@ -2,16 +2,36 @@
 
 use std::path::Path;
 
-use runtime::record::{RecordReader, replay};
+use runtime::record::{RecordReadError, RecordReader, replay};
 use tasks::AnyTask;
 
 use crate::error::MissionError;
 
-/// True when every output of every section was bit-identical; an unreadable or corrupt record
-/// is an error (exit 2) naming the block and its byte offset.
+/// True when every output of every section was bit-identical; an unreadable or corrupt record,
+/// or one with no complete frame to compare, is an error (exit 2) naming the block, the frame
+/// and its byte offset. A cut-off tail is a warning: the complete frames before it are replayed.
 pub fn run(path: &Path, json: bool) -> Result<bool, MissionError> {
     let mut reader = RecordReader::open(path)?;
     let report = replay::<AnyTask>(&mut reader)?;
+    if let Some(t) = &report.truncated {
+        eprintln!(
+            "warning: {}: {t}; those frames were replayed",
+            path.display()
+        );
+    }
+    if report.cycles == 0 {
+        // Nothing was compared: never report that as identical.
+        let reason = match (&report.truncated, report.sections.is_empty()) {
+            (Some(t), _) => format!("the first frame is incomplete ({t})"),
+            (None, true) => "the record holds no section".to_string(),
+            (None, false) => "the record holds no frame".to_string(),
+        };
+        return Err(RecordReadError::Empty {
+            path: path.to_path_buf(),
+            reason,
+        }
+        .into());
+    }
     for s in &report.sections {
         eprintln!(
             "replay {} section {:?}: {} cycles, {}",
@@ -19,6 +39,7 @@ pub fn run(path: &Path, json: bool) -> Result<bool, MissionError> {
             s.run,
             s.cycles,
             match (s.first_differing_cycle, &s.first_differing_slot) {
+                _ if s.cycles == 0 => "no frame: nothing compared".to_string(),
                 (None, _) => "every output bit-identical".to_string(),
                 (Some(c), slot) => format!(
                     "{} cycles differ, the first is cycle {c} ({})",
@@ -28,16 +49,10 @@ pub fn run(path: &Path, json: bool) -> Result<bool, MissionError> {
             }
         );
     }
-    if report.sections.is_empty() {
-        eprintln!("replay {}: the record holds no section", path.display());
-    }
-    if let Some(t) = &report.truncated {
-        eprintln!("warning: {t}; the frames before it were replayed");
-    }
     if json {
         let s = serde_json::to_string(&report)
             .map_err(|e| MissionError::Runtime(format!("report not serialisable: {e}")))?;
         println!("{s}");
     }
-    Ok(report.identical && report.cycles > 0)
+    Ok(report.identical)
 }

@@ -393,12 +393,17 @@ fn records_replay_bit_for_bit_and_corruption_is_found() {
         "{rep:?}"
     );
 
-    // A bad length in the middle is corruption, not a short record.
+    // A bad length in the middle is corruption, not a short record: the header's own checksum
+    // finds it before the length is believed.
     let mut bad_len = bytes.clone();
-    let second_block = 8 + 9 + u32::from_le_bytes(bytes[9..13].try_into().expect("4")) as usize;
+    let head = runtime::record::format::BLOCK_HEADER_LEN;
+    let second_block = 8 + head + u32::from_le_bytes(bytes[9..13].try_into().expect("4")) as usize;
     bad_len[second_block + 1..second_block + 5].copy_from_slice(&u32::MAX.to_le_bytes());
     let e = replay_bytes(bad_len).expect_err("corrupt").to_string();
-    assert!(e.contains("block 1") && e.contains("length"), "{e}");
+    assert!(
+        e.contains("block 1") && e.contains("header checksum"),
+        "{e}"
+    );
 
     // A changed sink value with a valid checksum (a different build, say) is a difference, found
     // at its cycle and slot.

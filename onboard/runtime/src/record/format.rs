@@ -2,15 +2,18 @@
 //!
 //! ```text
 //! file    = magic "ONBREC" · version u16 · block*
-//! block   = tag u8 · length u32 · crc32 u32 (of the payload) · payload
+//! block   = tag u8 · length u32 · crc32 u32 (of the payload) · crc32 u32 (of the 9 bytes
+//!           before it) · payload
 //! tag 1   = section header: JSON of `SectionHeader` (a run or phase: its graph)
 //! tag 2   = frame: cycle u64 · now_ns u64 · value* (the section's sources, then its sinks)
 //! value   = written u8 · length u32 · postcard bytes
 //! ```
 //!
 //! Little-endian throughout. Every block carries a CRC-32 of its payload, so a flipped bit is
-//! found and named by block and byte offset; a block cut short at the end of the file is an
-//! interrupted recording (a warning), anything else wrong is corruption (an error).
+//! found and named by block and byte offset, and a CRC-32 of its own header, so a damaged length
+//! is found before it is believed: only a block whose header checks out and whose payload runs
+//! into the end of the file is an interrupted recording (a warning); anything else wrong is
+//! corruption (an error).
 
 use serde::{Deserialize, Serialize};
 
@@ -19,14 +22,18 @@ use crate::graph::GraphDescription;
 /// The file's first bytes.
 pub const MAGIC: &[u8; 6] = b"ONBREC";
 
-/// 3: sections of any task graph, checksummed blocks.
-pub const VERSION: u16 = 3;
+/// 4: sections of any task graph, blocks with checksummed payloads and headers (3 had no header
+/// checksum: a damaged length near the end passed for a cut-off tail).
+pub const VERSION: u16 = 4;
 
 /// Bytes before the first block.
 pub const FILE_HEADER_LEN: usize = 8;
 
-/// Bytes of a block's tag, length and checksum.
-pub const BLOCK_HEADER_LEN: usize = 9;
+/// Bytes of a block's tag, length and two checksums.
+pub const BLOCK_HEADER_LEN: usize = 13;
+
+/// Bytes of a block header covered by its own checksum (tag, length, payload checksum).
+const CHECKED_HEADER_LEN: usize = 9;
 
 /// The largest frame payload: every source and sink of a cycle (a full plan is 8 kB).
 pub const MAX_FRAME: usize = 64 * 1024;
@@ -63,17 +70,34 @@ pub fn file_header() -> [u8; FILE_HEADER_LEN] {
     h
 }
 
-/// Writes a block's header for `payload` into `out[..BLOCK_HEADER_LEN]`.
+/// A block's header for `payload`.
 pub fn block_header(tag: u8, payload: &[u8]) -> [u8; BLOCK_HEADER_LEN] {
     let mut h = [0u8; BLOCK_HEADER_LEN];
     h[0] = tag;
     h[1..5].copy_from_slice(&(payload.len() as u32).to_le_bytes());
     h[5..9].copy_from_slice(&crc32fast::hash(payload).to_le_bytes());
+    seal_header(&mut h);
     h
 }
 
-/// Recomputes the checksum of every whole block of a record file in place (tests and fuzzing use
-/// it to reach the decoding behind the checksums); a cut-short tail is left as it is.
+/// Writes the checksum of a block header's first bytes into its last four.
+fn seal_header(h: &mut [u8]) {
+    let crc = crc32fast::hash(&h[..CHECKED_HEADER_LEN]);
+    h[CHECKED_HEADER_LEN..BLOCK_HEADER_LEN].copy_from_slice(&crc.to_le_bytes());
+}
+
+/// A block header's fields, when its own checksum holds: (tag, payload length, payload CRC).
+pub fn parse_block_header(h: &[u8; BLOCK_HEADER_LEN]) -> Option<(u8, usize, u32)> {
+    let want = u32::from_le_bytes([h[9], h[10], h[11], h[12]]);
+    if crc32fast::hash(&h[..CHECKED_HEADER_LEN]) != want {
+        return None;
+    }
+    let len = u32::from_le_bytes([h[1], h[2], h[3], h[4]]) as usize;
+    Some((h[0], len, u32::from_le_bytes([h[5], h[6], h[7], h[8]])))
+}
+
+/// Recomputes the checksums of every block of a record file in place (tests and fuzzing use it
+/// to reach the decoding behind the checksums); a cut-short tail gets its header's only.
 pub fn reseal(file: &mut [u8]) {
     let mut at = FILE_HEADER_LEN;
     while at + BLOCK_HEADER_LEN <= file.len() {
@@ -81,10 +105,13 @@ pub fn reseal(file: &mut [u8]) {
             u32::from_le_bytes([file[at + 1], file[at + 2], file[at + 3], file[at + 4]]) as usize;
         let start = at + BLOCK_HEADER_LEN;
         let Some(end) = start.checked_add(len).filter(|&e| e <= file.len()) else {
+            // Cut short: its header still checks out, so the fuzzer reaches the tail's handling.
+            seal_header(&mut file[at..start]);
             return;
         };
         let crc = crc32fast::hash(&file[start..end]);
         file[at + 5..at + 9].copy_from_slice(&crc.to_le_bytes());
+        seal_header(&mut file[at..start]);
         at = end;
     }
 }
