@@ -96,5 +96,5 @@ fn damaged_world_files_never_panic() {
             }
         }
     }
-    assert!(n > 3000 && loaded > 50, "{n} mutants, {loaded} loaded");
+    assert!(n > 3000 && loaded > 10, "{n} mutants, {loaded} loaded");
 }

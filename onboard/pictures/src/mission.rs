@@ -12,12 +12,42 @@ use crate::{Point, RadioMapPicture};
 /// What a mission run leaves for its picture.
 #[derive(Debug, Default)]
 pub struct MissionTrace {
-    /// True positions, sampled.
+    /// True positions, sampled (at most [`MAX_DRIVEN`] through [`Self::push_driven`]).
     pub driven: Vec<(f64, f64)>,
-    /// Every plan received, in order.
+    /// The plans received, in order (at most [`MAX_PLANS`] through [`Self::push_plan`]).
     pub plans: Vec<Vec<(f64, f64)>>,
     /// Obstacles that appeared during the run.
     pub added: Vec<Circle>,
+}
+
+/// Positions and plans a trace holds at most: a picture needs no more, and a run of any length
+/// (the soak: 10^7 cycles) keeps its memory bounded.
+pub const MAX_DRIVEN: usize = 50_000;
+/// Plans a trace holds at most (the first plans and the newest are kept).
+pub const MAX_PLANS: usize = 500;
+
+impl MissionTrace {
+    /// Adds a sampled true position; at [`MAX_DRIVEN`], every second one held is dropped, so a
+    /// long run is drawn whole, its older parts at a coarser step.
+    pub fn push_driven(&mut self, p: (f64, f64)) {
+        if self.driven.len() >= MAX_DRIVEN {
+            let mut k = 0;
+            self.driven.retain(|_| {
+                k += 1;
+                k % 2 == 1
+            });
+        }
+        self.driven.push(p);
+    }
+
+    /// Adds a received plan; past [`MAX_PLANS`], the oldest plan after the first half is
+    /// dropped (the picture draws old plans faintly and the newest strongly).
+    pub fn push_plan(&mut self, plan: Vec<(f64, f64)>) {
+        if self.plans.len() >= MAX_PLANS {
+            self.plans.remove(MAX_PLANS / 2);
+        }
+        self.plans.push(plan);
+    }
 }
 
 /// Colours of debris, plans and the driven path.

@@ -326,3 +326,21 @@ fn formation_plan_picture_has_tree_snapshots_and_slot_paths() {
     let bare = formation_plan_picture(&world, None, &opts);
     assert!(bare.paths.is_empty() && bare.segments.is_empty());
 }
+
+#[test]
+fn a_trace_of_any_length_stays_bounded_and_keeps_both_ends() {
+    let mut t = MissionTrace::default();
+    for k in 0..1_000_000 {
+        t.push_driven((k as f64, 0.0));
+    }
+    assert!(t.driven.len() <= crate::mission::MAX_DRIVEN);
+    assert!(t.driven.len() > crate::mission::MAX_DRIVEN / 2);
+    assert_eq!(t.driven[0], (0.0, 0.0));
+    assert_eq!(t.driven.last(), Some(&(999_999.0, 0.0)));
+    assert!(t.driven.windows(2).all(|w| w[0].0 < w[1].0), "in order");
+    for k in 0..2_000 {
+        t.push_plan(vec![(k as f64, 1.0)]);
+    }
+    assert_eq!(t.plans.len(), crate::mission::MAX_PLANS);
+    assert_eq!((t.plans[0][0].0, t.plans[t.plans.len() - 1][0].0), (0.0, 1999.0));
+}

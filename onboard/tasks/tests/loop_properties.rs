@@ -9,10 +9,11 @@ use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 
 use hal::base::{DriveBase, Odometry, VelocityCommand};
 use hal::wifi::{AdapterPlacement, RssSample, WifiAdapters, WifiReadings};
-use hal::{Device, ErrorKind, Nanos, Reading};
+use hal::{Clock, Device, ErrorKind, Nanos, Reading, Status};
 use ipc::{Plan, Point2, Pong, SafeReason, SafeReasons, catalogue};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
@@ -20,7 +21,7 @@ use runtime::alloc_count::{CountingAllocator, thread_allocations};
 use runtime::assemble::{DeviceFactory, build_graph, unknown_device};
 use runtime::bench::StepClock;
 use runtime::hardware::{DriveBaseEndpoint, WifiEndpoint};
-use runtime::ipc_ports::IpcSetup;
+use runtime::ipc_ports::{IPC_PUBLISH, IpcOutbound, IpcSetup, SentRequest};
 use runtime::{BuildContext, ControlLoop, Endpoint, GraphError, PortBinder};
 use settings::graph::DeviceSpec;
 use tasks::AnyTask;
@@ -175,7 +176,7 @@ impl DriveBase for Base {
             Odo::Failed => Reading::failed(odo, ErrorKind::Timeout, now),
             Odo::OldStamp => Reading::fresh(odo, now.saturating_sub(1_000_000_000)),
             Odo::Stale => Reading {
-                status: hal::reading::Status::Stale,
+                status: Status::Stale,
                 ..Reading::fresh(odo, now)
             },
             Odo::Nan => Reading::fresh(Odometry { x_m: f64::NAN, ..odo }, now),
@@ -354,23 +355,18 @@ fn run_case(stretches: &[Stretch]) -> Result<(), TestCaseError> {
     let plans = catalogue::PLAN.publisher(&node, ns, rb).expect("pub");
     let pongs = catalogue::PLANNER_PONG.publisher(&node, ns, rb).expect("pub");
 
+    let mut cycle = 0u64;
     let known = SafeReason::ALL.iter().fold(0u32, |m, r| m | r.bit());
-    let (mut last_request, mut last_ping, mut plan_seq) = (None, 0u64, 0u64);
+    let mut last_request: Option<ipc::PlanRequest> = None;
+    let (mut last_ping, mut plan_seq) = (0u64, 0u64);
     // The model: when odometry was last fresh and finite (as the estimator judges it), when the
     // planner last answered a ping, whether the base rejected the last command.
     let mut last_fresh_ns: Option<Nanos> = None;
     let mut last_pong_ns: Nanos = 0;
     let mut rejected_before = false;
-    let mut cycle = 0u64;
     for s in stretches {
         for _ in 0..s.cycles {
             let now = cycle * PERIOD_NS;
-            while let Ok(Some(r)) = requests.receive() {
-                last_request = Some(*r);
-            }
-            while let Ok(Some(p)) = pings.receive() {
-                last_ping = last_ping.max(p.seq);
-            }
             match s.planner {
                 Planner::Silent => {}
                 Planner::Answers => {
@@ -422,6 +418,9 @@ fn run_case(stretches: &[Stretch]) -> Result<(), TestCaseError> {
                 sc.last_command = None;
             }
             prop_assert_eq!(lp.clock().now(), now);
+            // As every driver does: the endpoints' own work (iceoryx2 connections) outside the
+            // measured cycle.
+            lp.between_cycles();
             let before = thread_allocations();
             lp.cycle();
             prop_assert_eq!(thread_allocations(), before, "cycle {} allocated", cycle);
@@ -452,7 +451,7 @@ fn run_case(stretches: &[Stretch]) -> Result<(), TestCaseError> {
             // One ping period and a cycle of slack beside the timeout: the model does not
             // know exactly when the client pinged.
             if now.saturating_sub(last_pong_ns) > PLANNER_TIMEOUT_NS + 120_000_000 {
-                prop_assert!(r.contains(SafeReason::PlannerLost), "cycle {}: planner silent, {:?}", cycle, r);
+                prop_assert!(r.contains(SafeReason::PlannerLost), "cycle {}: planner silent since {} ns (pings to {}), {:?}", cycle, last_pong_ns, last_ping, r);
             }
             if rejected_before {
                 prop_assert!(r.contains(SafeReason::DeviceFault), "cycle {}: base rejected, {:?}", cycle, r);
@@ -460,6 +459,32 @@ fn run_case(stretches: &[Stretch]) -> Result<(), TestCaseError> {
             rejected_before = sc.rejected;
             drop(sc);
             lp.log_events();
+            // The loop publishes from a helper thread: wait (outside the cycle, as the lock-step
+            // drivers do) until this cycle's ping and plan request have arrived, so the planner
+            // side answers in sim time, not in wall time.
+            let sent: Vec<SentRequest> = lp
+                .endpoint::<IpcOutbound>(IPC_PUBLISH)
+                .map(|o| o.sent_requests().to_vec())
+                .unwrap_or_default();
+            let start = Instant::now();
+            loop {
+                while let Ok(Some(r)) = requests.receive() {
+                    last_request = Some(*r);
+                }
+                while let Ok(Some(p)) = pings.receive() {
+                    last_ping = last_ping.max(p.seq);
+                }
+                let arrived = |r: &SentRequest| match r.replied_by {
+                    "planner_pong" => last_ping >= r.id,
+                    "plan" => last_request.is_some_and(|q| q.seq >= r.id),
+                    _ => true,
+                };
+                if sent.iter().all(arrived) {
+                    break;
+                }
+                prop_assert!(start.elapsed() < Duration::from_secs(5), "cycle {}: {:?} not published", cycle, sent);
+                std::thread::yield_now();
+            }
             lp.sleep();
             cycle += 1;
         }
@@ -474,6 +499,7 @@ proptest! {
     #![proptest_config(Config {
         cases: 64,
         rng_seed: RngSeed::Fixed(0x0009_2026),
+        failure_persistence: None,
         ..Config::default()
     })]
 

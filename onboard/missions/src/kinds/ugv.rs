@@ -399,12 +399,11 @@ impl Hooks<LockstepClock> for NavHooks<'_> {
             && !plan.path().is_empty()
         {
             self.trace
-                .plans
-                .push(plan.path().iter().map(|p| (p.x, p.y)).collect());
+                .push_plan(plan.path().iter().map(|p| (p.x, p.y)).collect());
         }
         // Ground truth for the picture, every 0.1 s.
         if truth.now_ns.is_multiple_of(100_000_000) {
-            self.trace.driven.push((truth.x_m, truth.y_m));
+            self.trace.push_driven((truth.x_m, truth.y_m));
         }
         if lp.read(slots.pong).is_some_and(|p| p.is_some()) {
             waiter.set_responsive(true);
