@@ -67,8 +67,15 @@ fn corrupt_records_exit_2_naming_frame_and_offset_and_a_cut_tail_is_a_warning() 
         b[at + 1..at + 5].copy_from_slice(&60_000u32.to_le_bytes());
         let (code, err, _) = replay(&path, &b);
         assert_eq!(code, Some(2), "{err}");
-        let want = format!("block {} (the block after frame {}, byte {at})", k + 1, k - 1);
-        assert!(err.contains(&want) && err.contains("header checksum"), "{err}");
+        let want = format!(
+            "block {} (the block after frame {}, byte {at})",
+            k + 1,
+            k - 1
+        );
+        assert!(
+            err.contains(&want) && err.contains("header checksum"),
+            "{err}"
+        );
     }
 
     // A flipped bit inside frame 1000: its checksum names it.
@@ -88,23 +95,34 @@ fn corrupt_records_exit_2_naming_frame_and_offset_and_a_cut_tail_is_a_warning() 
     let (code, err, out) = replay(&path, &rec[..last + BLOCK_HEADER + 5]);
     assert_eq!(code, Some(0), "{err}");
     assert!(
-        err.contains("warning") && err.contains(&format!("byte {last}")) && err.contains("cut short"),
+        err.contains("warning")
+            && err.contains(&format!("byte {last}"))
+            && err.contains("cut short"),
         "{err}"
     );
     let v = last_json(&out);
-    assert_eq!((v["cycles"].as_u64(), v["identical"].as_bool()), (Some(n as u64 - 1), Some(true)));
+    assert_eq!(
+        (v["cycles"].as_u64(), v["identical"].as_bool()),
+        (Some(n as u64 - 1), Some(true))
+    );
 
     // Not a record, an old format, an empty file: exit 2, said plainly.
     let mut b = rec.clone();
     b[..6].copy_from_slice(b"ONBRAC");
     let (code, err, _) = replay(&path, &b);
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("not an onboard record") && err.contains("ONBREC"), "{err}");
+    assert!(
+        err.contains("not an onboard record") && err.contains("ONBREC"),
+        "{err}"
+    );
     let mut b = rec.clone();
     b[6..8].copy_from_slice(&3u16.to_le_bytes());
     let (code, err, _) = replay(&path, &b);
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("format version 3") && err.contains("older"), "{err}");
+    assert!(
+        err.contains("format version 3") && err.contains("older"),
+        "{err}"
+    );
     let (code, err, _) = replay(&path, b"");
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("empty"), "{err}");
@@ -113,7 +131,10 @@ fn corrupt_records_exit_2_naming_frame_and_offset_and_a_cut_tail_is_a_warning() 
     for cut in [frames[0] + 7, frames[0]] {
         let (code, err, _) = replay(&path, &rec[..cut]);
         assert_eq!(code, Some(2), "{err}");
-        assert!(err.contains("nothing to replay") && !err.contains("identical"), "{err}");
+        assert!(
+            err.contains("nothing to replay") && !err.contains("identical"),
+            "{err}"
+        );
     }
     for p in [src, path] {
         let _ = std::fs::remove_file(p);

@@ -55,7 +55,9 @@ impl Mutator {
 }
 
 fn fixture(name: &str) -> Vec<u8> {
-    let p: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name);
+    let p: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name);
     std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
@@ -149,12 +151,15 @@ fn damaged_nl80211_replies_never_panic() {
 
 #[test]
 fn damaged_proc_net_wireless_never_panics() {
-    let good = b"Inter-| sta-|   Quality        |   Discarded packets               | Missed | WE\n \
+    let good =
+        b"Inter-| sta-|   Quality        |   Discarded packets               | Missed | WE\n \
         face | tus | link level noise |  nwid  crypt   frag  retry   misc | beacon | 22\n \
         wlan0: 0000   54.  -56.  -256        0      0      0      0      1        0\n \
         wlan1: 0000   70.  -40.  -256        0      0      0      2      3        0\n"
-        .to_vec();
-    let tokens: &[&[u8]] = &[b" ", b":", b".", b"-", b"\n", b"-256", b"1e308", b"nan", b"wlan0:"];
+            .to_vec();
+    let tokens: &[&[u8]] = &[
+        b" ", b":", b".", b"-", b"\n", b"-256", b"1e308", b"nan", b"wlan0:",
+    ];
     let mut m = Mutator(0x9e37_79b9_7f4a_7c15);
     let mut levels = 0;
     for seed in [good, fixture("proc_net_wireless_corrupt.txt")] {

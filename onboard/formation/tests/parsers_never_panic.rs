@@ -52,8 +52,23 @@ impl Mutator {
 }
 
 const TOKENS: &[&[u8]] = &[
-    b"{", b"}", b"[", b"]", b",", b":", b"\"", b"1e308", b"-1e308", b"1e400", b"-1", b"0",
-    b"null", b"true", b"\"x\":", b"{\"x\":0,\"y\":0,\"r\":1}", b"\\u0000",
+    b"{",
+    b"}",
+    b"[",
+    b"]",
+    b",",
+    b":",
+    b"\"",
+    b"1e308",
+    b"-1e308",
+    b"1e400",
+    b"-1",
+    b"0",
+    b"null",
+    b"true",
+    b"\"x\":",
+    b"{\"x\":0,\"y\":0,\"r\":1}",
+    b"\\u0000",
 ];
 
 /// The body of the `world_json` fuzz target; true when the world loaded.

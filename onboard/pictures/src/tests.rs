@@ -342,5 +342,8 @@ fn a_trace_of_any_length_stays_bounded_and_keeps_both_ends() {
         t.push_plan(vec![(k as f64, 1.0)]);
     }
     assert_eq!(t.plans.len(), crate::mission::MAX_PLANS);
-    assert_eq!((t.plans[0][0].0, t.plans[t.plans.len() - 1][0].0), (0.0, 1999.0));
+    assert_eq!(
+        (t.plans[0][0].0, t.plans[t.plans.len() - 1][0].0),
+        (0.0, 1999.0)
+    );
 }

@@ -55,8 +55,24 @@ impl Mutator {
 }
 
 const TOKENS: &[&[u8]] = &[
-    b",", b"\"", b"\"\"", b"\n", b"\r\n", b"#", b" ", b"1e308", b"-1e400", b"nan", b"inf", b"-",
-    b".", b"0", b"t", b"bssid", b"x,y\n", b"\xc3\xa9",
+    b",",
+    b"\"",
+    b"\"\"",
+    b"\n",
+    b"\r\n",
+    b"#",
+    b" ",
+    b"1e308",
+    b"-1e400",
+    b"nan",
+    b"inf",
+    b"-",
+    b".",
+    b"0",
+    b"t",
+    b"bssid",
+    b"x,y\n",
+    b"\xc3\xa9",
 ];
 
 /// The body of the `rss_csv` fuzz target.
@@ -142,7 +158,9 @@ fn damaged_terrain_specs_never_panic() {
         {"shape": "rect", "min_m": [2.0, 2.0], "max_m": [4.0, 4.0], "class": "grass"},
         {"shape": "circle", "center_m": [7.0, 3.0], "radius_m": 1.0, "class": "rubble", "roughness_m": 0.05},
         {"shape": "wall", "from_m": [10.0, 0.0], "to_m": [10.0, 8.0], "thickness_m": 0.2}]}"#;
-    let tokens: &[&[u8]] = &[b"{", b"}", b"[", b"]", b",", b":", b"\"", b"1e308", b"-1", b"0", b"null"];
+    let tokens: &[&[u8]] = &[
+        b"{", b"}", b"[", b"]", b",", b":", b"\"", b"1e308", b"-1", b"0", b"null",
+    ];
     let mut m = Mutator(0x5851_f42d_4c95_7f2d);
     let (mut ok, mut n) = (0, 0);
     for _ in 0..3000 {

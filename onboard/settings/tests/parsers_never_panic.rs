@@ -51,9 +51,30 @@ impl Mutator {
 }
 
 const TOKENS: &[&[u8]] = &[
-    b"=", b"[", b"]", b"{", b"}", b"\"", b"'''", b"\n", b",", b".", b"1e300", b"-1", b"0",
-    b"nan", b"inf", b"-inf", b"true", b"\"\"", b"[[goals]]\n", b"[world]\n", b"[[graph.tasks]]\n",
-    b"x = 1e308\n", b"name = \"../../x\"\n", b"\xc3\xa9",
+    b"=",
+    b"[",
+    b"]",
+    b"{",
+    b"}",
+    b"\"",
+    b"'''",
+    b"\n",
+    b",",
+    b".",
+    b"1e300",
+    b"-1",
+    b"0",
+    b"nan",
+    b"inf",
+    b"-inf",
+    b"true",
+    b"\"\"",
+    b"[[goals]]\n",
+    b"[world]\n",
+    b"[[graph.tasks]]\n",
+    b"x = 1e308\n",
+    b"name = \"../../x\"\n",
+    b"\xc3\xa9",
 ];
 
 fn root() -> PathBuf {
@@ -95,8 +116,10 @@ fn damaged_mission_files_never_panic_and_name_the_file() {
     let robot = settings::load_robot(&root().join("config/robots/ugv.toml")).expect("robot");
     let path = Path::new("mutant.toml");
     let (mut ok, mut refused) = (0, 0);
-    let n = mutants(&seeds(&["config/missions", "tests/missions"]), 400, |text| {
-        match parse_toml::<MissionConfig>(path, text) {
+    let n = mutants(
+        &seeds(&["config/missions", "tests/missions"]),
+        400,
+        |text| match parse_toml::<MissionConfig>(path, text) {
             Ok(m) => {
                 if m.validate().is_ok() && m.validate_against(&robot).is_ok() {
                     ok += 1;
@@ -106,8 +129,8 @@ fn damaged_mission_files_never_panic_and_name_the_file() {
                 assert!(e.to_string().contains("mutant.toml"), "{e}");
                 refused += 1;
             }
-        }
-    });
+        },
+    );
     assert!(n > 3000, "{n} mutants");
     // The loop reaches both sides: mutants that still load, and refusals.
     assert!(ok > 0 && refused > 0, "{ok} accepted, {refused} refused");

@@ -125,16 +125,24 @@ fn stretch() -> impl Strategy<Value = Stretch> {
         1 => Just(Some(f32::NAN)),
         1 => Just(Some(f32::INFINITY)),
     ];
-    (1..80usize, odo, planner, prop::bool::weighted(0.15), 0..8usize, rss).prop_map(
-        |(cycles, odo, planner, base_rejects, failed_adapter, rss)| Stretch {
-            cycles,
-            odo,
-            planner,
-            base_rejects,
-            failed_adapter,
-            rss,
-        },
+    (
+        1..80usize,
+        odo,
+        planner,
+        prop::bool::weighted(0.15),
+        0..8usize,
+        rss,
     )
+        .prop_map(
+            |(cycles, odo, planner, base_rejects, failed_adapter, rss)| Stretch {
+                cycles,
+                odo,
+                planner,
+                base_rejects,
+                failed_adapter,
+                rss,
+            },
+        )
 }
 
 /// What the devices do this cycle, and what the base was told.
@@ -179,7 +187,13 @@ impl DriveBase for Base {
                 status: Status::Stale,
                 ..Reading::fresh(odo, now)
             },
-            Odo::Nan => Reading::fresh(Odometry { x_m: f64::NAN, ..odo }, now),
+            Odo::Nan => Reading::fresh(
+                Odometry {
+                    x_m: f64::NAN,
+                    ..odo
+                },
+                now,
+            ),
             Odo::Infinite => Reading::fresh(
                 Odometry {
                     yaw_rad: f64::INFINITY,
@@ -350,10 +364,16 @@ fn run_case(stretches: &[Stretch]) -> Result<(), TestCaseError> {
     // The planner's side, in this thread: what it answers is decided before each cycle.
     let node = ipc::open_node("prop-planner", setup.config.as_deref()).expect("node");
     let (ns, rb) = (&setup.namespace, &setup.robot);
-    let requests = catalogue::PLAN_REQUEST.subscriber(&node, ns, rb).expect("sub");
-    let pings = catalogue::PLANNER_PING.subscriber(&node, ns, rb).expect("sub");
+    let requests = catalogue::PLAN_REQUEST
+        .subscriber(&node, ns, rb)
+        .expect("sub");
+    let pings = catalogue::PLANNER_PING
+        .subscriber(&node, ns, rb)
+        .expect("sub");
     let plans = catalogue::PLAN.publisher(&node, ns, rb).expect("pub");
-    let pongs = catalogue::PLANNER_PONG.publisher(&node, ns, rb).expect("pub");
+    let pongs = catalogue::PLANNER_PONG
+        .publisher(&node, ns, rb)
+        .expect("pub");
 
     let mut cycle = 0u64;
     let known = SafeReason::ALL.iter().fold(0u32, |m, r| m | r.bit());
@@ -378,12 +398,19 @@ fn run_case(stretches: &[Stretch]) -> Result<(), TestCaseError> {
                             len: 2,
                             ..Plan::default()
                         };
-                        p.waypoints[0] = Point2 { x: r.start.x, y: r.start.y };
+                        p.waypoints[0] = Point2 {
+                            x: r.start.x,
+                            y: r.start.y,
+                        };
                         p.waypoints[1] = r.goal;
                         let _ = plans.send_copy(p);
                     }
                     if last_ping > 0 {
-                        let _ = pongs.send_copy(Pong { seq: last_ping, stamp_ns: now, map_epoch: 0 });
+                        let _ = pongs.send_copy(Pong {
+                            seq: last_ping,
+                            stamp_ns: now,
+                            map_epoch: 0,
+                        });
                         last_pong_ns = now;
                     }
                 }
@@ -399,10 +426,17 @@ fn run_case(stretches: &[Stretch]) -> Result<(), TestCaseError> {
                         ..Plan::default()
                     };
                     for (k, w) in p.waypoints.iter_mut().enumerate().take(64) {
-                        *w = Point2 { x: g.point.0 + k as f64, y: g.point.1 };
+                        *w = Point2 {
+                            x: g.point.0 + k as f64,
+                            y: g.point.1,
+                        };
                     }
                     let _ = plans.send_copy(p);
-                    let _ = pongs.send_copy(Pong { seq: g.pong_seq, stamp_ns: 0, map_epoch: 0 });
+                    let _ = pongs.send_copy(Pong {
+                        seq: g.pong_seq,
+                        stamp_ns: 0,
+                        map_epoch: 0,
+                    });
                     if g.pong_seq > 0 && g.pong_seq <= last_ping {
                         last_pong_ns = now;
                     }
@@ -427,34 +461,53 @@ fn run_case(stretches: &[Stretch]) -> Result<(), TestCaseError> {
 
             let r = *lp.read(reasons).expect("read");
             let sc = script.borrow();
-            let (x, y, yaw) = sc.pose;
-            let odo_ok = match s.odo {
-                Odo::Fresh => Some(now),
-                Odo::OldStamp => Some(now - now.min(1_000_000_000)),
-                _ => None,
-            };
-            if x.is_finite() && y.is_finite() && yaw.is_finite() {
-                if let Some(t) = odo_ok {
-                    last_fresh_ns = Some(t);
-                }
+            // The estimator's rule: a fresh, finite reading dates the estimate by its stamp
+            // (the pose itself stays finite: the base moves only on finite commands).
+            match s.odo {
+                Odo::Fresh => last_fresh_ns = Some(now),
+                Odo::OldStamp => last_fresh_ns = Some(now - now.min(1_000_000_000)),
+                _ => {}
             }
             let cmd = sc.last_command.expect("the base is commanded every cycle");
             prop_assert!(cmd.linear_mps.is_finite() && cmd.angular_radps.is_finite());
             prop_assert_eq!(r.0 & !known, 0, "an unnamed reason bit: {:#x}", r.0);
             if !r.is_empty() {
-                prop_assert_eq!(cmd, VelocityCommand::STOP, "cycle {}: {:?} but moving", cycle, r);
+                prop_assert_eq!(
+                    cmd,
+                    VelocityCommand::STOP,
+                    "cycle {}: {:?} but moving",
+                    cycle,
+                    r
+                );
             }
             let odo_age = last_fresh_ns.map(|t| now - t);
             if odo_age.is_none_or(|a| a > ODOMETRY_TIMEOUT_NS) {
-                prop_assert!(r.contains(SafeReason::Odometry), "cycle {}: stale odometry, {:?}", cycle, r);
+                prop_assert!(
+                    r.contains(SafeReason::Odometry),
+                    "cycle {}: stale odometry, {:?}",
+                    cycle,
+                    r
+                );
             }
             // One ping period and a cycle of slack beside the timeout: the model does not
             // know exactly when the client pinged.
             if now.saturating_sub(last_pong_ns) > PLANNER_TIMEOUT_NS + 120_000_000 {
-                prop_assert!(r.contains(SafeReason::PlannerLost), "cycle {}: planner silent since {} ns (pings to {}), {:?}", cycle, last_pong_ns, last_ping, r);
+                prop_assert!(
+                    r.contains(SafeReason::PlannerLost),
+                    "cycle {}: planner silent since {} ns (pings to {}), {:?}",
+                    cycle,
+                    last_pong_ns,
+                    last_ping,
+                    r
+                );
             }
             if rejected_before {
-                prop_assert!(r.contains(SafeReason::DeviceFault), "cycle {}: base rejected, {:?}", cycle, r);
+                prop_assert!(
+                    r.contains(SafeReason::DeviceFault),
+                    "cycle {}: base rejected, {:?}",
+                    cycle,
+                    r
+                );
             }
             rejected_before = sc.rejected;
             drop(sc);
@@ -482,7 +535,12 @@ fn run_case(stretches: &[Stretch]) -> Result<(), TestCaseError> {
                 if sent.iter().all(arrived) {
                     break;
                 }
-                prop_assert!(start.elapsed() < Duration::from_secs(5), "cycle {}: {:?} not published", cycle, sent);
+                prop_assert!(
+                    start.elapsed() < Duration::from_secs(5),
+                    "cycle {}: {:?} not published",
+                    cycle,
+                    sent
+                );
                 std::thread::yield_now();
             }
             lp.sleep();

@@ -97,7 +97,11 @@ impl RecordReader {
         }
         let version = u16::from_le_bytes([bytes[6], bytes[7]]);
         if version != VERSION {
-            let age = if version < VERSION { "an older" } else { "a newer" };
+            let age = if version < VERSION {
+                "an older"
+            } else {
+                "a newer"
+            };
             return Err(format(format!(
                 "format version {version}, written by {age} build; this build reads only \
                  version {VERSION} (record the run again)"
@@ -367,7 +371,12 @@ mod tests {
     fn a_cut_off_tail_is_a_warning_with_the_frames_before_it() {
         let (good, at) = record();
         let last = at[FRAMES - 1];
-        for cut in [good.len() - 1, last + BLOCK_HEADER_LEN + 3, last + 5, last + 1] {
+        for cut in [
+            good.len() - 1,
+            last + BLOCK_HEADER_LEN + 3,
+            last + 5,
+            last + 1,
+        ] {
             let (frames, tail) = read_all(good[..cut].to_vec());
             assert_eq!(frames, Ok(FRAMES as u64 - 1), "cut at {cut}");
             let tail = tail.expect("a warning");
@@ -377,7 +386,10 @@ mod tests {
             );
         }
         // Cut exactly between two blocks: a shorter record, nothing to warn about.
-        assert_eq!(read_all(good[..last].to_vec()), (Ok(FRAMES as u64 - 1), None));
+        assert_eq!(
+            read_all(good[..last].to_vec()),
+            (Ok(FRAMES as u64 - 1), None)
+        );
     }
 
     #[test]
@@ -394,7 +406,10 @@ mod tests {
         let mut old = good.clone();
         old[6..8].copy_from_slice(&3u16.to_le_bytes());
         let r = format_reason(old);
-        assert!(r.contains("version 3") && r.contains("older") && r.contains("version 4"), "{r}");
+        assert!(
+            r.contains("version 3") && r.contains("older") && r.contains("version 4"),
+            "{r}"
+        );
         assert!(format_reason(good[..5].to_vec()).contains("ONBREC"));
         // A damaged section header is corruption of block 0.
         let mut sec = good;
