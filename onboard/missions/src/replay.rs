@@ -13,12 +13,6 @@ use crate::error::MissionError;
 pub fn run(path: &Path, json: bool) -> Result<bool, MissionError> {
     let mut reader = RecordReader::open(path)?;
     let report = replay::<AnyTask>(&mut reader)?;
-    if let Some(t) = &report.truncated {
-        eprintln!(
-            "warning: {}: {t}; those frames were replayed",
-            path.display()
-        );
-    }
     if report.cycles == 0 {
         // Nothing was compared: never report that as identical.
         let reason = match (&report.truncated, report.sections.is_empty()) {
@@ -31,6 +25,12 @@ pub fn run(path: &Path, json: bool) -> Result<bool, MissionError> {
             reason,
         }
         .into());
+    }
+    if let Some(t) = &report.truncated {
+        eprintln!(
+            "warning: {}: {t}; those frames were replayed",
+            path.display()
+        );
     }
     for s in &report.sections {
         eprintln!(
