@@ -552,14 +552,20 @@ fn run_case(stretches: &[Stretch]) -> Result<(), TestCaseError> {
     Ok(())
 }
 
-proptest! {
-    // Seeded, so CI sees the same cases each run (PROPTEST_RNG_SEED changes it by hand).
-    #![proptest_config(Config {
-        cases: 64,
-        rng_seed: RngSeed::Fixed(0x0009_2026),
+/// 64 cases from a fixed seed, so CI sees the same cases each run; `PROPTEST_CASES` and
+/// `PROPTEST_RNG_SEED` change them by hand (a longer run: `PROPTEST_CASES=1024`).
+fn config() -> Config {
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<u64>().ok());
+    Config {
+        cases: env("PROPTEST_CASES").map_or(64, |c| c as u32),
+        rng_seed: RngSeed::Fixed(env("PROPTEST_RNG_SEED").unwrap_or(0x0009_2026)),
         failure_persistence: None,
         ..Config::default()
-    })]
+    }
+}
+
+proptest! {
+    #![proptest_config(config())]
 
     #[test]
     fn faults_never_allocate_panic_or_leave_the_safe_state_undefined(
