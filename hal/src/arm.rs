@@ -50,4 +50,34 @@ pub trait Arm: Device {
 
     /// Sends a joint command.
     fn command(&mut self, cmd: &JointCommand, now: Nanos) -> Result<(), Self::Error>;
+
+    /// What the driver knows of its joints (the default: nothing).
+    fn health(&self) -> ArmHealth {
+        ArmHealth::default()
+    }
+}
+
+/// The joints' health as the arm's driver sees it: bit k of a mask is joint k.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct ArmHealth {
+    /// Joints that follow their targets (operation enabled).
+    pub enabled: u8,
+    /// Joints in a fault (of the drive's own or of the link).
+    pub faulted: u8,
+    /// Joints whose heartbeat was lost.
+    pub heartbeat_lost: u8,
+    /// Every joint is enabled.
+    pub all_enabled: bool,
+    /// Faults declared so far, all joints.
+    pub faults: u32,
+    /// Heartbeat losses so far, all joints.
+    pub heartbeat_losses: u32,
+    /// Bring-ups (NMT reset and configuration) so far, all joints; one each at start.
+    pub bring_ups: u32,
+    /// Fault resets the driver tried.
+    pub recoveries: u32,
+    /// Errors the bus reported (destroyed frames, overruns) so far.
+    pub bus_errors: u64,
+    /// Bus errors within the last window of the driver.
+    pub recent_bus_errors: u32,
 }

@@ -22,4 +22,38 @@ pub trait ForceSensor: Device {
 
     /// Zeroes the sensor's offset at the current load.
     fn tare(&mut self) -> Result<(), Self::Error>;
+
+    /// What the driver has counted (the default: nothing known).
+    fn health(&self) -> SensorHealth {
+        SensorHealth::default()
+    }
+}
+
+/// What a force sensor's driver has seen: fault states and counters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct SensorHealth {
+    /// No frame within the stale time.
+    pub stale: bool,
+    /// No frame within the lost time: the sensor fell silent.
+    pub lost: bool,
+    /// The sensor's status word reports a fault.
+    pub status_fault: bool,
+    /// The last faulty status word.
+    pub last_status: u32,
+    /// Frames decoded.
+    pub frames: u64,
+    /// Frames of the sensor's id that did not decode (wrong length).
+    pub bad_frames: u64,
+    /// Times the sample counter jumped.
+    pub counter_gaps: u64,
+    /// Samples the jumps skipped.
+    pub frames_missed: u64,
+    /// Entries into a faulty status.
+    pub status_faults: u64,
+    /// Times the sensor fell silent.
+    pub silences: u64,
+    /// Errors the bus reported (corrupted frames, overruns).
+    pub bus_errors: u64,
+    /// Tares done.
+    pub tares: u64,
 }

@@ -22,6 +22,7 @@ pub mod device;
 pub mod epm;
 pub mod error;
 pub mod force;
+pub mod force_frame;
 pub mod mav;
 pub mod point;
 pub mod reading;

@@ -6,6 +6,7 @@
 //! and the controller reaches it over iceoryx2 through the same `hal` traits. Ground truth
 //! ([`Truth`]) is for mission metrics only; onboard code never reads it.
 
+pub mod arm;
 pub mod can;
 pub mod epm;
 pub mod geometry;

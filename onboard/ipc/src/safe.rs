@@ -25,11 +25,21 @@ pub enum SafeReason {
     BadSetpoint = 6,
     /// A task could not compute its outputs; its safe output was used.
     TaskFault = 7,
+    /// An arm joint's heartbeat was lost.
+    ArmJointLost = 8,
+    /// An arm joint is faulted or not enabled.
+    ArmJointFault = 9,
+    /// The force sensor fell silent or reports a fault.
+    ForceSensorLost = 10,
+    /// Too many destroyed frames on the arm's bus.
+    ArmBusErrors = 11,
+    /// An arm joint's torque passed its limit.
+    ArmTorqueLimit = 12,
 }
 
 impl SafeReason {
     /// Every reason, in bit order.
-    pub const ALL: [Self; 8] = [
+    pub const ALL: [Self; 13] = [
         Self::Odometry,
         Self::PlannerLost,
         Self::Overrun,
@@ -38,6 +48,11 @@ impl SafeReason {
         Self::SetpointFeed,
         Self::BadSetpoint,
         Self::TaskFault,
+        Self::ArmJointLost,
+        Self::ArmJointFault,
+        Self::ForceSensorLost,
+        Self::ArmBusErrors,
+        Self::ArmTorqueLimit,
     ];
 
     /// The reason's bit in a [`SafeReasons`] set.
@@ -56,6 +71,11 @@ impl SafeReason {
             Self::SetpointFeed => "setpoint feed starved",
             Self::BadSetpoint => "bad setpoint",
             Self::TaskFault => "task fault",
+            Self::ArmJointLost => "arm joint lost",
+            Self::ArmJointFault => "arm joint fault",
+            Self::ForceSensorLost => "force sensor lost",
+            Self::ArmBusErrors => "arm bus errors",
+            Self::ArmTorqueLimit => "arm torque limit",
         }
     }
 }

@@ -7,7 +7,7 @@ use settings::mission::MissionKind;
 
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, kind_name};
-use crate::kinds::{doa_eval, formation_carry, navigation, rcamp};
+use crate::kinds::{arm_touch, doa_eval, formation_carry, navigation, rcamp};
 
 /// What `onboard sim` was asked for besides the mission.
 #[derive(Debug, Clone, Default)]
@@ -82,5 +82,11 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
         MissionKind::DoaEvaluation => doa_eval::run(&files, o, picture.as_ref()),
         MissionKind::Rcamp => rcamp::run(&files, o, picture.as_ref()),
         MissionKind::FormationCarry => formation_carry::run(&files, o, picture.as_ref()),
+        MissionKind::ArmTouch => {
+            if picture.is_some() {
+                return Err(MissionError::Usage("--svg: arm_touch missions draw no picture yet".into()));
+            }
+            arm_touch::run(&files, o)
+        }
     }
 }

@@ -1,10 +1,12 @@
 //! `hal` devices bound to slots: one endpoint kind per device role. Each reads its device into
 //! its output slots at the start of a cycle and writes its input slots to the device at the end,
 //! and forwards the device's lifecycle. Device kinds in robot files: [`DRIVE_BASE`], [`WIFI`],
-//! [`POINT_ROBOT`].
+//! [`POINT_ROBOT`], [`ARM`], [`FORCE_SENSOR`] (in [`arm`]).
 //!
 //! A device that rejects a command is not an error of the loop: the rejection reaches the tasks
 //! in the next cycle through the device's `fault` slot (a safety task stops the robot on it).
+
+mod arm;
 
 use std::any::Any;
 
@@ -17,6 +19,8 @@ use crate::endpoint::{Endpoint, EndpointError};
 use crate::graph::GraphError;
 use crate::ports::{Input, Io, Output, PortBinder};
 use crate::task::Context;
+
+pub use arm::{ARM, ArmEndpoint, FORCE_SENSOR, ForceSensorEndpoint};
 
 /// A drive base: `odometry`, `fault` out; `command` in.
 pub const DRIVE_BASE: &str = "drive_base";

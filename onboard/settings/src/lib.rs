@@ -3,6 +3,7 @@
 //! Unknown keys, wrong types and out-of-range values are errors that name the file, the key and
 //! the reason in one line ([`ConfigError`]); nothing here panics on bad input.
 
+pub mod arm_touch;
 mod error;
 pub mod formation;
 pub mod graph;

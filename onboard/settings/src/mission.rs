@@ -45,6 +45,9 @@ pub struct MissionConfig {
     /// Formation carrying (annex A), for the `formation_carry` task set.
     #[serde(default)]
     pub formation: Option<crate::formation::FormationMission>,
+    /// The arm touches a surface with a set force, for the `arm_touch` task set.
+    #[serde(default)]
+    pub arm_touch: Option<crate::arm_touch::ArmTouchMission>,
 }
 
 /// The kinds of mission (`kind = "..."`); the robot file's task graph must fit the kind.
@@ -61,6 +64,8 @@ pub enum MissionKind {
     DoaEvaluation,
     /// Formation carrying: point robots track their slots on a CBP-RRT plan; needs `[formation]`.
     FormationCarry,
+    /// The arm approaches a surface and holds a normal force; needs `[arm_touch]`.
+    ArmTouch,
 }
 
 /// A planar pose.
@@ -283,6 +288,15 @@ impl MissionConfig {
                 );
             }
         }
+        if let Some(a) = &self.arm_touch {
+            a.validate(&mut v);
+        }
+        if self.kind == MissionKind::ArmTouch && self.arm_touch.is_none() {
+            v.check(
+                "arm_touch",
+                Err("a mission of kind arm_touch needs an [arm_touch] section".into()),
+            );
+        }
         if self.kind == MissionKind::FormationCarry && self.formation.is_none() {
             v.check(
                 "formation",
@@ -311,6 +325,12 @@ impl MissionConfig {
         }
         if let Some(f) = &self.formation {
             f.validate_against(&robot.limits, &mut v);
+        }
+        if self.arm_touch.is_some() && (robot.arm.is_none() || robot.force_sensor.is_none()) {
+            v.check(
+                "arm_touch",
+                Err("the robot file has no [arm] or no [force_sensor]".into()),
+            );
         }
         v.finish()
     }

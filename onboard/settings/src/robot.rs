@@ -2,6 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod arm;
+pub mod force_sensor;
+
 use crate::graph::GraphSpec;
 use crate::radio::RobotRadio;
 use crate::wifi_devices::{WifiAdapter, WifiReader};
@@ -52,6 +55,12 @@ pub struct RobotConfig {
     /// The WiFi adapters' geometry and antennas; without it the annex C defaults.
     #[serde(default)]
     pub radio: Option<RobotRadio>,
+    /// The arm, when the robot has one ([`arm`]).
+    #[serde(default)]
+    pub arm: Option<arm::ArmSettings>,
+    /// The wrist force sensor, when the robot has one ([`force_sensor`]).
+    #[serde(default)]
+    pub force_sensor: Option<force_sensor::ForceSensorSettings>,
     /// The task graph the controller runs ([`crate::graph`]).
     pub graph: GraphSpec,
 }
@@ -217,6 +226,12 @@ impl RobotConfig {
             "realtime.priority",
             within(self.realtime.priority as f64, 1.0, 99.0),
         );
+        if let Some(a) = &self.arm {
+            a.validate(&mut v);
+        }
+        if let Some(f) = &self.force_sensor {
+            f.validate(&mut v);
+        }
         let d = &self.devices;
         let radio = self.radio_or_default();
         crate::wifi_devices::validate(&d.wifi, &d.wifi_reader, &radio.adapters, &mut v);

@@ -1,5 +1,6 @@
 //! The task kinds of every robot, dispatched statically through [`AnyTask`].
 //!
+//! - [`arm`]: the arm's touch (guard, free motion, hybrid force/position control);
 //! - [`ugv`]: UGV navigation (state estimation, plan client, path following, safety, the robot
 //!   state);
 //! - [`radio`]: WiFi samples and the direction of arrival (annex C);
@@ -15,6 +16,7 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+pub mod arm;
 mod check;
 pub mod formation;
 pub mod radio;
@@ -33,5 +35,7 @@ runtime::task_set! {
         FormationGuard(formation::guard::FormationGuard),
         SlotTracker(formation::tracker::SlotTracker),
         FormationGoal(formation::goal::FormationGoal),
+        ArmGuard(arm::guard::ArmGuard),
+        ArmTouch(arm::touch::ArmTouch),
     }
 }

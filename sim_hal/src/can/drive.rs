@@ -48,6 +48,8 @@ pub struct SimDriveConfig {
     /// CSP position loop gain, 1/s (our choice: 50/s, ten times below the velocity loop's
     /// bandwidth of 1/5 ms, so the cascade stays well damped).
     pub position_gain_per_s: f64,
+    /// Output shaft angle at power-on, rad (an arm joint's absolute encoder at its home).
+    pub start_rad: f64,
 }
 
 impl SimDriveConfig {
@@ -61,6 +63,7 @@ impl SimDriveConfig {
             boot_ns: 50_000_000,
             quick_stop_decel_radps2: 5_000.0,
             position_gain_per_s: 50.0,
+            start_rad: 0.0,
         }
     }
 }
@@ -127,12 +130,16 @@ impl SimDrive {
         }
         node.finish_setup();
         node.power_on_reset();
+        let theta_rad = cfg.start_rad * cfg.motor.gear_ratio;
         Ok(Self {
             boot_at: Some(cfg.boot_ns),
             cfg,
             node,
             machine: Cia402Device::new(QUICK_STOP_RAMP_THEN_DISABLE),
-            motor: Motor::default(),
+            motor: Motor {
+                theta_rad,
+                ..Motor::default()
+            },
             physics_ns: 0,
             load_nm: 0.0,
             frozen: false,

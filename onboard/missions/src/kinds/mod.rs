@@ -1,6 +1,7 @@
 //! The mission kinds: each builds its world and graph, runs them on a driver, and scores the
 //! run from ground truth the controller never sees.
 
+pub mod arm_touch;
 pub mod doa_eval;
 pub mod formation_carry;
 pub mod navigation;

@@ -258,6 +258,7 @@ pub fn kind_name(k: settings::mission::MissionKind) -> &'static str {
         Rcamp => "rcamp",
         DoaEvaluation => "doa_evaluation",
         FormationCarry => "formation_carry",
+        ArmTouch => "arm_touch",
     }
 }
 
