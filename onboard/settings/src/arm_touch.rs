@@ -75,6 +75,12 @@ pub struct TouchSim {
     pub sensor_drift_n: f64,
     /// Sensitivity error of the true sensor against its calibration sheet (fraction).
     pub sensitivity_error: f64,
+    /// The true arm's DH lengths differ from the robot file's by up to this, m (seeded).
+    #[serde(default)]
+    pub dh_length_error_m: f64,
+    /// The true arm's DH angles differ from the robot file's by up to this, rad (seeded).
+    #[serde(default)]
+    pub dh_angle_error_rad: f64,
 }
 
 /// The randomised evaluation: `runs` runs, seeds `seed`, `seed + 1`, ...; each run draws the
@@ -177,6 +183,8 @@ impl ArmTouchMission {
         v.check("arm_touch.sim.sensor_noise_n", non_negative(s.sensor_noise_n));
         v.check("arm_touch.sim.sensor_drift_n", non_negative(s.sensor_drift_n));
         v.check("arm_touch.sim.sensitivity_error", within(s.sensitivity_error, -0.5, 0.5));
+        v.check("arm_touch.sim.dh_length_error_m", within(s.dh_length_error_m, 0.0, 0.01));
+        v.check("arm_touch.sim.dh_angle_error_rad", within(s.dh_angle_error_rad, 0.0, 0.05));
         if let Some(e) = &self.evaluation {
             v.check("arm_touch.evaluation.runs", within(f64::from(e.runs), 1.0, 10_000.0));
             v.check("arm_touch.evaluation.stiffness_min_npm", positive(e.stiffness_min_npm));

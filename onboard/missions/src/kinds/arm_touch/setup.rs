@@ -114,13 +114,18 @@ pub fn world(
     sim: &TouchSim,
     seed: u64,
 ) -> Result<ArmLockstep, String> {
+    // The true arm is not the robot file's: its DH parameters are off by a seeded calibration
+    // error within the mission's bounds.
+    let mut cal = ChaCha8Rng::seed_from_u64(seed.wrapping_add(3));
+    let (el, ea) = (sim.dh_length_error_m, sim.dh_angle_error_rad);
+    let mut off = |e: f64| e * (2.0 * cal.random::<f64>() - 1.0);
     let dh: [DhRow; 6] = core::array::from_fn(|k| {
         let j = &arm.joints[k.min(arm.joints.len() - 1)];
         DhRow {
-            a: j.a_m,
-            alpha: j.alpha_rad,
-            d: j.d_m,
-            theta_offset: j.theta_offset_rad,
+            a: j.a_m + off(el),
+            alpha: j.alpha_rad + off(ea),
+            d: j.d_m + off(el),
+            theta_offset: j.theta_offset_rad + off(ea),
         }
     });
     let drives: [SimDriveConfig; 6] = core::array::from_fn(|k| {
