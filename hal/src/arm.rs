@@ -64,13 +64,13 @@ pub struct ArmHealth {
     pub enabled: u8,
     /// Joints in a fault (of the drive's own or of the link).
     pub faulted: u8,
-    /// Joints whose heartbeat was lost.
+    /// Joints that fell silent (heartbeat or TPDOs lost).
     pub heartbeat_lost: u8,
     /// Every joint is enabled.
     pub all_enabled: bool,
     /// Faults declared so far, all joints.
     pub faults: u32,
-    /// Heartbeat losses so far, all joints.
+    /// Silences (heartbeat or TPDO losses) so far, all joints.
     pub heartbeat_losses: u32,
     /// Bring-ups (NMT reset and configuration) so far, all joints; one each at start.
     pub bring_ups: u32,

@@ -109,7 +109,9 @@ impl<B: CanBus> CanArm<B> {
             if s.phase == DrivePhase::Faulted {
                 h.faulted |= 1 << k;
             }
-            if s.fault == Some(DriveFault::HeartbeatLost) {
+            // A frozen joint stops its TPDOs (the 50 ms PDO timeout) before its heartbeat (the
+            // 100 ms heartbeat timeout): either silence is a lost joint.
+            if matches!(s.fault, Some(DriveFault::HeartbeatLost | DriveFault::PdoTimeout)) {
                 h.heartbeat_lost |= 1 << k;
             }
             faults += s.counters.faults;

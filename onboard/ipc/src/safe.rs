@@ -25,7 +25,7 @@ pub enum SafeReason {
     BadSetpoint = 6,
     /// A task could not compute its outputs; its safe output was used.
     TaskFault = 7,
-    /// An arm joint's heartbeat was lost.
+    /// An arm joint fell silent (its heartbeat or its TPDOs stopped).
     ArmJointLost = 8,
     /// An arm joint is faulted or not enabled.
     ArmJointFault = 9,
