@@ -348,7 +348,7 @@ mod tests {
             let field = |b: u8, c: u8| {
                 FieldSpec::new(b % 10, c % 6, if c & 8 == 0 { Endian::Big } else { Endian::Little }, c & 16 != 0)
             };
-            let l = FrameLayout {
+            let mut l = FrameLayout {
                 can_id: u32::from(r[0]) << 3,
                 extended: false,
                 dlc: r[1] % 10,
@@ -356,6 +356,22 @@ mod tests {
                 status: field(r[4], r[5]),
                 force: [field(r[6], r[7]), field(r[7], r[6]), field(r[5], r[2])],
             };
+            if r[1] & 1 == 0 {
+                // Half the layouts: the default's fields, shuffled and with random byte orders,
+                // so valid layouts are exercised as much as broken ones.
+                let mut offs = [0u8, 1, 2, 4, 6];
+                offs.swap(2 + usize::from(r[3] % 3), 2 + usize::from(r[4] % 3));
+                l = FrameLayout::OMD;
+                l.can_id = u32::from(r[0]);
+                l.force[0].offset = offs[2];
+                l.force[1].offset = offs[3];
+                l.force[2].offset = offs[4];
+                for (k, f) in l.force.iter_mut().enumerate() {
+                    if r[5] >> k & 1 == 1 {
+                        f.endian = Endian::Little;
+                    }
+                }
+            }
             let data = next().to_le_bytes();
             if let Some(f) = CanFrame::from_parts(l.can_id, false, false, (next() % 9) as u8, data) {
                 let _ = l.decode(&f);
