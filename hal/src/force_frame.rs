@@ -226,7 +226,9 @@ impl FrameLayout {
     /// True when `f` is the sensor's data frame (identifier and kind; its length is checked by
     /// [`FrameLayout::decode`]).
     pub fn matches(&self, f: &CanFrame) -> bool {
-        f.raw_id() == self.can_id && f.standard_id().is_none() == self.extended && !f.is_remote_frame()
+        f.raw_id() == self.can_id
+            && f.standard_id().is_none() == self.extended
+            && !f.is_remote_frame()
     }
 
     /// Decodes the sensor's frame; `None` for a frame of another id or of the wrong length.
@@ -272,13 +274,13 @@ mod tests {
             for f in &mut l.force {
                 f.endian = endian;
             }
-            l.validate().unwrap();
+            l.validate().expect("a value");
             let s = Sample {
                 counter: 200,
                 status: 3,
                 counts: [-32768, 1234, 32767],
             };
-            assert_eq!(l.decode(&l.encode(&s).unwrap()), Some(s));
+            assert_eq!(l.decode(&l.encode(&s).expect("a value")), Some(s));
         }
     }
 
@@ -291,7 +293,7 @@ mod tests {
                 status: 0,
                 counts: [-2, 0x0102, 0],
             })
-            .unwrap();
+            .expect("a value");
         assert_eq!(f.data(), &[7, 0, 0xFF, 0xFE, 0x01, 0x02, 0, 0]);
     }
 
@@ -303,34 +305,40 @@ mod tests {
                 counts: [100_000, -100_000, 0],
                 ..Sample::default()
             })
-            .unwrap();
-        assert_eq!(l.decode(&f).unwrap().counts, [32767, -32768, 0]);
+            .expect("a value");
+        assert_eq!(l.decode(&f).expect("a value").counts, [32767, -32768, 0]);
     }
 
     #[test]
     fn refuses_bad_layouts_naming_the_field() {
         let mut l = FrameLayout::OMD;
         l.force[2].offset = 5;
-        assert_eq!(l.validate().unwrap_err().field, "force[2]");
+        assert_eq!(l.validate().expect_err("an error").field, "force[2]");
         let mut l = FrameLayout::OMD;
         l.force[2].offset = 7;
         assert_eq!(
-            l.validate().unwrap_err().reason,
+            l.validate().expect_err("an error").reason,
             "reaches beyond the 8 bytes of a CAN frame"
         );
         let mut l = FrameLayout::OMD;
         l.can_id = 0x800;
-        assert_eq!(l.validate().unwrap_err().field, "can_id");
+        assert_eq!(l.validate().expect_err("an error").field, "can_id");
         let mut l = FrameLayout::OMD;
         l.counter.len = 0;
-        assert_eq!(l.validate().unwrap_err().field, "counter");
+        assert_eq!(l.validate().expect_err("an error").field, "counter");
     }
 
     #[test]
     fn other_frames_do_not_decode() {
         let l = FrameLayout::OMD;
-        assert!(l.decode(&CanFrame::standard(0x101, &[0; 8]).unwrap()).is_none());
-        assert!(l.decode(&CanFrame::standard(0x100, &[0; 7]).unwrap()).is_none());
+        assert!(
+            l.decode(&CanFrame::standard(0x101, &[0; 8]).expect("a value"))
+                .is_none()
+        );
+        assert!(
+            l.decode(&CanFrame::standard(0x100, &[0; 7]).expect("a value"))
+                .is_none()
+        );
     }
 
     #[test]
@@ -346,7 +354,16 @@ mod tests {
         for _ in 0..50_000 {
             let r = next().to_le_bytes();
             let field = |b: u8, c: u8| {
-                FieldSpec::new(b % 10, c % 6, if c & 8 == 0 { Endian::Big } else { Endian::Little }, c & 16 != 0)
+                FieldSpec::new(
+                    b % 10,
+                    c % 6,
+                    if c & 8 == 0 {
+                        Endian::Big
+                    } else {
+                        Endian::Little
+                    },
+                    c & 16 != 0,
+                )
             };
             let mut l = FrameLayout {
                 can_id: u32::from(r[0]) << 3,
@@ -373,7 +390,8 @@ mod tests {
                 }
             }
             let data = next().to_le_bytes();
-            if let Some(f) = CanFrame::from_parts(l.can_id, false, false, (next() % 9) as u8, data) {
+            if let Some(f) = CanFrame::from_parts(l.can_id, false, false, (next() % 9) as u8, data)
+            {
                 let _ = l.decode(&f);
             }
             if l.validate().is_ok() {

@@ -27,7 +27,10 @@ fn a_short_evaluation_touches_and_holds_the_force_without_allocating() {
         assert!(num(r, "settling_time_s") <= 0.3, "{r}");
         assert!(num(r, "force_error_max_n") <= 0.5, "{r}");
         assert!(num(r, "position_error_max_m") <= 0.002, "{r}");
-        assert!(num(r, "bus_load_mean") > 0.2 && num(r, "bus_load_mean") < 0.7, "{r}");
+        assert!(
+            num(r, "bus_load_mean") > 0.2 && num(r, "bus_load_mean") < 0.7,
+            "{r}"
+        );
         // The stiffness was estimated, not known: the estimate is near the truth.
         let (k, est) = (num(r, "stiffness_npm"), num(r, "stiffness_estimate_npm"));
         assert!((est - k).abs() < 0.2 * k, "{k} {est}");
@@ -51,8 +54,14 @@ fn each_fault_is_named_brings_the_safe_state_and_recovers() {
     assert_eq!(num(&v, "alloc_per_cycle_max"), 0.0);
     let run0 = &v["runs"][0];
     let faults = run0["faults"].as_array().expect("faults");
-    let names: Vec<&str> = faults.iter().map(|f| f["reason"].as_str().unwrap_or("")).collect();
-    assert_eq!(names, ["arm joint lost", "force sensor lost", "arm bus errors"]);
+    let names: Vec<&str> = faults
+        .iter()
+        .map(|f| f["reason"].as_str().unwrap_or(""))
+        .collect();
+    assert_eq!(
+        names,
+        ["arm joint lost", "force sensor lost", "arm bus errors"]
+    );
     for f in faults {
         assert!(f["detected_at_s"].is_number(), "{f}");
         assert!(num(f, "cycles_to_safe") <= 2.0, "{f}");
@@ -87,5 +96,8 @@ fn a_sensor_layout_beyond_the_frame_is_refused_naming_the_key() {
     let out = run(&["sim", mission_path.to_str().expect("utf-8")]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     let e = stderr(&out);
-    assert!(e.contains("force_sensor.frame.force[2]") && e.contains("beyond the 8 bytes"), "{e}");
+    assert!(
+        e.contains("force_sensor.frame.force[2]") && e.contains("beyond the 8 bytes"),
+        "{e}"
+    );
 }

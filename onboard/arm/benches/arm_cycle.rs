@@ -21,7 +21,14 @@ use optoforce::{Optoforce, OptoforceConfig};
 use sim_hal::arm::{ArmLockstep, ArmSpec, ArmWorld, DhRow, SimSensorConfig, Surface};
 use sim_hal::can::{BusConfig, SimDriveConfig};
 
-const HOME: [f64; JOINTS] = [-1.5512, 1.6712, 1.9713, 3.1416, 2.8415, -0.0196];
+const HOME: [f64; JOINTS] = [
+    -1.5512,
+    1.6712,
+    1.9713,
+    core::f64::consts::PI,
+    2.8415,
+    -0.0196,
+];
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
@@ -52,7 +59,14 @@ fn ik_step() {
     let mut out = Vec::with_capacity(100_000);
     for i in 0..110_000 {
         let t0 = Instant::now();
-        let s = dls_step(&c, black_box(&HOME), black_box(&target), 0.02, &limits(), 0.005);
+        let s = dls_step(
+            &c,
+            black_box(&HOME),
+            black_box(&target),
+            0.02,
+            &limits(),
+            0.005,
+        );
         black_box(s);
         if i >= 10_000 {
             out.push(t0.elapsed().as_nanos() as f64);
@@ -104,7 +118,11 @@ fn arm_cycle() {
     };
     let cfg = CanArmConfig {
         joints: core::array::from_fn(|k| {
-            DriveConfig::new(NodeId::new(k as u8 + 1).expect("id"), CyclicMode::Position, scaling)
+            DriveConfig::new(
+                NodeId::new(k as u8 + 1).expect("id"),
+                CyclicMode::Position,
+                scaling,
+            )
         }),
         recover_after_ns: 1_000_000_000,
         bus_error_window_ns: 100_000_000,

@@ -9,9 +9,9 @@
 //! the drive's own faults, NMT reset communication and a new bring-up for a lost link). The
 //! other joints keep holding their targets meanwhile. Nothing allocates.
 
+use canopen::TxQueue;
 use canopen::drive::{Cia402Drive, DriveCommand, DriveConfig, DriveFault, DrivePhase};
 use canopen::sync::SyncProducer;
-use canopen::TxQueue;
 use hal::arm::{Arm, ArmHealth, JointCommand, JointCommandMode, JointState, MAX_JOINTS};
 use hal::can::{AsCanFault, CanBus, CanFrame};
 use hal::{Device, ErrorKind, Nanos, Reading};
@@ -111,7 +111,10 @@ impl<B: CanBus> CanArm<B> {
             }
             // A frozen joint stops its TPDOs (the 50 ms PDO timeout) before its heartbeat (the
             // 100 ms heartbeat timeout): either silence is a lost joint.
-            if matches!(s.fault, Some(DriveFault::HeartbeatLost | DriveFault::PdoTimeout)) {
+            if matches!(
+                s.fault,
+                Some(DriveFault::HeartbeatLost | DriveFault::PdoTimeout)
+            ) {
                 h.heartbeat_lost |= 1 << k;
             }
             faults += s.counters.faults;
@@ -219,13 +222,13 @@ impl<B: CanBus> Arm for CanArm<B> {
         for (k, t) in targets.iter_mut().enumerate() {
             *t = hold.map_or(cmd.values[k.min(MAX_JOINTS - 1)], |h| h[k]);
         }
-        for k in 0..JOINTS {
+        for (k, &target) in targets.iter().enumerate() {
             let fault_reset = self.recovery(now, k);
             let dc = DriveCommand {
                 enable: true,
                 quick_stop: false,
                 fault_reset,
-                target: targets[k],
+                target,
             };
             self.drives[k].update(now, &dc, &mut self.tx);
         }

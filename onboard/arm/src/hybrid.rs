@@ -106,7 +106,11 @@ pub struct HybridController {
 /// The orientation whose z axis is `a` (x chosen orthogonal to it, deterministically).
 pub fn approach_orientation(a: &Vector3<f64>) -> UnitQuaternion<f64> {
     let z = a.normalize();
-    let helper = if z.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let helper = if z.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     let y = z.cross(&helper).normalize();
     let x = y.cross(&z);
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[x, y, z]))
@@ -116,7 +120,11 @@ impl HybridController {
     /// A controller for `chain` within `limits`.
     pub fn new(cfg: HybridConfig, chain: Chain, limits: JointLimits) -> Self {
         let a = Vector3::from(cfg.approach);
-        let a = if a.norm() > 0.0 { a.normalize() } else { -Vector3::z() };
+        let a = if a.norm() > 0.0 {
+            a.normalize()
+        } else {
+            -Vector3::z()
+        };
         let t = Vector3::from(cfg.target);
         Self {
             line: t - a * t.dot(&a),
@@ -175,7 +183,12 @@ impl HybridController {
 
     /// One cycle of `dt` s: measured joints `q`, the sensor's force in the tool frame (`None`
     /// when it cannot be trusted: the controller then holds).
-    pub fn step(&mut self, q: &[f64; JOINTS], force_tool: Option<&[f64; 3]>, dt: f64) -> HybridOutput {
+    pub fn step(
+        &mut self,
+        q: &[f64; JOINTS],
+        force_tool: Option<&[f64; 3]>,
+        dt: f64,
+    ) -> HybridOutput {
         let mut out = HybridOutput::default();
         self.measure(q, &mut out);
         match (self.phase, force_tool) {
@@ -217,7 +230,14 @@ impl HybridController {
 
     fn track(&mut self, out: &mut HybridOutput, dt: f64) {
         let target = self.pose_at(self.s_cmd);
-        let s = dls_step(&self.chain, &self.q_cmd, &target, self.cfg.damping, &self.limits, dt);
+        let s = dls_step(
+            &self.chain,
+            &self.q_cmd,
+            &target,
+            self.cfg.damping,
+            &self.limits,
+            dt,
+        );
         if !s.failed {
             self.q_cmd = s.q;
         }

@@ -134,7 +134,14 @@ mod tests {
         let c = Chain::jaco2_like();
         let q_true = [-1.5, 1.4, 1.7, 3.1, 2.8, 0.0];
         let target = c.forward(&q_true);
-        let q0 = [-1.5512, 1.6712, 1.9713, 3.1416, 2.8415, -0.0196];
+        let q0 = [
+            -1.5512,
+            1.6712,
+            1.9713,
+            core::f64::consts::PI,
+            2.8415,
+            -0.0196,
+        ];
         let q = solve(&c, &q0, &target, &limits(), 1e-6, 1e-6).expect("converges");
         let e = pose_error(&c.forward(&q), &target);
         assert!(e.norm() < 1e-5);
@@ -143,12 +150,19 @@ mod tests {
     #[test]
     fn velocity_limit_scales_the_whole_step() {
         let c = Chain::jaco2_like();
-        let q0 = [-1.5512, 1.6712, 1.9713, 3.1416, 2.8415, -0.0196];
+        let q0 = [
+            -1.5512,
+            1.6712,
+            1.9713,
+            core::f64::consts::PI,
+            2.8415,
+            -0.0196,
+        ];
         let far = c.forward(&[-1.0, 2.0, 2.5, 2.5, 2.0, 0.5]);
         let s = dls_step(&c, &q0, &far, 0.05, &limits(), 0.004);
         assert!(s.velocity_limited);
-        for k in 0..JOINTS {
-            assert!((s.q[k] - q0[k]).abs() <= 0.004 + 1e-12);
+        for (a, b) in s.q.iter().zip(&q0) {
+            assert!((a - b).abs() <= 0.004 + 1e-12);
         }
     }
 
@@ -156,7 +170,14 @@ mod tests {
     fn position_limits_clamp() {
         let c = Chain::jaco2_like();
         let mut l = limits();
-        let q0 = [-1.5512, 1.6712, 1.9713, 3.1416, 2.8415, -0.0196];
+        let q0 = [
+            -1.5512,
+            1.6712,
+            1.9713,
+            core::f64::consts::PI,
+            2.8415,
+            -0.0196,
+        ];
         l.min_rad = q0;
         l.max_rad = q0;
         let s = dls_step(&c, &q0, &c.forward(&[0.5; JOINTS]), 0.05, &l, 1.0);

@@ -55,7 +55,12 @@ impl Chain {
     /// tool (our sensor and probe).
     pub fn jaco2_like() -> Self {
         use core::f64::consts::{FRAC_PI_2, PI};
-        let dh = |a, alpha, d, theta_offset| Dh { a, alpha, d, theta_offset };
+        let dh = |a, alpha, d, theta_offset| Dh {
+            a,
+            alpha,
+            d,
+            theta_offset,
+        };
         Self::new(
             [
                 dh(0.0, FRAC_PI_2, 0.2755, 0.0),
@@ -137,7 +142,11 @@ mod tests {
             let rm = c.forward(&qm).rotation;
             let w = (rp * rm.inverse()).scaled_axis() / (2.0 * h);
             for r in 0..3 {
-                assert!((w[r] - j[(r + 3, k)]).abs() < 1e-5, "joint {k} row {}", r + 3);
+                assert!(
+                    (w[r] - j[(r + 3, k)]).abs() < 1e-5,
+                    "joint {k} row {}",
+                    r + 3
+                );
             }
         }
     }

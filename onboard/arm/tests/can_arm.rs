@@ -21,7 +21,14 @@ use sim_hal::can::{BusConfig, SimCanPort, SimDriveConfig};
 #[global_allocator]
 static ALLOCATOR: CountingAllocator<std::alloc::System> = CountingAllocator(std::alloc::System);
 
-const HOME: [f64; JOINTS] = [-1.5512, 1.6712, 1.9713, 3.1416, 2.8415, -0.0196];
+const HOME: [f64; JOINTS] = [
+    -1.5512,
+    1.6712,
+    1.9713,
+    core::f64::consts::PI,
+    2.8415,
+    -0.0196,
+];
 const PERIOD: u64 = 5_000_000;
 
 struct Rig {
@@ -75,7 +82,11 @@ fn rig(stiffness: f64) -> (Rig, [f64; 3]) {
     };
     let cfg = CanArmConfig {
         joints: core::array::from_fn(|k| {
-            DriveConfig::new(NodeId::new(k as u8 + 11).expect("id"), CyclicMode::Position, scaling)
+            DriveConfig::new(
+                NodeId::new(k as u8 + 11).expect("id"),
+                CyclicMode::Position,
+                scaling,
+            )
         }),
         recover_after_ns: 300_000_000,
         bus_error_window_ns: 100_000_000,
@@ -149,13 +160,20 @@ fn brings_up_follows_and_recovers_a_silent_joint() {
     assert!(found.is_some_and(|k| k <= 12), "{found:?}");
     let h = r.arm.health();
     assert_eq!(h.heartbeat_losses, 1);
-    assert_eq!(h.enabled & 0b111011, 0b111011, "the other joints keep holding: {h:?}");
+    assert_eq!(
+        h.enabled & 0b111011,
+        0b111011,
+        "the other joints keep holding: {h:?}"
+    );
     r.world.with((), |w| w.set_joint_frozen(2, false));
     for _ in 0..200 {
         r.cycle(&target);
     }
     let h = r.arm.health();
-    assert!(h.all_enabled && h.recoveries >= 1 && h.bring_ups >= 7, "{h:?}");
+    assert!(
+        h.all_enabled && h.recoveries >= 1 && h.bring_ups >= 7,
+        "{h:?}"
+    );
     let q = r.world.with([0.0; 6], |w| w.truth().q);
     assert!((q[0] - target[0]).abs() < 1e-3);
 }
@@ -224,7 +242,10 @@ fn the_arm_cycle_never_allocates() {
     }
     assert_eq!(worst, 0, "a cycle allocated");
     assert!(phases.contains(&Phase::Force), "the arm touched");
-    assert!(phases.contains(&Phase::Hold), "the faults brought the safe state");
+    assert!(
+        phases.contains(&Phase::Hold),
+        "the faults brought the safe state"
+    );
     assert!(r.arm.health().bus_errors > 0);
     let _ = q_cmd;
 }

@@ -250,6 +250,8 @@ fn main() {
     bench_cycle();
     for (tr, arm) in [
         (100, 100),
+        // The arm robot's rates (config/robots/arm.toml: the arm at 200 Hz) beside 100 Hz tracks.
+        (100, 200),
         (250, 250),
         (500, 100),
         (500, 250),

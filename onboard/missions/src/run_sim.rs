@@ -84,7 +84,9 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
         MissionKind::FormationCarry => formation_carry::run(&files, o, picture.as_ref()),
         MissionKind::ArmTouch => {
             if picture.is_some() {
-                return Err(MissionError::Usage("--svg: arm_touch missions draw no picture yet".into()));
+                return Err(MissionError::Usage(
+                    "--svg: arm_touch missions draw no picture yet".into(),
+                ));
             }
             arm_touch::run(&files, o)
         }

@@ -95,8 +95,8 @@ impl<B: CanBus> Optoforce<B> {
             return;
         }
         self.status_fault = false;
-        for k in 0..3 {
-            sum[k] += f64::from(s.counts[k]) / self.cfg.counts_per_n[k];
+        for ((acc, c), k) in sum.iter_mut().zip(s.counts).zip(self.cfg.counts_per_n) {
+            *acc += f64::from(c) / k;
         }
         *n += 1;
     }
@@ -127,8 +127,8 @@ impl<B: CanBus> ForceSensor for Optoforce<B> {
         }
         if n > 0 {
             self.last_frame_ns = Some(now);
-            for k in 0..3 {
-                self.last_raw_n[k] = sum[k] / f64::from(n);
+            for (k, total) in sum.iter().enumerate() {
+                self.last_raw_n[k] = total / f64::from(n);
                 self.last_n[k] = self.last_raw_n[k] - self.offset_n[k];
             }
         } else if self.status_fault {
@@ -138,7 +138,9 @@ impl<B: CanBus> ForceSensor for Optoforce<B> {
             force_n: self.last_n,
             torque_nm: [0.0; 3],
         };
-        let age = self.last_frame_ns.map_or(Nanos::MAX, |t| now.saturating_sub(t));
+        let age = self
+            .last_frame_ns
+            .map_or(Nanos::MAX, |t| now.saturating_sub(t));
         self.health.stale = age > self.cfg.stale_ns;
         self.health.status_fault = self.status_fault;
         let stamp = self.last_frame_ns.unwrap_or(0);

@@ -54,7 +54,7 @@ fn sensor(net: &SharedCanNetwork, h: NodeHandle, f: impl FnOnce(&mut SimOptoforc
 fn converts_tares_and_detects_silence() {
     let (net, h, mut drv) = rig(0.0, [0.4, -0.3, 1.0]);
     let mut now = 0;
-    let mut step = |drv: &mut Optoforce<SimCanPort>, now: &mut u64| {
+    let step = |drv: &mut Optoforce<SimCanPort>, now: &mut u64| {
         *now += 5_000_000;
         net.step_to(*now);
         drv.read_wrench(*now)
@@ -63,7 +63,10 @@ fn converts_tares_and_detects_silence() {
     assert_eq!(r.status, Status::Fresh);
     // Counts round to 1/sensitivity: within half a count.
     for (k, want) in [0.4, -0.3, 1.0].iter().enumerate() {
-        assert!((r.value.force_n[k] - want).abs() <= 0.5 / SHEET[k] + 1e-12, "{k}");
+        assert!(
+            (r.value.force_n[k] - want).abs() <= 0.5 / SHEET[k] + 1e-12,
+            "{k}"
+        );
     }
     drv.tare().expect("tare");
     sensor(&net, h, |s| s.set_force([0.0, 0.0, -5.0]));
@@ -73,7 +76,11 @@ fn converts_tares_and_detects_silence() {
     assert!(r.value.force_n[0].abs() < 0.01);
     sensor(&net, h, |s| s.set_silent(true));
     let statuses: Vec<Status> = (0..4).map(|_| step(&mut drv, &mut now).status).collect();
-    assert_eq!(statuses[0], Status::Fresh, "frames queued before the silence");
+    assert_eq!(
+        statuses[0],
+        Status::Fresh,
+        "frames queued before the silence"
+    );
     assert!(statuses.contains(&Status::Stale));
     assert_eq!(statuses[3], Status::Failed(ErrorKind::Timeout));
     assert!(drv.health().lost);
@@ -101,7 +108,10 @@ fn counts_lost_frames_status_faults_and_bus_errors() {
         let _ = drv.read_wrench(now);
     }
     let hl = drv.health();
-    assert!(hl.counter_gaps > 10 && hl.frames_missed >= hl.counter_gaps, "{hl:?}");
+    assert!(
+        hl.counter_gaps > 10 && hl.frames_missed >= hl.counter_gaps,
+        "{hl:?}"
+    );
     assert!(hl.bus_errors > 0, "{hl:?}");
     sensor(&net, h, |s| s.set_status(0x04));
     now += 5_000_000;

@@ -148,11 +148,17 @@ impl ArmTouchMission {
     pub(crate) fn validate(&self, v: &mut Validator) {
         let n = self.approach.iter().map(|x| x * x).sum::<f64>().sqrt();
         if !(n.is_finite() && n > 1e-9) {
-            v.check("arm_touch.approach", Err("must be a non-zero vector".into()));
+            v.check(
+                "arm_touch.approach",
+                Err("must be a non-zero vector".into()),
+            );
         }
         for (k, x) in self.target.iter().enumerate() {
             if !x.is_finite() {
-                v.check(format!("arm_touch.target[{k}]"), Err("must be finite".into()));
+                v.check(
+                    format!("arm_touch.target[{k}]"),
+                    Err("must be finite".into()),
+                );
             }
         }
         v.check("arm_touch.force_n", positive(self.force_n));
@@ -161,63 +167,123 @@ impl ArmTouchMission {
             v.check("arm_touch.contact_n", Err("must be below force_n".into()));
         }
         v.check("arm_touch.standoff_m", within(self.standoff_m, 0.001, 0.5));
-        v.check("arm_touch.approach_speed_mps", within(self.approach_speed_mps, 1e-4, 0.5));
+        v.check(
+            "arm_touch.approach_speed_mps",
+            within(self.approach_speed_mps, 1e-4, 0.5),
+        );
         v.check("arm_touch.hold_s", positive(self.hold_s));
         let c = &self.control;
-        v.check("arm_touch.control.time_constant_s", within(c.time_constant_s, 1e-3, 10.0));
-        v.check("arm_touch.control.stiffness_prior_npm", positive(c.stiffness_prior_npm));
-        v.check("arm_touch.control.stiffness_min_npm", positive(c.stiffness_min_npm));
+        v.check(
+            "arm_touch.control.time_constant_s",
+            within(c.time_constant_s, 1e-3, 10.0),
+        );
+        v.check(
+            "arm_touch.control.stiffness_prior_npm",
+            positive(c.stiffness_prior_npm),
+        );
+        v.check(
+            "arm_touch.control.stiffness_min_npm",
+            positive(c.stiffness_min_npm),
+        );
         if !(c.stiffness_min_npm..=c.stiffness_max_npm).contains(&c.stiffness_prior_npm) {
             v.check(
                 "arm_touch.control.stiffness_prior_npm",
                 Err("must lie between stiffness_min_npm and stiffness_max_npm".into()),
             );
         }
-        v.check("arm_touch.control.max_force_speed_mps", positive(c.max_force_speed_mps));
+        v.check(
+            "arm_touch.control.max_force_speed_mps",
+            positive(c.max_force_speed_mps),
+        );
         v.check("arm_touch.control.retract_m", non_negative(c.retract_m));
         let s = &self.sim;
         v.check("arm_touch.sim.stiffness_npm", positive(s.stiffness_npm));
         v.check("arm_touch.sim.tilt_rad", within(s.tilt_rad, 0.0, 1.0));
-        v.check("arm_touch.sim.tilt_azimuth_rad", within(s.tilt_azimuth_rad, -7.0, 7.0));
-        v.check("arm_touch.sim.offset_m", within(s.offset_m, -0.9 * self.standoff_m, 0.05));
-        v.check("arm_touch.sim.sensor_noise_n", non_negative(s.sensor_noise_n));
-        v.check("arm_touch.sim.sensor_drift_n", non_negative(s.sensor_drift_n));
-        v.check("arm_touch.sim.sensitivity_error", within(s.sensitivity_error, -0.5, 0.5));
-        v.check("arm_touch.sim.dh_length_error_m", within(s.dh_length_error_m, 0.0, 0.01));
-        v.check("arm_touch.sim.dh_angle_error_rad", within(s.dh_angle_error_rad, 0.0, 0.05));
+        v.check(
+            "arm_touch.sim.tilt_azimuth_rad",
+            within(s.tilt_azimuth_rad, -7.0, 7.0),
+        );
+        v.check(
+            "arm_touch.sim.offset_m",
+            within(s.offset_m, -0.9 * self.standoff_m, 0.05),
+        );
+        v.check(
+            "arm_touch.sim.sensor_noise_n",
+            non_negative(s.sensor_noise_n),
+        );
+        v.check(
+            "arm_touch.sim.sensor_drift_n",
+            non_negative(s.sensor_drift_n),
+        );
+        v.check(
+            "arm_touch.sim.sensitivity_error",
+            within(s.sensitivity_error, -0.5, 0.5),
+        );
+        v.check(
+            "arm_touch.sim.dh_length_error_m",
+            within(s.dh_length_error_m, 0.0, 0.01),
+        );
+        v.check(
+            "arm_touch.sim.dh_angle_error_rad",
+            within(s.dh_angle_error_rad, 0.0, 0.05),
+        );
         if let Some(e) = &self.evaluation {
-            v.check("arm_touch.evaluation.runs", within(f64::from(e.runs), 1.0, 10_000.0));
-            v.check("arm_touch.evaluation.stiffness_min_npm", positive(e.stiffness_min_npm));
+            v.check(
+                "arm_touch.evaluation.runs",
+                within(f64::from(e.runs), 1.0, 10_000.0),
+            );
+            v.check(
+                "arm_touch.evaluation.stiffness_min_npm",
+                positive(e.stiffness_min_npm),
+            );
             if e.stiffness_max_npm < e.stiffness_min_npm {
                 v.check(
                     "arm_touch.evaluation.stiffness_max_npm",
                     Err("must not be below stiffness_min_npm".into()),
                 );
             }
-            v.check("arm_touch.evaluation.tilt_max_rad", within(e.tilt_max_rad, 0.0, 1.0));
+            v.check(
+                "arm_touch.evaluation.tilt_max_rad",
+                within(e.tilt_max_rad, 0.0, 1.0),
+            );
             v.check(
                 "arm_touch.evaluation.offset_max_m",
                 within(e.offset_max_m, 0.0, 0.9 * self.standoff_m),
             );
         }
         let f = &self.faults;
-        v.check("arm_touch.faults.silent_joint", within(f.silent_joint as f64, 0.0, 5.0));
+        v.check(
+            "arm_touch.faults.silent_joint",
+            within(f.silent_joint as f64, 0.0, 5.0),
+        );
         for (k, w) in [
             ("joint_silent", f.joint_silent),
             ("sensor_silent", f.sensor_silent),
             ("corrupt", f.corrupt),
         ] {
             if let Some(w) = w {
-                v.check(format!("arm_touch.faults.{k}.from_s"), non_negative(w.from_s));
+                v.check(
+                    format!("arm_touch.faults.{k}.from_s"),
+                    non_negative(w.from_s),
+                );
                 if w.until_s <= w.from_s {
-                    v.check(format!("arm_touch.faults.{k}.until_s"), Err("must be after from_s".into()));
+                    v.check(
+                        format!("arm_touch.faults.{k}.until_s"),
+                        Err("must be after from_s".into()),
+                    );
                 }
             }
         }
-        v.check("arm_touch.faults.corrupt_probability", within(f.corrupt_probability, 0.0, 1.0));
+        v.check(
+            "arm_touch.faults.corrupt_probability",
+            within(f.corrupt_probability, 0.0, 1.0),
+        );
         let t = &self.targets;
         v.check("arm_touch.targets.force_error_n", positive(t.force_error_n));
         v.check("arm_touch.targets.settle_s", positive(t.settle_s));
-        v.check("arm_touch.targets.position_error_m", positive(t.position_error_m));
+        v.check(
+            "arm_touch.targets.position_error_m",
+            positive(t.position_error_m),
+        );
     }
 }

@@ -97,10 +97,22 @@ fn dh_matrix(r: &DhRow, q: f64) -> Matrix4<f64> {
     let (st, ct) = (q + r.theta_offset).sin_cos();
     let (sa, ca) = r.alpha.sin_cos();
     Matrix4::new(
-        ct, -st * ca, st * sa, r.a * ct, //
-        st, ct * ca, -ct * sa, r.a * st, //
-        0.0, sa, ca, r.d, //
-        0.0, 0.0, 0.0, 1.0,
+        ct,
+        -st * ca,
+        st * sa,
+        r.a * ct, //
+        st,
+        ct * ca,
+        -ct * sa,
+        r.a * st, //
+        0.0,
+        sa,
+        ca,
+        r.d, //
+        0.0,
+        0.0,
+        0.0,
+        1.0,
     )
 }
 
@@ -180,7 +192,10 @@ impl ArmWorld {
     pub fn bus_figures(&self) -> (f64, Option<Nanos>) {
         self.net.with((0.0, None), |n| {
             let now = n.bus.now();
-            (n.bus.stats().mean_load(now), n.bus.stats().latency_percentile(0.99))
+            (
+                n.bus.stats().mean_load(now),
+                n.bus.stats().latency_percentile(0.99),
+            )
         })
     }
 
@@ -200,7 +215,10 @@ impl ArmWorld {
     fn couple(&mut self) {
         let drives = self.drives;
         let q: [f64; 6] = self.net.with([0.0; 6], |n| {
-            core::array::from_fn(|k| n.device_mut::<SimDrive>(drives[k]).map_or(0.0, |d| d.output_rad()))
+            core::array::from_fn(|k| {
+                n.device_mut::<SimDrive>(drives[k])
+                    .map_or(0.0, |d| d.output_rad())
+            })
         });
         let (r, tip) = self.tool_pose(&q);
         let s = &self.spec.surface;

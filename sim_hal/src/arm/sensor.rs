@@ -83,13 +83,13 @@ impl SimOptoforce {
     fn frame(&mut self) -> Option<CanFrame> {
         let dt = self.cfg.period_ns as f64 * 1e-9;
         let mut counts = [0i32; 3];
-        for k in 0..3 {
+        for (k, c) in counts.iter_mut().enumerate() {
             self.drift[k] += self.cfg.drift_n * dt.sqrt() * self.noise.sample();
             let f = self.force_n[k]
                 + self.cfg.offset_n[k]
                 + self.drift[k]
                 + self.cfg.noise_n * self.noise.sample();
-            counts[k] = (f * self.cfg.counts_per_n[k]).round() as i32;
+            *c = (f * self.cfg.counts_per_n[k]).round() as i32;
         }
         let s = Sample {
             counter: self.counter,

@@ -146,7 +146,10 @@ impl<S: ForceSensor + 'static> Endpoint for ForceSensorEndpoint<S> {
     fn write(&mut self, _cx: &mut Context<'_>, io: &Io<'_>) {
         let t = io.read(self.tare).is_ok_and(|t| *t);
         if t && !self.last_tare && self.sensor.tare().is_err() {
-            log::warn!("{}: tare refused (no sample yet, or a faulty status)", self.name);
+            log::warn!(
+                "{}: tare refused (no sample yet, or a faulty status)",
+                self.name
+            );
         }
         self.last_tare = t;
     }

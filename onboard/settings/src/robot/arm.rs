@@ -128,13 +128,19 @@ impl ArmSettings {
         if self.joints.len() != ARM_JOINTS {
             v.check(
                 "arm.joints",
-                Err(format!("must list {ARM_JOINTS} joints, got {}", self.joints.len())),
+                Err(format!(
+                    "must list {ARM_JOINTS} joints, got {}",
+                    self.joints.len()
+                )),
             );
         }
         if self.home_rad.len() != ARM_JOINTS {
             v.check(
                 "arm.home_rad",
-                Err(format!("must hold {ARM_JOINTS} positions, got {}", self.home_rad.len())),
+                Err(format!(
+                    "must hold {ARM_JOINTS} positions, got {}",
+                    self.home_rad.len()
+                )),
             );
         }
         for (i, j) in self.joints.iter().enumerate() {
@@ -155,7 +161,10 @@ impl ArmSettings {
             if let Some(h) = self.home_rad.get(i)
                 && !(j.min_rad..=j.max_rad).contains(h)
             {
-                v.check(format!("arm.home_rad[{i}]"), Err("lies outside the joint's limits".into()));
+                v.check(
+                    format!("arm.home_rad[{i}]"),
+                    Err("lies outside the joint's limits".into()),
+                );
             }
             v.check(k("max_velocity_radps"), positive(j.max_velocity_radps));
             v.check(k("max_torque_nm"), positive(j.max_torque_nm));
@@ -166,17 +175,29 @@ impl ArmSettings {
         v.check("arm.tool_z_m", finite(self.tool_z_m));
         v.check("arm.ik_damping", within(self.ik_damping, 1e-6, 1.0));
         let m = &self.motion;
-        v.check("arm.motion.max_velocity_radps", positive(m.max_velocity_radps));
-        v.check("arm.motion.max_acceleration_radps2", positive(m.max_acceleration_radps2));
+        v.check(
+            "arm.motion.max_velocity_radps",
+            positive(m.max_velocity_radps),
+        );
+        v.check(
+            "arm.motion.max_acceleration_radps2",
+            positive(m.max_acceleration_radps2),
+        );
         v.check("arm.motion.max_jerk_radps3", positive(m.max_jerk_radps3));
         let c = &self.canopen;
-        v.check("arm.canopen.heartbeat_ms", within(f64::from(c.heartbeat_ms), 1.0, 10_000.0));
+        v.check(
+            "arm.canopen.heartbeat_ms",
+            within(f64::from(c.heartbeat_ms), 1.0, 10_000.0),
+        );
         if c.heartbeat_timeout_ms <= u32::from(c.heartbeat_ms) {
             v.check(
                 "arm.canopen.heartbeat_timeout_ms",
                 Err("must be longer than heartbeat_ms".into()),
             );
         }
-        v.check("arm.canopen.recover_after_ms", positive(f64::from(c.recover_after_ms)));
+        v.check(
+            "arm.canopen.recover_after_ms",
+            positive(f64::from(c.recover_after_ms)),
+        );
     }
 }

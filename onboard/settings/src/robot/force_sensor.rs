@@ -49,7 +49,10 @@ impl ForceSensorSettings {
     /// Checks every value; keys under `force_sensor.`.
     pub(crate) fn validate(&self, v: &mut Validator) {
         if let Err(e) = self.frame.validate() {
-            v.check(format!("force_sensor.frame.{}", e.field), Err(e.reason.into()));
+            v.check(
+                format!("force_sensor.frame.{}", e.field),
+                Err(e.reason.into()),
+            );
         }
         for (k, c) in self.counts_per_n.iter().enumerate() {
             v.check(format!("force_sensor.counts_per_n[{k}]"), positive(*c));
@@ -58,7 +61,10 @@ impl ForceSensorSettings {
         v.check("force_sensor.stale_ms", positive(self.stale_ms));
         v.check("force_sensor.lost_ms", positive(self.lost_ms));
         if self.lost_ms < self.stale_ms {
-            v.check("force_sensor.lost_ms", Err("must not be below stale_ms".into()));
+            v.check(
+                "force_sensor.lost_ms",
+                Err("must not be below stale_ms".into()),
+            );
         }
     }
 }

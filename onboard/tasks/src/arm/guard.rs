@@ -3,13 +3,15 @@
 //! many destroyed frames on the bus, a joint torque beyond its limit. Stateless: a reason holds
 //! while its cause does, so the touch task sees it in the cycle the driver reported it.
 
+use hal::Reading;
 use hal::Status;
 use hal::arm::{ArmHealth, JointState};
 use hal::force::{SensorHealth, Wrench};
-use hal::{Reading};
 use ipc::{SafeReason, SafeReasons};
 use runtime::task::read_section;
-use runtime::{BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task};
+use runtime::{
+    BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task,
+};
 use serde::{Deserialize, Serialize};
 
 /// The guard's configuration (from the robot file's `[arm]`).
@@ -39,7 +41,10 @@ impl Task for ArmGuard {
     const KIND: &'static str = "arm_guard";
     type Config = GuardConfig;
 
-    fn configure(section: &toml::Table, ctx: &BuildContext<'_>) -> Result<GuardConfig, ConfigIssue> {
+    fn configure(
+        section: &toml::Table,
+        ctx: &BuildContext<'_>,
+    ) -> Result<GuardConfig, ConfigIssue> {
         let mut c: GuardConfig = read_section(section)?;
         let arm = ctx
             .robot
@@ -88,7 +93,11 @@ impl Task for ArmGuard {
             r.insert(SafeReason::ArmBusErrors);
         }
         if h.all_enabled
-            && j.value.effort.iter().zip(&self.max_torque).any(|(e, m)| e.abs() > *m)
+            && j.value
+                .effort
+                .iter()
+                .zip(&self.max_torque)
+                .any(|(e, m)| e.abs() > *m)
         {
             r.insert(SafeReason::ArmTorqueLimit);
         }

@@ -11,7 +11,9 @@ use hal::force::Wrench;
 use hal::{Reading, Status};
 use ipc::SafeReasons;
 use runtime::task::read_section;
-use runtime::{BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task};
+use runtime::{
+    BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task,
+};
 use serde::{Deserialize, Serialize};
 
 use super::motion::{MotionLimits, joint_motion};
@@ -103,7 +105,10 @@ impl Task for ArmTouch {
     const KIND: &'static str = "arm_touch";
     type Config = TouchConfig;
 
-    fn configure(section: &toml::Table, ctx: &BuildContext<'_>) -> Result<TouchConfig, ConfigIssue> {
+    fn configure(
+        section: &toml::Table,
+        ctx: &BuildContext<'_>,
+    ) -> Result<TouchConfig, ConfigIssue> {
         let mut c: TouchConfig = read_section(section)?;
         let arm = ctx
             .robot
@@ -129,7 +134,10 @@ impl Task for ArmTouch {
             min_rad: arr6(&arm.joints.iter().map(|j| j.min_rad).collect::<Vec<_>>()),
             max_rad: arr6(&arm.joints.iter().map(|j| j.max_rad).collect::<Vec<_>>()),
             max_velocity_radps: arr6(
-                &arm.joints.iter().map(|j| j.max_velocity_radps).collect::<Vec<_>>(),
+                &arm.joints
+                    .iter()
+                    .map(|j| j.max_velocity_radps)
+                    .collect::<Vec<_>>(),
             ),
         });
         c.damping = arm.ik_damping;
@@ -167,12 +175,16 @@ impl Task for ArmTouch {
         let (Some(limits), Some(hybrid)) = (c.limits, c.hybrid) else {
             return Err(err("the arm and the mission were not resolved".into()));
         };
-        let chain = Chain::new(core::array::from_fn(|k| c.dh.get(k).copied().unwrap_or_default()), c.tool_z_m);
+        let chain = Chain::new(
+            core::array::from_fn(|k| c.dh.get(k).copied().unwrap_or_default()),
+            c.tool_z_m,
+        );
         let ctrl = HybridController::new(hybrid, chain, limits);
         let home = arr6(&c.home_rad);
         let hover = ctrl.pose_at(ctrl.target_s() - c.standoff_m);
-        let q_hover = solve(&chain, &home, &hover, &limits, 1e-6, 1e-5)
-            .ok_or_else(|| err("the standoff pose above the target is out of the arm's reach".into()))?;
+        let q_hover = solve(&chain, &home, &hover, &limits, 1e-6, 1e-5).ok_or_else(|| {
+            err("the standoff pose above the target is out of the arm's reach".into())
+        })?;
         let ml = MotionLimits {
             velocity: c.motion[0],
             acceleration: c.motion[1],
@@ -221,7 +233,10 @@ impl Task for ArmTouch {
             TouchPhase::Waiting => {
                 self.q_cmd = q;
                 if j.status == Status::Fresh && force.is_some() && reasons.is_empty() {
-                    if q.iter().zip(&self.home).any(|(a, b)| (a - b).abs() > self.home_tol) {
+                    if q.iter()
+                        .zip(&self.home)
+                        .any(|(a, b)| (a - b).abs() > self.home_tol)
+                    {
                         return Err(Fault::Task("the arm is not at its home pose"));
                     }
                     s.phase = TouchPhase::Moving;
@@ -269,10 +284,12 @@ impl Task for ArmTouch {
                 }
             }
         }
-        if matches!(self.status.phase, TouchPhase::Waiting | TouchPhase::Moving | TouchPhase::Settling) {
-            if let Some(f) = force {
-                self.status.normal_force_n = self.ctrl.normal_force(&q, &f);
-            }
+        if matches!(
+            self.status.phase,
+            TouchPhase::Waiting | TouchPhase::Moving | TouchPhase::Settling
+        ) && let Some(f) = force
+        {
+            self.status.normal_force_n = self.ctrl.normal_force(&q, &f);
         }
         self.write(io)
     }

@@ -59,12 +59,20 @@ pub fn evaluate(files: &MissionFiles, o: &SimOptions) -> Result<ArmTouchReport, 
     }
     let record_info = record.map(|r| r.finish()).transpose()?;
     let distribution = Distribution::of(&m, &runs);
-    let alloc = runs.iter().map(|r| r.alloc_per_cycle_max).max().unwrap_or(0);
+    let alloc = runs
+        .iter()
+        .map(|r| r.alloc_per_cycle_max)
+        .max()
+        .unwrap_or(0);
     let faults_ok = runs.iter().all(|r| {
-        r.faults.iter().all(|f| f.cycles_to_safe.is_some_and(|c| c <= 2))
+        r.faults
+            .iter()
+            .all(|f| f.cycles_to_safe.is_some_and(|c| c <= 2))
     });
     Ok(ArmTouchReport {
-        success: runs.iter().all(|r| r.contact && r.holding && !r.interrupted)
+        success: runs
+            .iter()
+            .all(|r| r.contact && r.holding && !r.interrupted)
             && alloc == 0
             && faults_ok,
         targets_met: runs.iter().all(|r| r.targets_met),

@@ -82,7 +82,9 @@ impl RunFigures {
             .filter(|(_, f, _)| (f - m.force_n).abs() > band)
             .map(|(dt, _, _)| *dt)
             .collect();
-        let last_inside = samples.last().is_some_and(|(_, f, _)| (f - m.force_n).abs() <= band);
+        let last_inside = samples
+            .last()
+            .is_some_and(|(_, f, _)| (f - m.force_n).abs() <= band);
         let settling = if !last_inside {
             None
         } else {
@@ -211,7 +213,10 @@ impl Distribution {
                 .iter()
                 .filter(|r| r.settling_time_s.is_some_and(|s| s <= t.settle_s))
                 .count(),
-            force_within_band: runs.iter().filter(|r| r.force_error_max_n <= t.force_error_n).count(),
+            force_within_band: runs
+                .iter()
+                .filter(|r| r.force_error_max_n <= t.force_error_n)
+                .count(),
             position_within_bound: runs
                 .iter()
                 .filter(|r| r.position_error_max_m <= t.position_error_m)
@@ -222,7 +227,11 @@ impl Distribution {
             force_peak_n: col(&|r| r.force_peak_n),
             position_error_max_m: col(&|r| r.position_error_max_m),
             stiffness_npm: col(&|r| r.stiffness_npm),
-            missed_seeds: runs.iter().filter(|r| !r.targets_met).map(|r| r.seed).collect(),
+            missed_seeds: runs
+                .iter()
+                .filter(|r| !r.targets_met)
+                .map(|r| r.seed)
+                .collect(),
         }
     }
 }
@@ -319,10 +328,12 @@ impl ArmTouchReport {
                     f.fault,
                     r.seed,
                     f.injected_at_s,
-                    f.detected_at_s.map_or("never".into(), |s| format!("{s:.3} s")),
+                    f.detected_at_s
+                        .map_or("never".into(), |s| format!("{s:.3} s")),
                     f.detection_cycles.map_or("-".into(), |c| c.to_string()),
                     f.cycles_to_safe.map_or("-".into(), |c| c.to_string()),
-                    f.recovered_at_s.map_or("never".into(), |s| format!("{s:.3} s")),
+                    f.recovered_at_s
+                        .map_or("never".into(), |s| format!("{s:.3} s")),
                 );
             }
         }

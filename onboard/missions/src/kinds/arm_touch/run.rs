@@ -56,7 +56,8 @@ impl TouchHooks {
 impl Hooks<ArmClock> for TouchHooks {
     fn before_cycle(&mut self, _: &mut Loop<ArmClock>, _: &mut Waiter) -> Result<(), MissionError> {
         let now = self.world.with(0, |w| w.now());
-        self.script.apply(&self.world, now, &mut self.faults, self.cycle);
+        self.script
+            .apply(&self.world, now, &mut self.faults, self.cycle);
         Ok(())
     }
 
@@ -66,9 +67,11 @@ impl Hooks<ArmClock> for TouchHooks {
         self.last_status = status;
         let reasons = lp.read(self.guard).map_or(SafeReasons::NONE, |r| *r);
         self.safe.observe(reasons.0, self.period_s);
-        self.faults.observe(self.cycle, t.now_ns, reasons, status.phase);
+        self.faults
+            .observe(self.cycle, t.now_ns, reasons, status.phase);
         self.cycle += 1;
-        let fnorm = -(t.force_n[0] * self.a[0] + t.force_n[1] * self.a[1] + t.force_n[2] * self.a[2]);
+        let fnorm =
+            -(t.force_n[0] * self.a[0] + t.force_n[1] * self.a[1] + t.force_n[2] * self.a[2]);
         if self.contact_ns.is_none() && t.depth_m > 0.0 {
             self.contact_ns = Some(t.now_ns);
         }
@@ -119,7 +122,10 @@ pub fn run_once(
         ))
     };
     let arm = robot.arm.as_ref().ok_or_else(|| bad("arm"))?;
-    let fs = robot.force_sensor.as_ref().ok_or_else(|| bad("force_sensor"))?;
+    let fs = robot
+        .force_sensor
+        .as_ref()
+        .ok_or_else(|| bad("force_sensor"))?;
     let world = world(arm, fs, m, sim, seed).map_err(MissionError::Runtime)?;
     let period_ns = robot.period_ns();
     let mut devices = ArmDevices {
@@ -138,7 +144,8 @@ pub fn run_once(
         .map_err(|e| MissionError::graph(&files.robot_path, e))?;
     let mut lp = ControlLoop::new(world.clock(), graph, false)
         .map_err(|e| MissionError::Runtime(e.to_string()))?;
-    lp.activate().map_err(|e| MissionError::Runtime(e.to_string()))?;
+    lp.activate()
+        .map_err(|e| MissionError::Runtime(e.to_string()))?;
     let mut record = record;
     if let Some(r) = record.as_deref_mut() {
         r.attach(&mut lp, run_name, &robot.name)?;

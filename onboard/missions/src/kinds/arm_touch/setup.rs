@@ -92,7 +92,11 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 /// tilt towards the azimuth.
 pub fn surface(m: &ArmTouchMission, s: &TouchSim) -> Surface {
     let a = unit(m.approach);
-    let helper = if a[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+    let helper = if a[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
     let u = unit(cross(a, helper));
     let w = cross(a, u);
     let (sa, ca) = s.tilt_azimuth_rad.sin_cos();
