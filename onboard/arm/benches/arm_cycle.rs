@@ -152,6 +152,7 @@ fn arm_cycle() {
             max_force_speed_mps: 0.05,
             retract_m: 0.005,
             damping: 0.02,
+            overtravel_m: 0.03,
         },
         c,
         limits(),

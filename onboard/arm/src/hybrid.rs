@@ -12,6 +12,8 @@
 //! - orthogonal: the tip's set point stays on the line through the target along `a`;
 //! - orientation: held at the approach orientation (tool z along `a`).
 //!
+//! No contact `overtravel_m` beyond the target: the approach gives up and holds.
+//!
 //! Safe state ([`HybridController::hold`]): stop pushing (back off along −a by the force's
 //! share of the estimated stiffness plus `retract_m`) and hold there.
 
@@ -51,6 +53,8 @@ pub struct HybridConfig {
     pub retract_m: f64,
     /// DLS damping λ.
     pub damping: f64,
+    /// No contact this far beyond the target: the approach gives up and holds, m.
+    pub overtravel_m: f64,
 }
 
 /// Where the controller is.
@@ -203,6 +207,9 @@ impl HybridController {
                     self.s_cmd = out.s_m;
                     self.phase = Phase::Force;
                     self.est.add(out.s_m, fnorm);
+                } else if self.s_cmd > self.target_s() + self.cfg.overtravel_m {
+                    // Nothing where the surface should be: stop rather than reach on.
+                    return self.hold(q, dt);
                 } else {
                     self.s_cmd += self.cfg.approach_speed_mps * dt;
                 }
@@ -269,5 +276,84 @@ impl HybridController {
     pub fn resume(&mut self) {
         let q = self.q_cmd;
         self.start(&q);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ctrl() -> (HybridController, [f64; JOINTS]) {
+        let c = Chain::jaco2_like();
+        let q = [
+            -1.5512,
+            1.3813,
+            1.6992,
+            core::f64::consts::PI,
+            2.8237,
+            -0.0196,
+        ];
+        let tip = c.tip(&q);
+        let cfg = HybridConfig {
+            approach: [0.0, 0.0, -1.0],
+            target: [tip.x, tip.y, tip.z - 0.03],
+            force_n: 5.0,
+            contact_n: 0.5,
+            approach_speed_mps: 0.01,
+            time_constant_s: 0.04,
+            stiffness_prior_npm: 3000.0,
+            stiffness_min_npm: 100.0,
+            stiffness_max_npm: 1e5,
+            max_force_speed_mps: 0.05,
+            retract_m: 0.005,
+            damping: 0.02,
+            overtravel_m: 0.03,
+        };
+        let lim = JointLimits {
+            min_rad: [-7.0; JOINTS],
+            max_rad: [7.0; JOINTS],
+            max_velocity_radps: [1.0; JOINTS],
+        };
+        (HybridController::new(cfg, c, lim), q)
+    }
+
+    /// A perfect arm (the joints are where they are commanded) on a 2000 N/m plane, the sensor
+    /// in the tool frame: the force settles at the set point along the approach.
+    #[test]
+    fn settles_at_the_set_force_on_an_ideal_arm() {
+        let (mut h, mut q) = ctrl();
+        let plane_z = h.pose_at(h.target_s()).translation.vector.z;
+        h.start(&q);
+        let mut f_last = 0.0;
+        for _ in 0..2000 {
+            let t = h.chain.forward(&q);
+            let depth = (plane_z - t.translation.vector.z).max(0.0);
+            let f_world = Vector3::new(0.0, 0.0, 2000.0 * depth);
+            let f_tool = t.rotation.inverse() * f_world;
+            let o = h.step(&q, Some(&[f_tool.x, f_tool.y, f_tool.z]), 0.005);
+            q = o.q_cmd;
+            f_last = o.normal_force_n;
+        }
+        assert_eq!(h.phase(), Phase::Force);
+        assert!((f_last - 5.0).abs() < 0.01, "{f_last}");
+        assert!(
+            (h.est.estimate() - 2000.0).abs() < 100.0,
+            "{}",
+            h.est.estimate()
+        );
+    }
+
+    #[test]
+    fn gives_up_without_a_surface_and_holds_without_a_sensor() {
+        let (mut h, mut q) = ctrl();
+        h.start(&q);
+        for _ in 0..2000 {
+            q = h.step(&q, Some(&[0.0; 3]), 0.005).q_cmd;
+        }
+        assert_eq!(h.phase(), Phase::Hold);
+        assert!(h.s_cmd <= h.target_s() + 0.03 + 1e-9);
+        let (mut h, q) = ctrl();
+        h.start(&q);
+        assert_eq!(h.step(&q, None, 0.005).phase, Phase::Hold);
     }
 }

@@ -199,6 +199,7 @@ fn the_arm_cycle_never_allocates() {
             max_force_speed_mps: 0.05,
             retract_m: 0.005,
             damping: 0.02,
+            overtravel_m: 0.03,
         },
         c,
         JointLimits {

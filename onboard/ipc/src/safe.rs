@@ -155,6 +155,11 @@ mod tests {
         assert_eq!(r.to_string(), "odometry stale, no path");
         assert_eq!(SafeReasons(1 << 30).to_string(), "unknown bits 0x40000000");
         let bits: Vec<u32> = SafeReason::ALL.iter().map(|r| r.bit()).collect();
-        assert_eq!(bits, (0..SafeReason::ALL.len()).map(|i| 1 << i).collect::<Vec<_>>());
+        assert_eq!(
+            bits,
+            (0..SafeReason::ALL.len())
+                .map(|i| 1 << i)
+                .collect::<Vec<_>>()
+        );
     }
 }

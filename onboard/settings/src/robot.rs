@@ -4,6 +4,8 @@ use serde::{Deserialize, Serialize};
 
 pub mod arm;
 pub mod force_sensor;
+#[cfg(test)]
+mod tests;
 
 use crate::graph::GraphSpec;
 use crate::radio::RobotRadio;
