@@ -65,6 +65,12 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
             kind_name(kind)
         )));
     }
+    if o.svg.is_some() && kind == MissionKind::ArmTouch {
+        return Err(MissionError::Usage(format!(
+            "--svg: {} is of kind arm_touch, which draws no picture",
+            mission_path.display()
+        )));
+    }
     let picture = PictureTarget::open(o.svg.as_deref())?;
     match kind {
         MissionKind::UgvNavigation => {
@@ -82,13 +88,6 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
         MissionKind::DoaEvaluation => doa_eval::run(&files, o, picture.as_ref()),
         MissionKind::Rcamp => rcamp::run(&files, o, picture.as_ref()),
         MissionKind::FormationCarry => formation_carry::run(&files, o, picture.as_ref()),
-        MissionKind::ArmTouch => {
-            if picture.is_some() {
-                return Err(MissionError::Usage(
-                    "--svg: arm_touch missions draw no picture yet".into(),
-                ));
-            }
-            arm_touch::run(&files, o)
-        }
+        MissionKind::ArmTouch => arm_touch::run(&files, o),
     }
 }
