@@ -31,11 +31,21 @@ pub enum SafeReason {
     DriveFault = 9,
     /// A device's bus carries too many corrupted frames to be trusted.
     BusErrors = 10,
+    /// An arm joint fell silent (its heartbeat or its TPDOs stopped).
+    ArmJointLost = 11,
+    /// An arm joint is faulted or not enabled.
+    ArmJointFault = 12,
+    /// The force sensor fell silent or reports a fault.
+    ForceSensorLost = 13,
+    /// Too many destroyed frames on the arm's bus.
+    ArmBusErrors = 14,
+    /// An arm joint's torque passed its limit.
+    ArmTorqueLimit = 15,
 }
 
 impl SafeReason {
     /// Every reason, in bit order.
-    pub const ALL: [Self; 11] = [
+    pub const ALL: [Self; 16] = [
         Self::Odometry,
         Self::PlannerLost,
         Self::Overrun,
@@ -47,6 +57,11 @@ impl SafeReason {
         Self::LinkLost,
         Self::DriveFault,
         Self::BusErrors,
+        Self::ArmJointLost,
+        Self::ArmJointFault,
+        Self::ForceSensorLost,
+        Self::ArmBusErrors,
+        Self::ArmTorqueLimit,
     ];
 
     /// The reason's bit in a [`SafeReasons`] set.
@@ -68,6 +83,11 @@ impl SafeReason {
             Self::LinkLost => "device link lost",
             Self::DriveFault => "drive fault",
             Self::BusErrors => "bus errors",
+            Self::ArmJointLost => "arm joint lost",
+            Self::ArmJointFault => "arm joint fault",
+            Self::ForceSensorLost => "force sensor lost",
+            Self::ArmBusErrors => "arm bus errors",
+            Self::ArmTorqueLimit => "arm torque limit",
         }
     }
 }
@@ -147,6 +167,11 @@ mod tests {
         assert_eq!(r.to_string(), "odometry stale, no path");
         assert_eq!(SafeReasons(1 << 30).to_string(), "unknown bits 0x40000000");
         let bits: Vec<u32> = SafeReason::ALL.iter().map(|r| r.bit()).collect();
-        assert_eq!(bits, (0..11).map(|i| 1 << i).collect::<Vec<_>>());
+        assert_eq!(
+            bits,
+            (0..SafeReason::ALL.len())
+                .map(|i| 1 << i)
+                .collect::<Vec<_>>()
+        );
     }
 }

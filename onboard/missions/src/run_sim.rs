@@ -7,7 +7,7 @@ use settings::mission::MissionKind;
 
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, kind_name};
-use crate::kinds::{doa_eval, formation_carry, navigation, rcamp};
+use crate::kinds::{arm_touch, doa_eval, formation_carry, navigation, rcamp};
 
 /// What `onboard sim` was asked for besides the mission.
 #[derive(Debug, Clone, Default)]
@@ -65,6 +65,12 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
             kind_name(kind)
         )));
     }
+    if o.svg.is_some() && kind == MissionKind::ArmTouch {
+        return Err(MissionError::Usage(format!(
+            "--svg: {} is of kind arm_touch, which draws no picture",
+            mission_path.display()
+        )));
+    }
     let picture = PictureTarget::open(o.svg.as_deref())?;
     match kind {
         MissionKind::UgvNavigation => {
@@ -82,5 +88,6 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
         MissionKind::DoaEvaluation => doa_eval::run(&files, o, picture.as_ref()),
         MissionKind::Rcamp => rcamp::run(&files, o, picture.as_ref()),
         MissionKind::FormationCarry => formation_carry::run(&files, o, picture.as_ref()),
+        MissionKind::ArmTouch => arm_touch::run(&files, o),
     }
 }

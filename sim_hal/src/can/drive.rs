@@ -52,6 +52,8 @@ pub struct SimDriveConfig {
     /// with EMCY 0x8130 and ramps down (our choice: 100 ms, ten periods of a 100 Hz SYNC;
     /// 0 disables the watchdog).
     pub sync_watchdog_ns: Nanos,
+    /// Output shaft angle at power-on, rad (an arm joint's absolute encoder at its home).
+    pub start_rad: f64,
 }
 
 impl SimDriveConfig {
@@ -66,6 +68,7 @@ impl SimDriveConfig {
             quick_stop_decel_radps2: 5_000.0,
             position_gain_per_s: 50.0,
             sync_watchdog_ns: 100_000_000,
+            start_rad: 0.0,
         }
     }
 }
@@ -132,12 +135,16 @@ impl SimDrive {
         }
         node.finish_setup();
         node.power_on_reset();
+        let theta_rad = cfg.start_rad * cfg.motor.gear_ratio;
         Ok(Self {
             boot_at: Some(cfg.boot_ns),
             cfg,
             node,
             machine: Cia402Device::new(QUICK_STOP_RAMP_THEN_DISABLE),
-            motor: Motor::default(),
+            motor: Motor {
+                theta_rad,
+                ..Motor::default()
+            },
             physics_ns: 0,
             load_nm: 0.0,
             frozen: false,

@@ -280,6 +280,7 @@ pub fn kind_name(k: settings::mission::MissionKind) -> &'static str {
         Rcamp => "rcamp",
         DoaEvaluation => "doa_evaluation",
         FormationCarry => "formation_carry",
+        ArmTouch => "arm_touch",
     }
 }
 
