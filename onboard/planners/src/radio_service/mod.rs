@@ -442,6 +442,17 @@ fn fit_waypoints(path: &[Point]) -> Vec<Point> {
         .collect()
 }
 
+/// A plan's objective as the message carries it: code and RSS floor.
+fn objective_code(o: Objective) -> (u32, f32) {
+    match o {
+        Objective::ShortestPath => (plan_objective::SHORTEST_PATH, 0.0),
+        Objective::Rcamp => (plan_objective::RCAMP, 0.0),
+        Objective::Hierarchical { rss_min_dbm } => {
+            (plan_objective::HIERARCHICAL, rss_min_dbm as f32)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -469,16 +480,5 @@ mod tests {
     #[test]
     fn bssids_are_named_as_the_radio_map_names_its_layers() {
         assert_eq!(bssid_text([2, 0, 0, 0, 0, 0x1a, 0, 0]), "02:00:00:00:00:1a");
-    }
-}
-
-/// A plan's objective as the message carries it: code and RSS floor.
-fn objective_code(o: Objective) -> (u32, f32) {
-    match o {
-        Objective::ShortestPath => (plan_objective::SHORTEST_PATH, 0.0),
-        Objective::Rcamp => (plan_objective::RCAMP, 0.0),
-        Objective::Hierarchical { rss_min_dbm } => {
-            (plan_objective::HIERARCHICAL, rss_min_dbm as f32)
-        }
     }
 }
