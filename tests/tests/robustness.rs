@@ -449,3 +449,25 @@ fn a_formation_plan_stops_at_its_time_limit() {
     assert_eq!(report["timed_out"], true, "{report}");
     assert!(stderr(&out).contains("time limit of 1 s reached"));
 }
+
+#[test]
+fn a_planner_that_dies_during_the_run_ends_it_with_its_reason() {
+    let sim = spawn(&["sim", "config/missions/rcamp_scenario1.toml"]);
+    let start = Instant::now();
+    let planner = loop {
+        if let Some(p) = child_with_role(sim.id(), "radio-planner") {
+            break p;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "no planner");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    // SAFETY: signalling a process of this test.
+    unsafe { libc::kill(planner as libc::pid_t, libc::SIGABRT) };
+    let out = sim.wait_with_output().expect("test set-up");
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("error: the radio-planner process stopped (killed by signal 6)"),
+        "{err}"
+    );
+}

@@ -15,7 +15,7 @@ use sim_hal::{LockstepClock, LockstepWorld, Truth};
 
 use super::metrics::{CycleView, RunFigures, RunMetrics};
 use super::pictures::Trace;
-use crate::children::start_planner;
+use crate::children::{ChildProcess, start_planner};
 use crate::driver::{Flow, Hooks, Loop, Pacing, Waiter, drive, end_phase};
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, lockstep_loop, need_slot, ugv_world};
@@ -64,9 +64,22 @@ struct RcampHooks<'a> {
     last_sample: Option<RadioSample>,
     survey_ended: bool,
     finished: bool,
+    planner: &'a mut ChildProcess,
 }
 
 impl Hooks<LockstepClock> for RcampHooks<'_> {
+    fn before_cycle(
+        &mut self,
+        _: &mut Loop<LockstepClock>,
+        _: &mut Waiter,
+    ) -> Result<(), MissionError> {
+        // A radio planner that stopped ends the run with its own error.
+        match self.planner.failure() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
     fn after_cycle(&mut self, lp: &mut Loop<LockstepClock>, waiter: &mut Waiter) -> Flow {
         let t = self.world.with(Truth::default(), |w| w.truth());
         let now = t.now_ns;
@@ -247,6 +260,7 @@ pub fn run_once(
             last_sample: None,
             survey_ended: false,
             finished: false,
+            planner: &mut planner,
         };
         waiter.set_responsive(true);
         let outcome = drive(
