@@ -5,50 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use settings::{MissionConfig, RobotConfig, parse_toml};
-
-/// A seeded xorshift mutator: byte flips, overwrites, deletions, insertions of `tokens`,
-/// duplicated and cut spans, like libFuzzer's simplest mutations (the long runs are
-/// `scripts/fuzz_long.sh`).
-struct Mutator(u64);
-
-impl Mutator {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-
-    fn mutate(&mut self, seed: &[u8], tokens: &[&[u8]]) -> Vec<u8> {
-        let mut b = seed.to_vec();
-        for _ in 0..=self.below(4) {
-            let at = self.below(b.len() + 1);
-            match self.below(6) {
-                0 if at < b.len() => b[at] ^= 1 << self.below(8),
-                1 if at < b.len() => b[at] = self.next() as u8,
-                2 => {
-                    let end = (at + self.below(16)).min(b.len());
-                    b.drain(at..end);
-                }
-                3 => {
-                    let t = tokens[self.below(tokens.len())];
-                    b.splice(at..at, t.iter().copied());
-                }
-                4 if at < b.len() => {
-                    let end = (at + self.below(64)).min(b.len());
-                    let span = b[at..end].to_vec();
-                    b.splice(at..at, span);
-                }
-                _ => b.truncate(at),
-            }
-        }
-        b
-    }
-}
+use testkit::Mutator;
 
 const TOKENS: &[&[u8]] = &[
     b"=",
