@@ -118,6 +118,9 @@ enum Command {
     /// Formation obstacle avoidance (CBP-RRT, annex A).
     #[command(subcommand, after_help = EXIT_CODES)]
     Formation(FormationCommand),
+    /// Communication-aware motion planning (RCAMP, annex B).
+    #[command(subcommand, after_help = EXIT_CODES)]
+    Rcamp(RcampCommand),
     /// Fit a wireless map (GRF, annex B) to a logged RSS trace and predict mean and variance.
     #[command(after_help = EXIT_CODES)]
     Wmg {
@@ -175,6 +178,10 @@ enum Command {
         /// Write the RSS log and the final radio map into this folder on exit.
         #[arg(long, value_name = "DIR")]
         dump: Option<PathBuf>,
+        /// Plan on this radio map (x,y,mean,var) instead of the learned one: the layout
+        /// benchmark's oracle, given the simulator's true mean field.
+        #[arg(long, value_name = "MAP.csv")]
+        oracle_map: Option<PathBuf>,
     },
     /// The formation planner process of a formation_carry mission (started by `sim`).
     #[command(hide = true, after_help = EXIT_CODES)]
@@ -206,6 +213,34 @@ enum Command {
         /// iceoryx2 namespace of the run.
         #[arg(long)]
         ns: String,
+    },
+}
+
+#[derive(Subcommand)]
+enum RcampCommand {
+    /// RCAMP, the shortest-path baseline and an oracle (RCAMP on the simulator's true mean
+    /// field) on random sites, each after the same short exploration loop.
+    #[command(after_help = EXIT_CODES)]
+    Bench {
+        /// How many random layouts.
+        #[arg(long, default_value_t = 40)]
+        layouts: usize,
+        /// Layout i is drawn from seed SEED + i.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The robot file the layouts' missions name.
+        #[arg(
+            long,
+            value_name = "ROBOT.toml",
+            default_value = "config/robots/ugv.toml"
+        )]
+        robot: PathBuf,
+        /// Folder for the layouts' missions, logs and the picture (default `runs/rcamp_bench`).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Print one JSON object as the last line of stdout.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -418,6 +453,21 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
             out,
             png,
         })),
+        Command::Rcamp(RcampCommand::Bench {
+            layouts,
+            seed,
+            robot,
+            out,
+            json,
+        }) => outcome(missions::kinds::rcamp::bench::run(
+            &missions::kinds::rcamp::bench::BenchOptions {
+                layouts,
+                seed,
+                robot,
+                out: out.unwrap_or_else(|| PathBuf::from("runs/rcamp_bench")),
+                json,
+            },
+        )),
         Command::Planner { mission, ns } => {
             outcome(missions::children::planner_main(&mission, &ns, |a| {
                 planners::mains::astar_planner(a)
@@ -428,8 +478,9 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
             ns,
             kind,
             dump,
+            oracle_map,
         } => outcome(missions::children::planner_main(&mission, &ns, |a| {
-            planners::mains::radio_planner(a, kind, dump.as_deref())
+            planners::mains::radio_planner(a, kind, dump.as_deref(), oracle_map.as_deref())
         })),
         Command::FormationPlanner { mission, ns } => {
             outcome(missions::children::planner_main(&mission, &ns, |a| {
@@ -446,6 +497,7 @@ fn main() -> ExitCode {
     ))
     .format_timestamp_millis()
     .init();
+    ipc::quiet_iceoryx2_log();
     match run(Cli::parse().command) {
         Ok(code) => code,
         Err(e) => {

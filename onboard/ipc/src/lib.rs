@@ -18,6 +18,6 @@ pub mod safe;
 pub use catalogue::{Message, Service};
 pub use formation_messages::*;
 pub use messages::*;
-pub use node::{IpcError, IpcNode, Transport, open_node};
+pub use node::{IpcError, IpcNode, Transport, open_node, quiet_iceoryx2_log};
 pub use radio_messages::*;
 pub use safe::{SafeReason, SafeReasons};

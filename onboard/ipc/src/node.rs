@@ -40,6 +40,13 @@ pub enum IpcError {
     },
 }
 
+/// iceoryx2's own logger at warnings and above unless `IOX2_LOG_LEVEL` says otherwise: its
+/// info lines ("Config::global_config()" for every process that opens a node) are noise on a
+/// command's stderr.
+pub fn quiet_iceoryx2_log() {
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Warn);
+}
+
 /// Creates a node named `name` with the configuration at `config_path` (the iceoryx2 defaults,
 /// silently, when the path is `None`).
 pub fn open_node(name: &str, config_path: Option<&Path>) -> Result<Node<ipc::Service>, IpcError> {

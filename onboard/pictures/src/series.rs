@@ -33,16 +33,19 @@ pub struct SeriesPicture {
     pub threshold_dbm: Option<f64>,
     /// Plotting area, px.
     pub plot_px: (u32, u32),
+    /// Axis descriptions (x, y).
+    pub axes: (String, String),
 }
 
 impl SeriesPicture {
-    /// `series` on an 800 × 320 px plot.
+    /// `series` on an 800 × 320 px plot, as RSS over time.
     pub fn new(title: impl Into<String>, series: Vec<Series>, threshold_dbm: Option<f64>) -> Self {
         Self {
             title: title.into(),
             series,
             threshold_dbm,
             plot_px: (800, 320),
+            axes: ("time (s)".into(), "RSS (dBm)".into()),
         }
     }
 
@@ -121,7 +124,13 @@ impl Picture for SeriesPicture {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
         let ((t0, t1), (r0, r1)) = self.ranges();
         let frame = self.frame();
-        let mut chart = frame.chart(root, t0..t1, r0..r1, ("time (s)", "RSS (dBm)"), true)?;
+        let mut chart = frame.chart(
+            root,
+            t0..t1,
+            r0..r1,
+            (self.axes.0.as_str(), self.axes.1.as_str()),
+            true,
+        )?;
         let mut legend = Legend::default();
         for (k, s) in self.series.iter().enumerate() {
             let pts = s

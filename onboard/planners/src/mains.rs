@@ -85,6 +85,7 @@ pub fn radio_planner(
     args: &ProcessArgs,
     kind: RadioPlannerKind,
     dump: Option<&Path>,
+    oracle_map: Option<&Path>,
 ) -> Result<(), PlannersError> {
     let (mission, robot) = settings::load_mission(args.mission)?;
     let rc = needed(args, mission.rcamp.as_ref(), "rcamp", "radio planner")?;
@@ -98,7 +99,21 @@ pub fn radio_planner(
         reason,
     };
     let terrain = terrain_for(&mission, rc, robot.geometry.radius_m).map_err(build)?;
-    let cfg = RadioPlannerConfig::for_mission(&mission, kind, floor_dbm).map_err(build)?;
+    let mut cfg = RadioPlannerConfig::for_mission(&mission, kind, floor_dbm).map_err(build)?;
+    if let Some(path) = oracle_map {
+        if kind != RadioPlannerKind::Rcamp {
+            return Err(build("an oracle map is for the rcamp planner only".into()));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            build(format!(
+                "{}: cannot read the oracle map: {e}",
+                path.display()
+            ))
+        })?;
+        let map =
+            radio::tool::csv::parse_radio_map(&text, path).map_err(|e| build(e.to_string()))?;
+        cfg.oracle = Some(map);
+    }
     let planner = RadioPlanner::new(cfg, terrain).map_err(build)?;
     let node = args.open_node("radio-planner")?;
     let mut service = RadioService::open(&node, args.namespace, &robot.name, planner)?;
@@ -161,7 +176,7 @@ mod tests {
             text.contains("demo.toml") && text.contains("key `formation`"),
             "{text}"
         );
-        let e = radio_planner(&args(&demo, &stop), RadioPlannerKind::Rcamp, None)
+        let e = radio_planner(&args(&demo, &stop), RadioPlannerKind::Rcamp, None, None)
             .expect_err("no [rcamp]");
         assert!(matches!(&e, PlannersError::Mission { key, .. } if key == "rcamp"));
     }

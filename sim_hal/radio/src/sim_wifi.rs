@@ -217,6 +217,21 @@ impl SimWifi {
         [x + c * a.x_m - s * a.y_m, y + s * a.x_m + c * a.y_m]
     }
 
+    /// The noise-free mean RSS the link adapter would see with its centre at `p` at `now`: the
+    /// best local mean of the APs of its network that are on, plus the antenna's gain toward
+    /// that AP with the robot facing it (the link adapter is omni on the robots we model). The
+    /// simulator's truth, for the layout benchmark's oracle only.
+    pub fn link_mean_dbm(&self, p: [f64; 2], now: Nanos) -> Option<f64> {
+        let a = self.adapters.get(self.link_index)?;
+        (0..self.world.ap_count())
+            .filter(|&i| self.world.ap_network(i) == Some(self.network))
+            .filter_map(|i| {
+                let mean = self.world.local_mean_dbm(i, p, now)?;
+                Some(mean + a.antenna.gain_db(-a.boresight_rad))
+            })
+            .max_by(f64::total_cmp)
+    }
+
     fn measure(&self, ap: usize, adapter: usize, now: Nanos, noise: f64) -> Option<f64> {
         let p = self.adapter_position(adapter);
         let a = &self.adapters[adapter];

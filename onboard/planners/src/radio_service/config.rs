@@ -3,7 +3,7 @@
 use radio::Point;
 use radio::rcamp::{Objective, RcampConfig, RepairConfig};
 use radio::terrain::{CellClass, Primitive, Terrain, TerrainSpec};
-use radio::wmg::{Prediction, RssField, WmgConfig};
+use radio::wmg::{Prediction, RadioMap, RssField, WmgConfig};
 use settings::MissionConfig;
 use settings::rcamp::{PatchClass, RcampMission, RcampObjective};
 use settings::world::Obstacle;
@@ -40,6 +40,9 @@ pub struct RadioPlannerConfig {
     pub wmg: WmgConfig,
     /// The search.
     pub rcamp: RcampConfig,
+    /// The oracle of the layout benchmark: plan on this field (the simulator's true mean RSS)
+    /// instead of the learned map. Never set outside simulation.
+    pub oracle: Option<RadioMap>,
 }
 
 /// A field that knows nothing (before the WMG is ready): the search degenerates to the
@@ -185,6 +188,7 @@ impl RadioPlannerConfig {
                 },
                 ..RcampConfig::default()
             },
+            oracle: None,
         })
     }
 }

@@ -171,7 +171,7 @@ impl RadioPlanner {
     }
 
     fn wmg_ready(&self) -> bool {
-        self.wmg.layers().any(|(_, l)| l.ready())
+        self.cfg.oracle.is_some() || self.wmg.layers().any(|(_, l)| l.ready())
     }
 
     fn is_survey_goal(&self, goal: Point) -> bool {
@@ -270,8 +270,11 @@ impl RadioPlanner {
     /// The field to plan on. Connected: the layer of the associated AP, when it is ready (the
     /// robot stays with its AP while it hears it; another AP's layer knows nothing of where this
     /// one reaches). Otherwise the best ready layer at each point, leaving out the AP whose link
-    /// was lost last (it failed, or the robot left its coverage).
+    /// was lost last (it failed, or the robot left its coverage). The oracle plans on its field.
     fn with_field<R>(&self, f: impl FnOnce(&dyn RssField) -> R) -> R {
+        if let Some(truth) = &self.cfg.oracle {
+            return f(truth);
+        }
         let version = self.wmg.version();
         if let Some(layer) = self
             .link_bssid

@@ -14,8 +14,8 @@ use ::csv::{ReaderBuilder, StringRecord, Trim, WriterBuilder};
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 
-use crate::geom::Point;
-use crate::wmg::{Measurement, Prediction};
+use crate::geom::{GridSpec, Point};
+use crate::wmg::{Measurement, Prediction, RadioMap};
 
 /// A CSV problem at a place in a file.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -291,6 +291,81 @@ pub fn write_predictions<W: Write>(out: W, rows: &[(Point, Prediction)]) -> io::
     out.flush()
 }
 
+/// A prediction row, by column name.
+#[derive(Deserialize)]
+struct PredictionRow {
+    x: f64,
+    y: f64,
+    mean: f64,
+    var: f64,
+}
+
+/// Parses a radio map in the format [`write_predictions`] writes over a regular grid (every
+/// cell centre once, in any order): the planner's dumped map, or a field given to the oracle.
+pub fn parse_radio_map(text: &str, path: &Path) -> Result<RadioMap, CsvError> {
+    const COLS: [&str; 4] = ["x", "y", "mean", "var"];
+    let t = table(path, text, &COLS, &[])?;
+    let rows = t
+        .rows
+        .iter()
+        .map(|r| t.row(r, &COLS))
+        .collect::<Result<Vec<PredictionRow>, _>>()?;
+    let irregular = |reason: String| CsvError {
+        path: path.to_path_buf(),
+        line: t.header_line,
+        column: None,
+        reason,
+    };
+    let axis = |f: fn(&PredictionRow) -> f64| {
+        let mut v: Vec<f64> = rows.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let (xs, ys) = (axis(|r| r.x), axis(|r| r.y));
+    if xs.len() < 2 || ys.len() < 2 || xs.len() * ys.len() != rows.len() {
+        return Err(irregular(format!(
+            "not a regular grid: {} rows over {} x and {} y values",
+            rows.len(),
+            xs.len(),
+            ys.len()
+        )));
+    }
+    let grid = GridSpec::covering(
+        [xs[0], ys[0]],
+        [xs[xs.len() - 1], ys[ys.len() - 1]],
+        xs.len(),
+        ys.len(),
+    );
+    let mut mean = vec![f64::NAN; grid.len()];
+    let mut var = vec![f64::NAN; grid.len()];
+    for r in &rows {
+        let k = grid
+            .cell_of([r.x, r.y])
+            .map(|(i, j)| grid.index(i, j))
+            .filter(|&k| mean[k].is_nan())
+            .ok_or_else(|| {
+                irregular(format!(
+                    "({}, {}) is not a free cell centre of the grid",
+                    r.x, r.y
+                ))
+            })?;
+        if r.var < 0.0 {
+            return Err(irregular(format!(
+                "negative variance at ({}, {})",
+                r.x, r.y
+            )));
+        }
+        mean[k] = r.mean;
+        var[k] = r.var;
+    }
+    // The largest variance stands for the prior's (α_r normalises by it); an exactly known
+    // field (all zero) keeps 1 dB² so the normalisation stays finite.
+    let prior = var.iter().copied().fold(0.0, f64::max);
+    RadioMap::from_parts(grid, mean, var, if prior > 0.0 { prior } else { 1.0 })
+        .ok_or_else(|| irregular("grid and rows do not match".into()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -444,5 +519,43 @@ mod tests {
         assert_eq!(pts, vec![[1.0, 2.0], [3.0, 4.0]]);
         let e = parse_points("# c\nx,y\n1,2\n5,oops\n", p()).expect_err("must fail");
         assert_eq!(e.line, 4, "{e}");
+    }
+
+    #[test]
+    fn radio_maps_read_back_what_was_written_and_irregular_ones_are_refused() {
+        let grid = GridSpec::covering([0.25, 0.25], [1.75, 0.75], 4, 2);
+        let rows: Vec<(Point, Prediction)> = grid
+            .centers()
+            .enumerate()
+            .map(|(k, c)| {
+                (
+                    c,
+                    Prediction {
+                        mean_dbm: -50.0 - k as f64,
+                        var_db2: 0.5 * k as f64,
+                    },
+                )
+            })
+            .collect();
+        let mut text = Vec::new();
+        write_predictions(&mut text, &rows).expect("write");
+        let text = String::from_utf8(text).expect("utf8");
+        let map = parse_radio_map(&text, Path::new("MAP.csv")).expect("regular");
+        assert_eq!(map.grid().len(), 8);
+        for (c, pr) in &rows {
+            let k = map.grid().cell_of(*c).map(|(i, j)| map.grid().index(i, j));
+            let k = k.expect("inside");
+            assert_eq!(map.mean()[k], pr.mean_dbm);
+            assert_eq!(map.var()[k], pr.var_db2);
+        }
+        // One row short, one row twice, one variance negative: refused, naming the file.
+        let lines: Vec<&str> = text.lines().collect();
+        let short = lines[..lines.len() - 1].join("\n");
+        let twice = format!("{}\n{}", lines[..lines.len() - 1].join("\n"), lines[1]);
+        let negative = text.replacen(",0.5\n", ",-0.5\n", 1);
+        for bad in [short, twice, negative] {
+            let e = parse_radio_map(&bad, Path::new("MAP.csv")).expect_err("bad map");
+            assert!(e.to_string().starts_with("MAP.csv:"), "{e}");
+        }
     }
 }

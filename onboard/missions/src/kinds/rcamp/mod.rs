@@ -9,14 +9,16 @@
 //! `path_length_m`, reconnection) are those of the autonomous phase, which is the planners'
 //! doing; the survey's are reported beside them.
 
+pub mod bench;
+mod layouts;
 mod metrics;
+mod oracle;
 mod pictures;
 mod run;
 
 use std::path::Path;
 use std::time::Instant;
 
-use planners::radio_service::RadioPlannerKind;
 use serde::Serialize;
 
 pub use metrics::RunFigures;
@@ -24,6 +26,17 @@ pub use metrics::RunFigures;
 use crate::error::MissionError;
 use crate::kinds::ugv::MissionFiles;
 use crate::run_sim::{PictureTarget, SimOptions};
+
+/// Who plans the autonomous phase of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Planner {
+    /// WMG + RCAMP on the learned map, replanning and self-repair.
+    Rcamp,
+    /// The shortest-path baseline.
+    Shortest,
+    /// RCAMP on the simulator's true mean RSS field: the upper bound of the layout benchmark.
+    Oracle,
+}
 
 /// The whole mission's report.
 #[derive(Debug, Clone, Serialize)]
@@ -70,13 +83,13 @@ pub fn run(
     };
     let mut record = crate::recording::create(o.record.as_deref(), mission)?;
     let wall = Instant::now();
-    let rcamp = run::run_once(files, RadioPlannerKind::Rcamp, &out, record.as_mut())?;
+    let rcamp = run::run_once(files, Planner::Rcamp, &out, record.as_mut())?;
     let baseline = if rcamp.interrupted {
         None
     } else {
         Some(run::run_once(
             files,
-            RadioPlannerKind::ShortestPath,
+            Planner::Shortest,
             &out,
             record.as_mut(),
         )?)

@@ -60,44 +60,8 @@ pub fn draw(
 }
 
 /// Reads the radio planner's dumped map (x,y,mean,var on a regular grid).
-fn read_map(path: &Path) -> Result<RadioMap, MissionError> {
+pub fn read_map(path: &Path) -> Result<RadioMap, MissionError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| MissionError::Runtime(format!("{}: cannot read: {e}", path.display())))?;
-    let mut rows = Vec::new();
-    for line in text.lines().skip(1) {
-        let v: Vec<f64> = line.split(',').filter_map(|x| x.parse().ok()).collect();
-        if v.len() == 4 {
-            rows.push([v[0], v[1], v[2], v[3]]);
-        }
-    }
-    let bad = || MissionError::Runtime(format!("{}: not a regular radio map", path.display()));
-    let mut xs: Vec<f64> = rows.iter().map(|r| r[0]).collect();
-    let mut ys: Vec<f64> = rows.iter().map(|r| r[1]).collect();
-    xs.sort_by(f64::total_cmp);
-    xs.dedup();
-    ys.sort_by(f64::total_cmp);
-    ys.dedup();
-    if xs.len() < 2 || ys.len() < 2 || xs.len() * ys.len() != rows.len() {
-        return Err(bad());
-    }
-    let grid = radio::GridSpec::covering(
-        [xs[0], ys[0]],
-        [xs[xs.len() - 1], ys[ys.len() - 1]],
-        xs.len(),
-        ys.len(),
-    );
-    let mut mean = vec![f64::NAN; grid.len()];
-    let mut var = vec![f64::NAN; grid.len()];
-    for r in &rows {
-        let (i, j) = grid.cell_of([r[0], r[1]]).ok_or_else(bad)?;
-        let k = grid.index(i, j);
-        mean[k] = r[2];
-        var[k] = r[3];
-    }
-    let prior = var
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .fold(0.0, f64::max);
-    RadioMap::from_parts(grid, mean, var, prior.max(1e-9)).ok_or_else(bad)
+    radio::tool::csv::parse_radio_map(&text, path).map_err(|e| MissionError::Runtime(e.to_string()))
 }

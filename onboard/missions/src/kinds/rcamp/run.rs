@@ -8,11 +8,11 @@ use std::time::Duration;
 use hal::clock::{Nanos, nanos_to_secs, secs_to_nanos};
 use hal::wifi::LinkState;
 use ipc::{Plan, Pong, RadioSample, RobotState};
-use planners::radio_service::RadioPlannerKind;
 use runtime::SlotRef;
 use settings::mission::Goal;
 use sim_hal::{LockstepClock, LockstepWorld, Truth};
 
+use super::Planner;
 use super::metrics::{CycleView, RunFigures, RunMetrics};
 use super::pictures::Trace;
 use crate::children::{ChildProcess, start_planner};
@@ -176,10 +176,10 @@ pub struct RunOutput {
     pub interrupted: bool,
 }
 
-/// Runs the mission once with the radio planner of `kind`; its RSS log and map go under `out`.
+/// Runs the mission once with `planner`; its RSS log and map go under `out`.
 pub fn run_once(
     files: &MissionFiles,
-    kind: RadioPlannerKind,
+    planner_kind: Planner,
     out: &Path,
     mut record: Option<&mut Recording>,
 ) -> Result<RunOutput, MissionError> {
@@ -196,18 +196,24 @@ pub fn run_once(
             files.mission_path.display()
         )));
     }
-    let (tag, kind_arg) = match kind {
-        RadioPlannerKind::Rcamp => ("rcamp", "rcamp"),
-        RadioPlannerKind::ShortestPath => ("baseline", "shortest"),
+    let (tag, kind_arg) = match planner_kind {
+        Planner::Rcamp => ("rcamp", "rcamp"),
+        Planner::Shortest => ("baseline", "shortest"),
+        Planner::Oracle => ("oracle", "rcamp"),
     };
     let setup = files.ipc(format!("{}{tag}", crate::paths::run_namespace()));
     let dump = out.join(tag);
-    let extra = [
+    let mut devices = ugv_world(files, mission, robot)?;
+    let mut extra = vec![
         "--kind".to_string(),
         kind_arg.to_string(),
         "--dump".to_string(),
         dump.display().to_string(),
     ];
+    if planner_kind == Planner::Oracle {
+        let map = super::oracle::write_true_map(mission, &devices.wifi, &dump)?;
+        extra.extend(["--oracle-map".to_string(), map.display().to_string()]);
+    }
     let mut planner = start_planner(
         "radio-planner",
         &files.mission_path,
@@ -216,7 +222,6 @@ pub fn run_once(
         &ipc::catalogue::PLANNER_PING,
         &ipc::catalogue::PLANNER_PONG,
     )?;
-    let mut devices = ugv_world(files, mission, robot)?;
     let duration_ns = secs_to_nanos(mission.duration_s);
     let mut waiter = Waiter::new(Pacing::Lockstep {
         reply_wait: Duration::from_millis(mission.sim.planner_reply_wait_ms),
