@@ -16,6 +16,18 @@ pub enum RcampObjective {
     Hierarchical,
 }
 
+/// The radio map's mean function (issue 10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MapMean {
+    /// Annex B eq. 6: a constant C; unexplored ground is the prior.
+    Constant,
+    /// The log-distance model with the AP, its power, η and the loss per wall of the robot's
+    /// map learned from the samples; the GRF models the residuals. It extrapolates.
+    #[default]
+    PathLoss,
+}
+
 /// A terrain patch that is traversable at a cost (annex B eq. 10 stand-in).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -68,6 +80,9 @@ pub struct RcampMission {
     /// optimiser's 0.3 dB floor) that is falsely certain far from its samples.
     #[serde(default = "default_min_sigma_c")]
     pub map_min_sigma_c_db: f64,
+    /// The radio map's mean function.
+    #[serde(default)]
+    pub map_mean: MapMean,
     /// Whether the communication-aware run repairs a lost link itself (annex B "self-recovery").
     #[serde(default = "default_true")]
     pub self_repair: bool,

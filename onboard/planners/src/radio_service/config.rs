@@ -3,9 +3,9 @@
 use radio::Point;
 use radio::rcamp::{Objective, RcampConfig, RepairConfig};
 use radio::terrain::{CellClass, Primitive, Terrain, TerrainSpec};
-use radio::wmg::{Prediction, RadioMap, RssField, WmgConfig};
+use radio::wmg::{Footprint, PathLossConfig, Prediction, RadioMap, RssField, WmgConfig};
 use settings::MissionConfig;
-use settings::rcamp::{PatchClass, RcampMission, RcampObjective};
+use settings::rcamp::{MapMean, PatchClass, RcampMission, RcampObjective};
 use settings::world::Obstacle;
 
 /// Which planner this process is: the communication-aware one or the baseline.
@@ -40,9 +40,51 @@ pub struct RadioPlannerConfig {
     pub wmg: WmgConfig,
     /// The search.
     pub rcamp: RcampConfig,
+    /// The extrapolating radio map, when the mission's `map_mean` is `path_loss`.
+    pub extrapolation: Option<Extrapolation>,
     /// The oracle of the layout benchmark: plan on this field (the simulator's true mean RSS)
     /// instead of the learned map. Never set outside simulation.
     pub oracle: Option<RadioMap>,
+}
+
+/// What the extrapolating map is built on: the robot's own map, never the simulator's.
+#[derive(Debug, Clone)]
+pub struct Extrapolation {
+    /// The building footprints of the robot's map (its axis-aligned obstacles).
+    pub footprints: Vec<Footprint>,
+    /// Where the AP may be and the map is computed: the mission's world bounds, m.
+    pub bounds: [Point; 2],
+    /// The model's settings.
+    pub model: PathLossConfig,
+}
+
+impl Extrapolation {
+    /// From the mission's world: its rectangles are the buildings whose walls the ray crosses.
+    pub fn for_mission(mission: &MissionConfig) -> Self {
+        let b = &mission.world.bounds;
+        let footprints = mission
+            .world
+            .initial_obstacles()
+            .into_iter()
+            .filter_map(|o| match o {
+                Obstacle::Polygon(p) if p.points.len() == 4 => {
+                    let fold = |k: usize, f: fn(f64, f64) -> f64, init: f64| {
+                        p.points.iter().map(|q| q[k]).fold(init, f)
+                    };
+                    Some(Footprint {
+                        min: [fold(0, f64::min, f64::MAX), fold(1, f64::min, f64::MAX)],
+                        max: [fold(0, f64::max, f64::MIN), fold(1, f64::max, f64::MIN)],
+                    })
+                }
+                _ => None,
+            })
+            .collect();
+        Self {
+            footprints,
+            bounds: [[b.min_x, b.min_y], [b.max_x, b.max_y]],
+            model: PathLossConfig::default(),
+        }
+    }
 }
 
 /// A field that knows nothing (before the WMG is ready): the search degenerates to the
@@ -188,6 +230,8 @@ impl RadioPlannerConfig {
                 },
                 ..RcampConfig::default()
             },
+            extrapolation: (kind == RadioPlannerKind::Rcamp && rc.map_mean == MapMean::PathLoss)
+                .then(|| Extrapolation::for_mission(mission)),
             oracle: None,
         })
     }

@@ -8,13 +8,14 @@
 //! Every radio sample is acknowledged with a `Pong { seq: 0, map_epoch: samples taken so far }`,
 //! sent after any notice it caused: a lock-step runner waits for it before the next cycle.
 
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 use ipc::{MAX_WAYPOINTS, Plan, PlanRequest, Point2, RadioSample, plan_objective, plan_status};
 use radio::Point;
 use radio::rcamp::{Objective, PlanError, Rcamp, self_repair};
 use radio::terrain::Terrain;
-use radio::wmg::{MaxOverLayers, Measurement, RssField, Wmg};
+use radio::wmg::{ExtrapolatedMap, MaxOverFields, MaxOverLayers, Measurement, RssField, Wmg};
 
 use config::NoRadioMap;
 
@@ -27,7 +28,7 @@ const RSS_MIN_RELAXATIONS: u32 = 4;
 mod config;
 mod service;
 
-pub use config::{RadioPlannerConfig, RadioPlannerKind, terrain_for};
+pub use config::{Extrapolation, RadioPlannerConfig, RadioPlannerKind, terrain_for};
 pub use service::RadioService;
 
 /// What a plan was made for.
@@ -74,6 +75,9 @@ pub struct RadioPlanner {
     log: Vec<Measurement>,
     issued: Vec<IssuedPlan>,
     wmg_errors: u64,
+    /// The extrapolated map of each layer, and the WMG version they were built at.
+    maps: BTreeMap<String, ExtrapolatedMap>,
+    maps_version: Option<u64>,
 }
 
 impl RadioPlanner {
@@ -94,6 +98,8 @@ impl RadioPlanner {
             log: Vec::new(),
             issued: Vec::new(),
             wmg_errors: 0,
+            maps: BTreeMap::new(),
+            maps_version: None,
         })
     }
 
@@ -181,9 +187,65 @@ impl RadioPlanner {
             .any(|s| (s[0] - goal[0]).hypot(s[1] - goal[1]) < 1e-6)
     }
 
+    /// Rebuilds the extrapolated maps when the WMG has changed since they were built.
+    fn refresh_maps(&mut self) {
+        let Some(x) = &self.cfg.extrapolation else {
+            return;
+        };
+        let version = self.wmg.version();
+        if self.maps_version == Some(version) {
+            return;
+        }
+        let started = Instant::now();
+        self.maps.clear();
+        for (bssid, layer) in self.wmg.layers().filter(|(_, l)| l.ready()) {
+            let g = layer.grf();
+            let built = ExtrapolatedMap::build(
+                g.points(),
+                g.values(),
+                self.cfg.floor_dbm,
+                &x.footprints,
+                x.bounds,
+                &x.model,
+                g.hyper(),
+                &self.cfg.wmg.optimiser,
+                g.hyper().signal_var(),
+            );
+            if let Some(m) = built {
+                if let Some(b) = m.model.best() {
+                    let a = m.model.mean_ap();
+                    log::info!(
+                        "radio map {bssid}: AP near ({:.1}, {:.1}) (best ({:.1}, {:.1}): P0 {:.0} dBm, eta {:.2}, {:.1} dB a wall), residual sigma_c {:.1} dB over {:.1} m",
+                        a[0],
+                        a[1],
+                        b.ap[0],
+                        b.ap[1],
+                        b.p0_dbm,
+                        b.eta,
+                        b.wall_db,
+                        m.residual_hyper.sigma_c_db,
+                        m.residual_hyper.sigma_w_m
+                    );
+                }
+                self.maps.insert(bssid.to_string(), m);
+            }
+        }
+        self.maps_version = Some(version);
+        log::debug!(
+            "extrapolated maps rebuilt in {:.1} ms",
+            started.elapsed().as_secs_f64() * 1e3
+        );
+    }
+
+    /// The extrapolated maps by BSSID (empty unless the mission's `map_mean` is `path_loss`).
+    pub fn extrapolated(&self) -> &BTreeMap<String, ExtrapolatedMap> {
+        &self.maps
+    }
+
     /// Answers a request.
     pub fn answer(&mut self, req: &PlanRequest) -> Plan {
         let started = Instant::now();
+        self.refresh_maps();
         let start = [req.start.x, req.start.y];
         let goal = [req.goal.x, req.goal.y];
         let survey = self.is_survey_goal(goal);
@@ -276,6 +338,22 @@ impl RadioPlanner {
             return f(truth);
         }
         let version = self.wmg.version();
+        if !self.maps.is_empty() {
+            let link = self.link_bssid.map(bssid_text);
+            if let Some(m) = link.as_deref().and_then(|b| self.maps.get(b)) {
+                return f(&m.map);
+            }
+            let skip = self.lost_bssid.map(bssid_text);
+            let fields: Vec<&dyn RssField> = self
+                .maps
+                .iter()
+                .filter(|(b, _)| skip.as_deref() != Some(b.as_str()))
+                .map(|(_, m)| &m.map as &dyn RssField)
+                .collect();
+            if !fields.is_empty() {
+                return f(&MaxOverFields::new(fields, version));
+            }
+        }
         if let Some(layer) = self
             .link_bssid
             .map(bssid_text)

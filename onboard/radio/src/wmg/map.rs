@@ -210,6 +210,38 @@ impl RssField for MaxOverLayers<'_> {
     }
 }
 
+/// The best of several fields at each point (the extrapolated maps of several APs).
+pub struct MaxOverFields<'a> {
+    fields: Vec<&'a dyn RssField>,
+    version: u64,
+}
+
+impl<'a> MaxOverFields<'a> {
+    /// The pointwise maximum of `fields`.
+    pub fn new(fields: Vec<&'a dyn RssField>, version: u64) -> Self {
+        Self { fields, version }
+    }
+}
+
+impl RssField for MaxOverFields<'_> {
+    fn predict(&self, p: Point) -> Prediction {
+        self.fields
+            .iter()
+            .map(|f| f.predict(p))
+            .max_by(|a, b| a.mean_dbm.total_cmp(&b.mean_dbm))
+            .unwrap_or(Prediction {
+                mean_dbm: f64::NAN,
+                var_db2: f64::INFINITY,
+            })
+    }
+    fn prior_var(&self) -> f64 {
+        self.fields.iter().map(|f| f.prior_var()).fold(0.0, f64::max)
+    }
+    fn version(&self) -> u64 {
+        self.version
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

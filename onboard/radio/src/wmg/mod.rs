@@ -6,6 +6,7 @@
 //! removals use an O(n²) rank-one update of the factor, and re-optimisation refactors (O(n³)).
 
 mod cholesky;
+mod extrapolate;
 mod grf;
 mod hyper;
 mod layer;
@@ -20,11 +21,14 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 pub use cholesky::{NotPositiveDefinite, PackedCholesky};
+pub use extrapolate::{
+    ApHypothesis, ExtrapolatedMap, Footprint, PathLossConfig, PathLossModel, walls_crossed,
+};
 pub use grf::{Grf, GrfError, Prediction};
 pub use hyper::Hyper;
 pub use layer::{Admission, Layer, LayerUpdate, SamplingConfig};
 pub use likelihood::lml_and_gradient;
-pub use map::{MaxOverLayers, RadioMap, RssField};
+pub use map::{MaxOverFields, MaxOverLayers, RadioMap, RssField};
 pub use optimise::{HyperBounds, OptimiseError, OptimiseReport, OptimiserConfig, optimise};
 
 use crate::geom::{Point, dist};
