@@ -19,6 +19,10 @@ use radio::wmg::{ExtrapolatedMap, MaxOverFields, MaxOverLayers, Measurement, Rss
 
 use config::NoRadioMap;
 
+/// A repair target this close to the robot has been reached, m (about the path follower's
+/// goal tolerance plus a robot).
+const REPAIR_REACHED_M: f64 = 2.0;
+
 /// How far the hierarchical objective's RSS_min is lowered per retry, dB, and how many times:
 /// 3 dB steps down to 12 dB below RSS_min (ours: around the fading margin, and never below the
 /// usual connection threshold by much).
@@ -78,6 +82,10 @@ pub struct RadioPlanner {
     /// The extrapolated map of each layer, and the WMG version they were built at.
     maps: BTreeMap<String, ExtrapolatedMap>,
     maps_version: Option<u64>,
+    /// Where the last repair went, and whether reaching it without a link ended repairing
+    /// until the link is back (else a robot at a dead start is sent there again and again).
+    repair_target: Option<Point>,
+    repair_gave_up: bool,
 }
 
 impl RadioPlanner {
@@ -100,6 +108,8 @@ impl RadioPlanner {
             wmg_errors: 0,
             maps: BTreeMap::new(),
             maps_version: None,
+            repair_target: None,
+            repair_gave_up: false,
         })
     }
 
@@ -150,6 +160,10 @@ impl RadioPlanner {
             self.lost_bssid = self.last_bssid;
         }
         let regained = !was_connected && self.connected;
+        if regained {
+            self.repair_target = None;
+            self.repair_gave_up = false;
+        }
         let roamed = old_bssid.is_some() && self.connected && old_bssid != self.link_bssid;
         let due = self.cfg.replan_every_samples > 0
             && self.samples.saturating_sub(cur.at_sample) >= self.cfg.replan_every_samples;
@@ -250,7 +264,20 @@ impl RadioPlanner {
         let goal = [req.goal.x, req.goal.y];
         let survey = self.is_survey_goal(goal);
         // Before the first sample the link state is unknown: no repair on a guess.
-        let repair = !survey && self.cfg.self_repair && self.samples > 0 && !self.connected;
+        let mut repair = !survey && self.cfg.self_repair && self.samples > 0 && !self.connected;
+        if repair
+            && !self.repair_gave_up
+            && let Some(t) = self.repair_target
+            && radio::geom::dist(t, start) < REPAIR_REACHED_M
+        {
+            log::info!(
+                "repair target ({:.1}, {:.1}) reached without a link: on to the goal",
+                t[0],
+                t[1]
+            );
+            self.repair_gave_up = true;
+        }
+        repair &= !self.repair_gave_up;
         let (purpose, result) = if survey {
             (
                 PlanPurpose::Survey,
@@ -259,10 +286,11 @@ impl RadioPlanner {
                     .map(|p| (p.waypoints, (plan_objective::SURVEY, 0.0))),
             )
         } else if repair {
+            let r = self.repair_path(start, goal);
+            self.repair_target = r.as_ref().ok().map(|(_, t)| *t);
             (
                 PlanPurpose::Repair,
-                self.repair_path(start, goal)
-                    .map(|w| (w, (plan_objective::SELF_REPAIR, 0.0))),
+                r.map(|(w, _)| (w, (plan_objective::SELF_REPAIR, 0.0))),
             )
         } else {
             (
@@ -435,7 +463,8 @@ impl RadioPlanner {
         })
     }
 
-    fn repair_path(&self, start: Point, goal: Point) -> Result<Vec<Point>, PlanError> {
+    /// The repair path and its target.
+    fn repair_path(&self, start: Point, goal: Point) -> Result<(Vec<Point>, Point), PlanError> {
         self.with_field(|field| {
             let r = self_repair(
                 &self.rcamp,
@@ -456,7 +485,7 @@ impl RadioPlanner {
             if let Some(Ok(on)) = r.to_goal {
                 path.extend(on.waypoints.into_iter().skip(1));
             }
-            Ok(path)
+            Ok((path, r.target))
         })
     }
 
