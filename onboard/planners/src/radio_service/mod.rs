@@ -86,6 +86,8 @@ pub struct RadioPlanner {
     /// until the link is back (else a robot at a dead start is sent there again and again).
     repair_target: Option<Point>,
     repair_gave_up: bool,
+    /// Where the link was down (1 m apart): a fallback repair target there is no target.
+    dead_spots: Vec<Point>,
 }
 
 impl RadioPlanner {
@@ -110,6 +112,7 @@ impl RadioPlanner {
             maps_version: None,
             repair_target: None,
             repair_gave_up: false,
+            dead_spots: Vec::new(),
         })
     }
 
@@ -160,6 +163,16 @@ impl RadioPlanner {
             self.lost_bssid = self.last_bssid;
         }
         let regained = !was_connected && self.connected;
+        let here = [s.pose.x, s.pose.y];
+        if !self.connected
+            && here.iter().all(|v| v.is_finite())
+            && self
+                .dead_spots
+                .iter()
+                .all(|d| radio::geom::dist(*d, here) >= 1.0)
+        {
+            self.dead_spots.push(here);
+        }
         if regained {
             self.repair_target = None;
             self.repair_gave_up = false;
@@ -286,12 +299,25 @@ impl RadioPlanner {
                     .map(|p| (p.waypoints, (plan_objective::SURVEY, 0.0))),
             )
         } else if repair {
-            let r = self.repair_path(start, goal);
-            self.repair_target = r.as_ref().ok().map(|(_, t)| *t);
-            (
-                PlanPurpose::Repair,
-                r.map(|(w, _)| (w, (plan_objective::SELF_REPAIR, 0.0))),
-            )
+            match self.repair_path(start, goal) {
+                Ok((w, target)) => {
+                    self.repair_target = Some(target);
+                    (
+                        PlanPurpose::Repair,
+                        Ok((w, (plan_objective::SELF_REPAIR, 0.0))),
+                    )
+                }
+                // Nowhere to repair to: on to the goal, as the baseline would.
+                Err(e) => {
+                    log::info!("self-repair: {e}; on to the goal");
+                    self.repair_gave_up = true;
+                    (
+                        PlanPurpose::Goal,
+                        self.goal_path(start, goal)
+                            .map(|(w, o)| (w, objective_code(o))),
+                    )
+                }
+            }
         } else {
             (
                 PlanPurpose::Goal,
@@ -466,11 +492,19 @@ impl RadioPlanner {
     /// The repair path and its target.
     fn repair_path(&self, start: Point, goal: Point) -> Result<(Vec<Point>, Point), PlanError> {
         self.with_field(|field| {
+            // The mission start stands for a working link only until the robot has been there
+            // without one.
+            let home = self.cfg.start;
+            let home = self
+                .dead_spots
+                .iter()
+                .all(|d| radio::geom::dist(*d, home) >= REPAIR_REACHED_M)
+                .then_some(home);
             let r = self_repair(
                 &self.rcamp,
                 start,
                 Some(goal),
-                self.cfg.start,
+                home,
                 &[],
                 field,
                 &self.cfg.repair,

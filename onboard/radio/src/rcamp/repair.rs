@@ -24,11 +24,15 @@ pub struct RepairConfig {
     pub max_candidates: usize,
     /// A known AP position is moved onto the traversable map within this radius, m.
     pub ap_snap_radius_m: f64,
+    /// Predicted-good places closer to the robot than this are not targets, m: the robot is
+    /// there without a link, which outweighs the map's prediction.
+    pub min_target_distance_m: f64,
 }
 
 impl Default for RepairConfig {
     /// RSS_min 5 dB above the -85 dBm connection threshold (our margin for fading), one
-    /// standard deviation of confidence, five candidates, APs snapped within 3 m.
+    /// standard deviation of confidence, five candidates, APs snapped within 3 m, targets at
+    /// least 2 m away (about the path follower's tolerance plus a robot).
     fn default() -> Self {
         Self {
             rss_min_dbm: -80.0,
@@ -36,6 +40,7 @@ impl Default for RepairConfig {
             goal_weight: 0.0,
             max_candidates: 5,
             ap_snap_radius_m: 3.0,
+            min_target_distance_m: 2.0,
         }
     }
 }
@@ -64,13 +69,14 @@ pub struct RepairPlan {
     pub to_goal: Option<Result<Plan, PlanError>>,
 }
 
-/// Plans the self-repair from `robot` after link loss. `start` is the mission start and
+/// Plans the self-repair from `robot` after link loss. `start` is the mission start (None when
+/// the robot has since been there without a link) and
 /// `known_aps` any AP positions known to the mission (may be empty).
 pub fn self_repair(
     rcamp: &Rcamp,
     robot: Point,
     goal: Option<Point>,
-    start: Point,
+    start: Option<Point>,
     known_aps: &[Point],
     field: &dyn RssField,
     cfg: &RepairConfig,
@@ -102,7 +108,10 @@ pub fn self_repair(
     let mut candidates: Vec<Point> = Vec::new();
     for &(_, k) in &reachable {
         let c = g.center_of_index(k);
-        if bound(c) >= cfg.rss_min_dbm && candidates.iter().all(|q| dist(*q, c) > 1.0) {
+        if dist(c, robot) >= cfg.min_target_distance_m
+            && bound(c) >= cfg.rss_min_dbm
+            && candidates.iter().all(|q| dist(*q, c) > 1.0)
+        {
             candidates.push(c);
             if candidates.len() >= cfg.max_candidates {
                 break;
@@ -129,7 +138,7 @@ pub fn self_repair(
         aps.into_iter()
             .map(|(_, p, i)| (p, RepairTarget::AccessPoint(i))),
     );
-    tried.push((start, RepairTarget::Start));
+    tried.extend(start.map(|s| (s, RepairTarget::Start)));
 
     let mut last_err = PlanError::NoPath {
         objective: Objective::Rcamp,

@@ -131,7 +131,7 @@ fn self_repair_reaches_the_closest_place_above_rss_min() {
         rc.path_min_rss(&[robot], map) < s.connected_above_dbm,
         "the robot is disconnected"
     );
-    let r = self_repair(&rc, robot, Some(s.goal), s.start, &[], map, &cfg).expect("repair plan");
+    let r = self_repair(&rc, robot, Some(s.goal), Some(s.start), &[], map, &cfg).expect("repair plan");
     assert_eq!(r.kind, RepairTarget::PredictedAboveRssMin);
     let pr = crate::wmg::RssField::predict(map, r.target);
     assert!(
@@ -175,11 +175,11 @@ fn self_repair_falls_back_to_the_ap_then_the_start() {
         ..RepairConfig::default()
     };
     let ap = s.aps[0].position;
-    let r = self_repair(&rc, robot, None, s.start, &[ap], map, &cfg).expect("repair plan");
+    let r = self_repair(&rc, robot, None, Some(s.start), &[ap], map, &cfg).expect("repair plan");
     assert_eq!(r.kind, RepairTarget::AccessPoint(0));
     assert!(dist(r.target, ap) <= cfg.ap_snap_radius_m);
     assert!(r.to_goal.is_none());
-    let r = self_repair(&rc, robot, None, s.start, &[], map, &cfg).expect("repair plan");
+    let r = self_repair(&rc, robot, None, Some(s.start), &[], map, &cfg).expect("repair plan");
     assert_eq!(r.kind, RepairTarget::Start);
     assert_eq!(r.target, s.start);
 }

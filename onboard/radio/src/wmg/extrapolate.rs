@@ -86,13 +86,17 @@ pub struct PathLossConfig {
     pub map_cell_m: f64,
     /// Smallest kernel amplitude of the residual GRF, dB.
     pub residual_min_sigma_c_db: f64,
+    /// Longest kernel width of the residual GRF, m: residuals are shadowing, which varies
+    /// over metres; a trend over the site is the model's to explain (with a site-wide width
+    /// the residual GRF turned certain everywhere).
+    pub residual_max_sigma_w_m: f64,
 }
 
 impl Default for PathLossConfig {
     /// Our choices: a 1 m candidate grid (finer than the fit can tell apart from a 6 m loop);
     /// 32 hypotheses; η ~ 2.5 ± 1 in [1.5, 5] (free space is 2, cluttered sites 3-4); 8 ± 8 dB a
     /// wall in [0, 30] (plasterboard to concrete); 4 dB residuals (the map's σ_n); readings 2 m
-    /// apart as independent; 1 m map cells; residual σ_c at least 3 dB.
+    /// apart as independent; 1 m map cells; residual σ_c at least 3 dB and σ_w at most 10 m.
     fn default() -> Self {
         Self {
             candidate_spacing_m: 1.0,
@@ -106,6 +110,7 @@ impl Default for PathLossConfig {
             min_samples: 10,
             map_cell_m: 1.0,
             residual_min_sigma_c_db: 3.0,
+            residual_max_sigma_w_m: 10.0,
         }
     }
 }
@@ -121,6 +126,7 @@ impl PathLossConfig {
             self.independent_spacing_m,
             self.map_cell_m,
             self.residual_min_sigma_c_db,
+            self.residual_max_sigma_w_m,
         ];
         let ordered = |r: [f64; 2]| r[0].is_finite() && r[1].is_finite() && r[0] <= r[1];
         if !pos.iter().all(|v| v.is_finite() && *v > 0.0)
@@ -409,9 +415,13 @@ impl ExtrapolatedMap {
         }
         let mut opt = *optimiser;
         opt.bounds.sigma_c_db[0] = cfg.residual_min_sigma_c_db;
+        opt.bounds.sigma_w_m[1] = cfg.residual_max_sigma_w_m.max(opt.bounds.sigma_w_m[0]);
         let start = Hyper {
             mean_dbm: 0.0,
             sigma_c_db: residual_start.sigma_c_db.max(cfg.residual_min_sigma_c_db),
+            sigma_w_m: residual_start
+                .sigma_w_m
+                .clamp(opt.bounds.sigma_w_m[0], opt.bounds.sigma_w_m[1]),
             ..residual_start
         };
         let hyper = optimise(&xs, &rs, &start, &opt).map_or(start, |r| r.hyper);
