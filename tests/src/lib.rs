@@ -105,3 +105,34 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("scratch dir");
     dir.join(format!("{}-{name}", std::process::id()))
 }
+
+/// A copy of the mission at `mission` (relative to the repository) with its seed replaced by
+/// `seed` and its robot path made absolute, in a scratch file: one scenario over many seeds.
+pub fn seeded_mission(mission: &str, seed: u64) -> PathBuf {
+    let src = root().join(mission);
+    let text = std::fs::read_to_string(&src).expect("mission readable");
+    let dir = src.parent().expect("mission folder");
+    let mut seen_seed = false;
+    let lines: Vec<String> = text
+        .lines()
+        .map(|line| {
+            if line.starts_with("seed = ") {
+                seen_seed = true;
+                format!("seed = {seed}")
+            } else if let Some(rel) = line.strip_prefix("robot = ") {
+                let rel = rel.trim().trim_matches('"');
+                format!("robot = {:?}", dir.join(rel).display().to_string())
+            } else {
+                line.to_string()
+            }
+        })
+        .collect();
+    assert!(seen_seed, "{mission} has no top-level `seed = ` line");
+    let stem = src
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("mission");
+    let out = scratch(&format!("{stem}-seed{seed}.toml"));
+    std::fs::write(&out, lines.join("\n")).expect("seeded mission written");
+    out
+}

@@ -103,7 +103,7 @@ fn main() {
                     &rc,
                     [20.0, 8.0],
                     Some(s.goal),
-                    s.start,
+                    Some(s.start),
                     &[],
                     &map,
                     &RepairConfig::default(),

@@ -131,7 +131,8 @@ fn self_repair_reaches_the_closest_place_above_rss_min() {
         rc.path_min_rss(&[robot], map) < s.connected_above_dbm,
         "the robot is disconnected"
     );
-    let r = self_repair(&rc, robot, Some(s.goal), Some(s.start), &[], map, &cfg).expect("repair plan");
+    let r =
+        self_repair(&rc, robot, Some(s.goal), Some(s.start), &[], map, &cfg).expect("repair plan");
     assert_eq!(r.kind, RepairTarget::PredictedAboveRssMin);
     let pr = crate::wmg::RssField::predict(map, r.target);
     assert!(

@@ -136,7 +136,9 @@ impl PathLossConfig {
             || self.hypotheses == 0
             || self.min_samples < 3
         {
-            return Err(format!("path-loss model settings are inconsistent: {self:?}"));
+            return Err(format!(
+                "path-loss model settings are inconsistent: {self:?}"
+            ));
         }
         Ok(())
     }
@@ -321,7 +323,10 @@ fn fit_at(
     let eta = theta[1].clamp(cfg.eta_range[0], cfg.eta_range[1]);
     let wall_db = theta[2].clamp(cfg.wall_range_db[0], cfg.wall_range_db[1]);
     // P0 again for the clamped η and w (the same as the solution's when nothing was clamped).
-    let p0_dbm = feats.iter().map(|(l, w, y)| y + eta * l + wall_db * w).sum::<f64>()
+    let p0_dbm = feats
+        .iter()
+        .map(|(l, w, y)| y + eta * l + wall_db * w)
+        .sum::<f64>()
         / feats.len().max(1) as f64;
     let h = ApHypothesis {
         ap,
@@ -344,7 +349,8 @@ fn fit_at(
             sse += over * over;
         }
     }
-    sse += lam_eta * (eta - cfg.eta_prior[0]).powi(2) + lam_wall * (wall_db - cfg.wall_prior_db[0]).powi(2);
+    sse += lam_eta * (eta - cfg.eta_prior[0]).powi(2)
+        + lam_wall * (wall_db - cfg.wall_prior_db[0]).powi(2);
     (h, sse)
 }
 
@@ -359,8 +365,9 @@ fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> Option<[f64; 3]> {
         b.swap(col, piv);
         for r in col + 1..3 {
             let f = a[r][col] / a[col][col];
-            for c in col..3 {
-                a[r][c] -= f * a[col][c];
+            let pivot_row = a[col];
+            for (x, p) in a[r].iter_mut().zip(pivot_row).skip(col) {
+                *x -= f * p;
             }
             b[r] -= f * b[col];
         }
@@ -400,7 +407,8 @@ impl ExtrapolatedMap {
         optimiser: &OptimiserConfig,
         prior_var: f64,
     ) -> Option<Self> {
-        let samples: Vec<(Point, f64)> = points.iter().copied().zip(values.iter().copied()).collect();
+        let samples: Vec<(Point, f64)> =
+            points.iter().copied().zip(values.iter().copied()).collect();
         let model = PathLossModel::fit(&samples, floor_dbm, footprints, bounds, cfg)?;
         // Residuals where the model is wrong: every heard reading, and a lost one only where
         // the model predicts coverage (elsewhere the floor is no information).
@@ -508,7 +516,11 @@ mod tests {
         // South-east of the building, never visited: two walls in the way.
         for p in [[30.0, 4.0], [24.0, 4.0]] {
             let (mean, _) = m.predict(&b, p);
-            assert!((mean - truth(p)).abs() < 6.0, "{p:?}: {mean} vs {}", truth(p));
+            assert!(
+                (mean - truth(p)).abs() < 6.0,
+                "{p:?}: {mean} vs {}",
+                truth(p)
+            );
         }
     }
 
@@ -523,22 +535,37 @@ mod tests {
         let flat: Vec<(Point, f64)> = (0..40)
             .map(|k| {
                 let a = k as f64 * 0.157;
-                ([5.0 + 2.0 * a.cos(), 15.0 + 2.0 * a.sin()], -60.0 + (k % 3) as f64)
+                (
+                    [5.0 + 2.0 * a.cos(), 15.0 + 2.0 * a.sin()],
+                    -60.0 + (k % 3) as f64,
+                )
             })
             .collect();
         let m = PathLossModel::fit(&flat, -95.0, &b, bounds, &cfg).expect("fitted");
         let (_, near_var) = m.predict(&b, [5.0, 15.0]);
         let (_, far_var) = m.predict(&b, [35.0, 25.0]);
-        assert!(far_var > 4.0 * near_var.max(0.25), "near {near_var}, far {far_var}");
+        assert!(
+            far_var > 4.0 * near_var.max(0.25),
+            "near {near_var}, far {far_var}"
+        );
     }
 
     #[test]
     fn solve3_solves_and_refuses_singular_systems() {
-        let x = solve3([[2.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]], [3.0, 5.0, 5.0])
-            .expect("regular");
+        let x = solve3(
+            [[2.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]],
+            [3.0, 5.0, 5.0],
+        )
+        .expect("regular");
         for (v, want) in x.iter().zip([1.0, 1.0, 1.0]) {
             assert!((v - want).abs() < 1e-12);
         }
-        assert!(solve3([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]], [1.0, 2.0, 3.0]).is_none());
+        assert!(
+            solve3(
+                [[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]],
+                [1.0, 2.0, 3.0]
+            )
+            .is_none()
+        );
     }
 }

@@ -235,7 +235,10 @@ impl RssField for MaxOverFields<'_> {
             })
     }
     fn prior_var(&self) -> f64 {
-        self.fields.iter().map(|f| f.prior_var()).fold(0.0, f64::max)
+        self.fields
+            .iter()
+            .map(|f| f.prior_var())
+            .fold(0.0, f64::max)
     }
     fn version(&self) -> u64 {
         self.version

@@ -61,6 +61,8 @@ pub struct SurveyFigures {
     pub waypoints_reached: u32,
     /// Whether teleoperation ended because the link was lost.
     pub ended_by_link_loss: bool,
+    /// Where the robot was when the survey ended (TP when the link was lost), m (ground truth).
+    pub end_m: Option<[f64; 2]>,
     /// Time with the link down, s (ground truth).
     pub disconnected_s: f64,
 }
@@ -200,8 +202,9 @@ impl RunMetrics {
     }
 
     /// The survey ends at `c` (`by_link_loss`: teleoperation lost its link).
-    pub fn end_survey(&mut self, c: CycleView, by_link_loss: bool) {
+    pub fn end_survey(&mut self, c: CycleView, at: [f64; 2], by_link_loss: bool) {
         self.survey.time_s = c.t_s;
+        self.survey.end_m = Some(at);
         self.survey.ended_by_link_loss = by_link_loss;
         if by_link_loss {
             self.losses += 1;
@@ -292,7 +295,7 @@ mod tests {
         for k in 0..10 {
             assert!(!m.survey_cycle(at(f64::from(k), true), 1));
         }
-        m.end_survey(at(9.0, true), false);
+        m.end_survey(at(9.0, true), [0.0, 0.0], false);
         for k in 10..40 {
             let up = !(20..30).contains(&k);
             m.autonomous_cycle(at(f64::from(k), up), k == 39);
@@ -320,7 +323,7 @@ mod tests {
             // Down 5..8 s in the survey.
             m.survey_cycle(at(f64::from(k), !(5..8).contains(&k)), 1);
         }
-        m.end_survey(at(19.0, true), false);
+        m.end_survey(at(19.0, true), [0.0, 0.0], false);
         for k in 20..60 {
             // Down 25..27 s, and from 50 s to the end.
             let up = !(25..27).contains(&k) && k < 50;
@@ -351,7 +354,7 @@ mod tests {
         let mut m = RunMetrics::default();
         m.survey_cycle(at(0.0, true), 0);
         assert!(m.survey_cycle(at(1.0, false), 0));
-        m.end_survey(at(1.0, false), true);
+        m.end_survey(at(1.0, false), [0.0, 0.0], true);
         m.autonomous_cycle(at(2.0, false), false);
         m.autonomous_cycle(at(5.0, true), false);
         let f = m.finish(&sim_hal::Truth::default(), String::new());

@@ -132,7 +132,7 @@ impl Hooks<LockstepClock> for RcampHooks<'_> {
                 let lost = self.m.survey_cycle(c, state.goal_index);
                 let by_loss = lost && self.ends_on_link_loss;
                 if complete || by_loss {
-                    self.m.end_survey(c, by_loss);
+                    self.m.end_survey(c, [t.x_m, t.y_m], by_loss);
                     log::info!(
                         "{}: survey ends at {:.1} s{}",
                         self.tag,
