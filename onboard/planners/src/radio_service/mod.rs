@@ -88,6 +88,10 @@ pub struct RadioPlanner {
     repair_gave_up: bool,
     /// Where the link was down (1 m apart): a fallback repair target there is no target.
     dead_spots: Vec<Point>,
+    /// The goal a repair has already regained the link for: a goal beyond coverage loses the
+    /// link again on the way, and repairing each time would drive back and forth for ever
+    /// (one repair per goal, then on to it).
+    repaired_goal: Option<Point>,
 }
 
 impl RadioPlanner {
@@ -113,6 +117,7 @@ impl RadioPlanner {
             repair_target: None,
             repair_gave_up: false,
             dead_spots: Vec::new(),
+            repaired_goal: None,
         })
     }
 
@@ -176,11 +181,15 @@ impl RadioPlanner {
         if regained {
             self.repair_target = None;
             self.repair_gave_up = false;
+            if cur.purpose == PlanPurpose::Repair {
+                self.repaired_goal = Some([cur.req.goal.x, cur.req.goal.y]);
+            }
         }
+        let spent = self.repair_spent([cur.req.goal.x, cur.req.goal.y]);
         let roamed = old_bssid.is_some() && self.connected && old_bssid != self.link_bssid;
         let due = self.cfg.replan_every_samples > 0
             && self.samples.saturating_sub(cur.at_sample) >= self.cfg.replan_every_samples;
-        let why = if lost && self.cfg.self_repair {
+        let why = if lost && self.cfg.self_repair && !spent {
             "link lost: self-repair"
         } else if regained && cur.purpose == PlanPurpose::Repair {
             "link regained"
@@ -201,6 +210,12 @@ impl RadioPlanner {
             status: plan_status::MAP_CHANGED,
             ..Plan::default()
         })
+    }
+
+    /// A repair already regained the link on the way to `goal`.
+    fn repair_spent(&self, goal: Point) -> bool {
+        self.repaired_goal
+            .is_some_and(|g| radio::geom::dist(g, goal) < 1e-6)
     }
 
     fn wmg_ready(&self) -> bool {
@@ -277,7 +292,11 @@ impl RadioPlanner {
         let goal = [req.goal.x, req.goal.y];
         let survey = self.is_survey_goal(goal);
         // Before the first sample the link state is unknown: no repair on a guess.
-        let mut repair = !survey && self.cfg.self_repair && self.samples > 0 && !self.connected;
+        let mut repair = !survey
+            && self.cfg.self_repair
+            && self.samples > 0
+            && !self.connected
+            && !self.repair_spent(goal);
         if repair
             && !self.repair_gave_up
             && let Some(t) = self.repair_target
