@@ -19,6 +19,10 @@ use radio::wmg::{ExtrapolatedMap, MaxOverFields, MaxOverLayers, Measurement, Rss
 
 use config::NoRadioMap;
 
+/// Readings per AP the path-loss model is fitted to at most (an even subsample beyond): the
+/// fit is O(candidates × readings).
+const MODEL_SAMPLES_MAX: usize = 600;
+
 /// A repair target this close to the robot has been reached, m (about the path follower's
 /// goal tolerance plus a robot).
 const REPAIR_REACHED_M: f64 = 2.0;
@@ -240,18 +244,48 @@ impl RadioPlanner {
         }
         let started = Instant::now();
         self.maps.clear();
-        for (bssid, layer) in self.wmg.layers().filter(|(_, l)| l.ready()) {
-            let g = layer.grf();
+        // Every reading of each AP fits its path-loss model, so an AP heard only briefly (its
+        // layer not ready yet) is mapped too; the residual GRF takes the layer's training set.
+        let mut logs: BTreeMap<&str, Vec<(Point, f64)>> = BTreeMap::new();
+        for m in &self.log {
+            if let Some(b) = m.bssid.as_deref() {
+                logs.entry(b).or_default().push((m.position, m.rss_dbm));
+            }
+        }
+        for (bssid, mut log) in logs {
+            if log.len() > MODEL_SAMPLES_MAX {
+                let step = log.len().div_ceil(MODEL_SAMPLES_MAX);
+                log = log.into_iter().step_by(step).collect();
+            }
+            let layer = self.wmg.layer(bssid).filter(|l| l.ready());
+            let thinned;
+            let (points, values, start, prior_var): (Vec<Point>, Vec<f64>, _, _) = match layer {
+                Some(l) => {
+                    let g = l.grf();
+                    (g.points().to_vec(), g.values().to_vec(), g.hyper(), g.hyper().signal_var())
+                }
+                None => {
+                    thinned = radio::wmg::thin(&log, self.cfg.wmg.sampling.min_spacing_m);
+                    let h = self.cfg.wmg.initial_hyper;
+                    (
+                        thinned.iter().map(|s| s.0).collect(),
+                        thinned.iter().map(|s| s.1).collect(),
+                        h,
+                        h.signal_var(),
+                    )
+                }
+            };
             let built = ExtrapolatedMap::build(
-                g.points(),
-                g.values(),
+                &log,
+                &points,
+                &values,
                 self.cfg.floor_dbm,
                 &x.footprints,
                 x.bounds,
                 &x.model,
-                g.hyper(),
+                start,
                 &self.cfg.wmg.optimiser,
-                g.hyper().signal_var(),
+                prior_var,
             );
             if let Some(m) = built {
                 if let Some(b) = m.model.best() {

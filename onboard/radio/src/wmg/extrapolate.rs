@@ -266,14 +266,19 @@ impl PathLossModel {
 
 /// Samples left when no two are closer than `spacing` (greedy, in order).
 fn independent_count(samples: &[(Point, f64)], spacing: f64) -> usize {
+    thin(samples, spacing).len()
+}
+
+/// The samples no two of which are closer than `spacing` (greedy, in order).
+pub fn thin(samples: &[(Point, f64)], spacing: f64) -> Vec<(Point, f64)> {
     let s2 = spacing * spacing;
-    let mut kept: Vec<Point> = Vec::new();
-    for (p, _) in samples {
-        if kept.iter().all(|k| dist2(*k, *p) >= s2) {
-            kept.push(*p);
+    let mut kept: Vec<(Point, f64)> = Vec::new();
+    for &(p, v) in samples {
+        if kept.iter().all(|(k, _)| dist2(*k, p) >= s2) {
+            kept.push((p, v));
         }
     }
-    kept.len()
+    kept
 }
 
 /// The ridge least-squares (P0, η, w) for an AP at `ap`, and its penalised misfit.
@@ -380,9 +385,10 @@ fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> Option<[f64; 3]> {
     Some(x)
 }
 
-/// The extrapolating map of one layer's training set: the path-loss mixture as the mean, a GRF
-/// on the residuals (hyperparameters optimised on them, starting from `residual_start`), on a
-/// grid over `bounds`. `prior_var` is the variance that means "nothing known" (the plain
+/// The extrapolating map of one AP: the path-loss mixture fitted to `log` (every reading of the
+/// AP, or an even subsample) as the mean, a GRF on the residuals at `points`/`values` (the
+/// layer's training set; hyperparameters optimised on them, starting from `residual_start`),
+/// on a grid over `bounds`. `prior_var` is the variance that means "nothing known" (the plain
 /// layer's σ_c²); no cell reports more.
 pub struct ExtrapolatedMap {
     /// The map the planner queries.
@@ -397,6 +403,7 @@ impl ExtrapolatedMap {
     /// Builds the map; None when the model cannot be fitted yet.
     #[allow(clippy::too_many_arguments)]
     pub fn build(
+        log: &[(Point, f64)],
         points: &[Point],
         values: &[f64],
         floor_dbm: f64,
@@ -409,7 +416,7 @@ impl ExtrapolatedMap {
     ) -> Option<Self> {
         let samples: Vec<(Point, f64)> =
             points.iter().copied().zip(values.iter().copied()).collect();
-        let model = PathLossModel::fit(&samples, floor_dbm, footprints, bounds, cfg)?;
+        let model = PathLossModel::fit(log, floor_dbm, footprints, bounds, cfg)?;
         // Residuals where the model is wrong: every heard reading, and a lost one only where
         // the model predicts coverage (elsewhere the floor is no information).
         let (mut xs, mut rs) = (Vec::new(), Vec::new());

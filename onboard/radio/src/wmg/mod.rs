@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 pub use cholesky::{NotPositiveDefinite, PackedCholesky};
 pub use extrapolate::{
-    ApHypothesis, ExtrapolatedMap, Footprint, PathLossConfig, PathLossModel, walls_crossed,
+    ApHypothesis, ExtrapolatedMap, Footprint, PathLossConfig, PathLossModel, thin, walls_crossed,
 };
 pub use grf::{Grf, GrfError, Prediction};
 pub use hyper::Hyper;
