@@ -4,7 +4,9 @@ use core::fmt;
 
 use hal::wifi::{AdapterPlacement, MAX_ADAPTERS};
 
+use crate::calibration::CalibrationConfig;
 use crate::geometry::{AdapterGeometry, ugv_default_adapters};
+use crate::path_loss::PathLossConfig;
 use crate::output::EstimatorKind;
 
 /// Tuning of the world-frame fit ([`EstimatorKind::WorldFit`]).
@@ -40,9 +42,17 @@ pub struct WorldFitConfig {
     /// Whether the fit holds the gradient's magnitude along the bearing near the path-loss value
     /// `10 eta / (d ln 10)`, with `d` read from the RSS level (annex B eqs. 1 and 5).
     pub magnitude_prior: bool,
-    /// Path-loss exponent of that prior (3, annex B §IV).
+    /// Whether `eta` and the RSS at 1 m of that prior are learned online
+    /// ([`crate::path_loss`]); until they are, the fit runs without the magnitude prior. Off, the
+    /// two fixed values below are used.
+    pub learn_path_loss: bool,
+    /// Tuning of the online path-loss estimate.
+    pub path_loss: PathLossConfig,
+    /// Fixed path-loss exponent of the prior, used only with `learn_path_loss = false` (our
+    /// choice: 2, free space; nothing of a particular site is assumed).
     pub prior_path_loss_exponent: f64,
-    /// RSS at 1 m of that prior for a 0 dBi receiver, dBm. Our choice: -40 dBm, a 20 dBm AP.
+    /// Fixed RSS at 1 m of the prior for a 0 dBi receiver, dBm, used only with
+    /// `learn_path_loss = false` (our choice: -35 dBm, an AP between 15 and 30 dBm).
     pub prior_rss_1m_dbm: f64,
     /// Relative spread of the prior magnitude. Our choice: 0.3 (chosen on the evaluation; a wall or
     /// a 4 dB error in the RSS at 1 m moves the distance by that much).
@@ -74,8 +84,10 @@ impl Default for WorldFitConfig {
             merge_rotation_rad: 5.0_f64.to_radians(),
             cross_gradient_std_db_per_m: 0.7,
             magnitude_prior: true,
-            prior_path_loss_exponent: 3.0,
-            prior_rss_1m_dbm: -40.0,
+            learn_path_loss: true,
+            path_loss: PathLossConfig::default(),
+            prior_path_loss_exponent: 2.0,
+            prior_rss_1m_dbm: -35.0,
             magnitude_rel_std: 0.3,
             initial_noise_std_db: 5.6,
             glm_iterations: 3,
@@ -115,6 +127,8 @@ pub struct DoaConfig {
     pub min_gradient_db_per_m: f64,
     /// Tuning of the world-frame fit.
     pub fit: WorldFitConfig,
+    /// The adapters' gain offsets from turns on the spot (world fit only).
+    pub calibration: CalibrationConfig,
     /// The adapters, in the order of `WifiReadings`.
     pub adapters: heapless::Vec<AdapterGeometry, MAX_ADAPTERS>,
 }
@@ -133,6 +147,7 @@ impl Default for DoaConfig {
             sensitivity_dbm: -95.0,
             min_gradient_db_per_m: 0.05,
             fit: WorldFitConfig::default(),
+            calibration: CalibrationConfig::default(),
             adapters: ugv_default_adapters().into_iter().collect(),
         }
     }
@@ -232,6 +247,44 @@ impl DoaConfig {
         non_negative("fit.near_field_decay_fraction", f.near_field_decay_fraction)?;
         positive("fit.confidence_angle_rad", f.confidence_angle_rad)?;
         non_negative("fit.min_spread_m", f.min_spread_m)?;
+        let p = &f.path_loss;
+        positive("fit.path_loss.spacing_m", p.spacing_m)?;
+        if !(p.min_bearing_spread >= 0.0 && p.min_bearing_spread <= 0.5) {
+            return Err(ConfigError {
+                key: "fit.path_loss.min_bearing_spread",
+                reason: "must be in [0, 0.5]",
+            });
+        }
+        non_negative(
+            "fit.path_loss.min_log_distance_spread_db",
+            p.min_log_distance_spread_db,
+        )?;
+        positive("fit.path_loss.eta_anchor", p.eta_anchor)?;
+        non_negative("fit.path_loss.eta_anchor_weight", p.eta_anchor_weight)?;
+        let [lo, hi] = p.eta_range;
+        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+            return Err(ConfigError {
+                key: "fit.path_loss.eta_range",
+                reason: "must be finite with 0 < low <= high",
+            });
+        }
+        if !(p.bearing_forgetting > 0.0 && p.bearing_forgetting <= 1.0) {
+            return Err(ConfigError {
+                key: "fit.path_loss.bearing_forgetting",
+                reason: "must be in (0, 1]",
+            });
+        }
+        let c = &self.calibration;
+        non_negative("calibration.max_speed_mps", c.max_speed_mps)?;
+        positive("calibration.max_drift_m", c.max_drift_m)?;
+        positive("calibration.min_turn_rad", c.min_turn_rad)?;
+        positive("calibration.max_offset_db", c.max_offset_db)?;
+        if c.min_samples == 0 {
+            return Err(ConfigError {
+                key: "calibration.min_samples",
+                reason: "must be >= 1",
+            });
+        }
         if self.adapters.is_empty() {
             return Err(ConfigError {
                 key: "adapters",
@@ -290,5 +343,17 @@ mod tests {
         let first = c.adapters[0];
         c.adapters[1] = first;
         assert_eq!(c.validate().map_err(|e| e.key), Err("adapters.placement"));
+        let mut c = DoaConfig::default();
+        c.fit.path_loss.eta_range = [3.0, 2.0];
+        assert_eq!(
+            c.validate().map_err(|e| e.key),
+            Err("fit.path_loss.eta_range")
+        );
+        let mut c = DoaConfig::default();
+        c.calibration.min_turn_rad = -1.0;
+        assert_eq!(
+            c.validate().map_err(|e| e.key),
+            Err("calibration.min_turn_rad")
+        );
     }
 }

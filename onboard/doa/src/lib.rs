@@ -18,6 +18,7 @@
 #![warn(missing_docs)]
 
 pub mod angle;
+pub mod calibration;
 pub mod config;
 pub mod estimate;
 pub mod ewma;
@@ -26,6 +27,7 @@ pub mod geometry;
 pub mod input;
 pub mod maf;
 pub mod output;
+pub mod path_loss;
 pub mod pattern;
 pub mod plane_fit;
 pub mod task;

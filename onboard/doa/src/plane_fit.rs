@@ -18,6 +18,7 @@ use hal::wifi::MAX_ADAPTERS;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::config::WorldFitConfig;
+use crate::path_loss::PathLoss;
 use crate::pattern::GainTable;
 
 /// dB per neper of power, 10 / ln 10.
@@ -69,24 +70,38 @@ pub struct Prior {
 }
 
 impl Prior {
-    /// The prior of `cfg` against per-sample noise variance `noise_var`.
-    pub fn new(cfg: &WorldFitConfig, noise_var: f64) -> Self {
+    /// The prior of `cfg` against per-sample noise variance `noise_var`; `learned` is the online
+    /// path-loss model when `cfg.learn_path_loss` (without one yet, no magnitude prior).
+    pub fn new(cfg: &WorldFitConfig, noise_var: f64, learned: Option<PathLoss>) -> Self {
         let s = cfg.cross_gradient_std_db_per_m;
+        let (magnitude_on, rss_1m_dbm, eta) = if cfg.learn_path_loss {
+            match learned {
+                Some(m) => (cfg.magnitude_prior, m.rss_1m_dbm, m.eta),
+                None => (false, f64::NAN, f64::NAN),
+            }
+        } else {
+            (
+                cfg.magnitude_prior,
+                cfg.prior_rss_1m_dbm,
+                cfg.prior_path_loss_exponent,
+            )
+        };
         Self {
             noise_var,
             cross_var: s * s,
             along_rel_var: cfg.magnitude_rel_std * cfg.magnitude_rel_std,
-            magnitude_on: cfg.magnitude_prior,
-            rss_1m_dbm: cfg.prior_rss_1m_dbm,
-            eta: cfg.prior_path_loss_exponent,
+            magnitude_on,
+            rss_1m_dbm,
+            eta,
         }
     }
 
     /// The distance at which the nominal model gives a local mean of `rss_dbm`, m (annex B eq. 1
     /// solved for d); closer than 0.5 m (our choice) the model is not trusted.
     pub fn distance_m(&self, rss_dbm: f64) -> f64 {
-        let d = libm::pow(10.0, (self.rss_1m_dbm - rss_dbm) / (10.0 * self.eta)).max(0.5);
-        if d.is_finite() { d } else { f64::INFINITY }
+        let d = libm::pow(10.0, (self.rss_1m_dbm - rss_dbm) / (10.0 * self.eta));
+        // NaN (no model yet) or overflow: no distance the prior could use.
+        if d.is_finite() { d.max(0.5) } else { f64::INFINITY }
     }
 
     /// The prior magnitude along the bearing for a local mean of `rss_dbm` (0 when off).

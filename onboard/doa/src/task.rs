@@ -157,6 +157,16 @@ impl Doa {
         out
     }
 
+    /// The world fit's calibrated gain offsets, dB, and the turns they come from.
+    pub fn gain_offsets_db(&self) -> (&[f64; MAX_ADAPTERS], u16) {
+        (self.fit.gain_offsets_db(), self.fit.calibration_turns())
+    }
+
+    /// The world fit's learned path-loss model, once it has one.
+    pub fn path_loss(&self) -> Option<crate::path_loss::PathLoss> {
+        self.fit.path_loss()
+    }
+
     /// The front end (filters), for telemetry and the evaluation.
     pub fn front_end(&self) -> &FrontEnd {
         &self.front

@@ -18,8 +18,10 @@ use hal::base::Odometry;
 use hal::wifi::MAX_ADAPTERS;
 
 use crate::angle::rotate;
+use crate::calibration::Calibration;
 use crate::config::{DoaConfig, WorldFitConfig};
-use crate::estimate::{Estimate, angle_std};
+use crate::estimate::{Estimate, angle_std, confidence};
+use crate::path_loss::{PathLoss, PathLossLearner};
 use crate::input::Ingested;
 use crate::output::DoaStatus;
 use crate::pattern::GainTable;
@@ -61,6 +63,8 @@ pub struct WorldFit {
     /// The last fit's local mean (gain-compensated), dBm.
     last_level_dbm: Option<f64>,
     cached: Option<Fitted>,
+    calibration: Calibration,
+    learner: PathLossLearner,
 }
 
 impl WorldFit {
@@ -70,11 +74,18 @@ impl WorldFit {
         let mut tables = [omni; MAX_ADAPTERS];
         let mut mounts = [[0.0; 3]; MAX_ADAPTERS];
         let mut radius_m: f64 = 0.0;
+        let mut boresights = [0.0; MAX_ADAPTERS];
         for (i, a) in cfg.adapters.iter().enumerate().take(MAX_ADAPTERS) {
             tables[i] = GainTable::new(&a.antenna);
             mounts[i] = [a.x_m, a.y_m, a.boresight_rad];
+            boresights[i] = a.boresight_rad;
             radius_m = radius_m.max(libm::hypot(a.x_m, a.y_m));
         }
+        let n = cfg.adapters.len().min(MAX_ADAPTERS);
+        let centre = cfg
+            .adapters
+            .iter()
+            .position(|a| a.placement == hal::wifi::AdapterPlacement::Centre);
         let s = cfg.fit.initial_noise_std_db;
         Self {
             cfg: cfg.fit,
@@ -83,7 +94,7 @@ impl WorldFit {
             scratch: [Rel::default(); WINDOW_CAPACITY],
             tables,
             mounts,
-            n: cfg.adapters.len().min(MAX_ADAPTERS),
+            n,
             radius_m,
             travel_m: 0.0,
             sweep_m: 0.0,
@@ -91,7 +102,24 @@ impl WorldFit {
             noise_var: s * s,
             last_level_dbm: None,
             cached: None,
+            calibration: Calibration::new(cfg.calibration, n, centre, tables, boresights),
+            learner: PathLossLearner::new(cfg.fit.path_loss),
         }
+    }
+
+    /// The adapters' gain offsets the calibration has found so far, dB.
+    pub fn gain_offsets_db(&self) -> &[f64; MAX_ADAPTERS] {
+        self.calibration.offsets_db()
+    }
+
+    /// Turns on the spot the calibration has fitted.
+    pub fn calibration_turns(&self) -> u16 {
+        self.calibration.turns()
+    }
+
+    /// The path-loss model learned so far.
+    pub fn path_loss(&self) -> Option<PathLoss> {
+        self.learner.model()
     }
 
     /// Forgets every sample (a new AP, a reset).
@@ -101,6 +129,9 @@ impl WorldFit {
         self.last_level_dbm = None;
         let s = self.cfg.initial_noise_std_db;
         self.noise_var = s * s;
+        // The path loss belongs to the AP; the gain offsets belong to the adapters and stay.
+        self.learner.reset();
+        self.calibration.abandon_turn();
     }
 
     /// Advances the travel counters: the centre's path, and the path swept by the adapters
@@ -117,6 +148,11 @@ impl WorldFit {
 
     /// Stores this cycle's new samples (and censored ones) at the adapters' odometry-frame positions.
     pub fn add(&mut self, now: Nanos, odom: &Odometry, new: &Ingested) {
+        self.calibration.observe(
+            [odom.x_m, odom.y_m, odom.yaw_rad],
+            odom.linear_mps,
+            &new.raw,
+        );
         let (s, c) = libm::sincos(odom.yaw_rad);
         for i in 0..self.n {
             let censored = new.censored[i] && self.cfg.censor_unheard;
@@ -178,9 +214,11 @@ impl WorldFit {
         let max_age = hal::clock::secs_to_nanos(cfg.max_age_s);
         let (mut n, mut mask, mut oldest) = (0usize, 0u8, self.sweep_m);
         // Near the AP the gradient turns within a fraction of the distance: shorten the decay.
+        let learned = self.learner.model();
         let near = self.last_level_dbm.map_or(f64::INFINITY, |l| {
-            cfg.near_field_decay_fraction * Prior::new(cfg, 1.0).distance_m(l)
+            cfg.near_field_decay_fraction * Prior::new(cfg, 1.0, learned).distance_m(l)
         });
+        let offsets = *self.calibration.offsets_db();
         let decay = if near > 0.0 {
             cfg.decay_m.min(near)
         } else {
@@ -195,7 +233,8 @@ impl WorldFit {
                 dx: s.x_m - centre[0],
                 dy: s.y_m - centre[1],
                 boresight: s.boresight_rad,
-                rss: s.rss_dbm,
+                // The calibrated gain offset: the pattern alone is the robot file's.
+                rss: s.rss_dbm - offsets[usize::from(s.adapter) % MAX_ADAPTERS],
                 w: libm::exp(-behind / decay),
                 adapter: s.adapter,
                 censored: s.censored,
@@ -230,7 +269,7 @@ impl WorldFit {
             return Err(DoaStatus::NotEnoughTravel);
         }
         let rels = &mut self.scratch[..n];
-        let prior = Prior::new(&self.cfg, self.noise_var);
+        let prior = Prior::new(&self.cfg, self.noise_var, self.learner.model());
         let a0 = normal_matrix(rels, false);
         let (mut phi, mut best) = (0.0, Solved::worst());
         for k in 0..COARSE_STEPS {
@@ -271,14 +310,20 @@ impl WorldFit {
         self.last_level_dbm = Some(best.theta[0]);
         let v = self.noise_var;
         let inv = &best.inv;
-        Ok(Fitted {
+        let fitted = Fitted {
             g_world: [best.theta[1], best.theta[2]],
             cov: [
                 [v * inv[(1, 1)], v * inv[(1, 2)]],
                 [v * inv[(2, 1)], v * inv[(2, 2)]],
             ],
             adapters: used,
-        })
+        };
+        // The fit's bearing and level teach the path-loss model its own prior will use.
+        let [gx, gy] = fitted.g_world;
+        let w = confidence(angle_std(fitted.g_world, fitted.cov), self.cfg.confidence_angle_rad);
+        self.learner
+            .add(self.travel_m, centre, libm::atan2(gy, gx), w, best.theta[0]);
+        Ok(fitted)
     }
 }
 

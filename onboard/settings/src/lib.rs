@@ -5,6 +5,7 @@
 
 pub mod arm_touch;
 pub mod canopen;
+pub mod doa_matrix;
 mod error;
 pub mod formation;
 pub mod graph;

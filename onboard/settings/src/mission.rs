@@ -51,6 +51,10 @@ pub struct MissionConfig {
     /// The arm touches a surface with a set force, for the `arm_touch` task set.
     #[serde(default)]
     pub arm_touch: Option<crate::arm_touch::ArmTouchMission>,
+    /// The DoA evaluation matrix, for the `doa_evaluation` task set: without it the mission runs
+    /// its own start and goals once.
+    #[serde(default)]
+    pub doa_matrix: Option<crate::doa_matrix::DoaMatrix>,
 }
 
 /// The kinds of mission (`kind = "..."`); the robot file's task graph must fit the kind.
@@ -341,6 +345,19 @@ impl MissionConfig {
             && let Err((key, reason)) = r.validate()
         {
             v.check(key, Err(reason));
+        }
+        if let Some(m) = &self.doa_matrix {
+            m.validate(&mut v);
+            for (i, p) in m.paths.iter().enumerate() {
+                for (j, g) in p.goals.iter().enumerate() {
+                    if !self.world.bounds.contains(g.x, g.y) {
+                        v.check(
+                            format!("doa_matrix.paths[{i}].goals[{j}]"),
+                            Err("lies outside world.bounds".into()),
+                        );
+                    }
+                }
+            }
         }
         if self.kind == MissionKind::DoaEvaluation && self.radio.is_none() {
             v.check(

@@ -238,6 +238,8 @@ pub struct SimWifiConfig {
     pub adapters: Vec<AdapterGeometry>,
     /// Scripted adapter failures.
     pub failures: Vec<AdapterFailure>,
+    /// Bound of each adapter's gain error, dB (see [`SimWifiSettings::gain_error_db`]).
+    pub gain_error_db: f64,
 }
 
 impl Default for SimWifiConfig {
@@ -250,6 +252,7 @@ impl Default for SimWifiConfig {
             link: LinkConfig::default(),
             adapters: ugv_default_adapters().to_vec(),
             failures: Vec::new(),
+            gain_error_db: 0.0,
         }
     }
 }
@@ -284,7 +287,15 @@ pub struct SimWifiSettings {
     pub link: LinkConfig,
     /// Scripted adapter failures (`[[radio.wifi.failures]]`), by index into the robot's adapters.
     pub failures: Vec<AdapterFailure>,
+    /// Each adapter's true gain differs from the robot file's by an error drawn uniformly in
+    /// `[-gain_error_db, +gain_error_db]`, dB, seeded from the mission seed: a cable, connector
+    /// or unit-to-unit spread the onboard software is not told about (default 0: none).
+    pub gain_error_db: f64,
 }
+
+/// The largest gain error the simulator accepts, dB (our choice: beyond 10 dB an adapter is broken,
+/// not miscalibrated).
+pub const MAX_GAIN_ERROR_DB: f64 = 10.0;
 
 impl Default for SimWifiSettings {
     fn default() -> Self {
@@ -295,6 +306,7 @@ impl Default for SimWifiSettings {
             network: d.network,
             link: d.link,
             failures: d.failures,
+            gain_error_db: d.gain_error_db,
         }
     }
 }
@@ -314,6 +326,7 @@ impl SimWifiConfig {
             link: settings.link.clone(),
             adapters: adapters.to_vec(),
             failures: settings.failures.clone(),
+            gain_error_db: settings.gain_error_db,
         }
     }
 }
@@ -527,6 +540,10 @@ impl MissionRadio {
                 non_negative(f.at_s),
             );
         }
+        v.check(
+            "radio.wifi.gain_error_db",
+            within(s.gain_error_db, 0.0, MAX_GAIN_ERROR_DB),
+        );
         v.finish()
     }
 
@@ -629,6 +646,25 @@ threshold_dbm = -80.0
                 .map_err(|e| e.0),
             Err("radio.wifi.failures[0].adapter".into())
         );
+    }
+
+    #[test]
+    fn gain_error_setting_is_checked_with_its_key() {
+        let r: MissionRadio = parse_toml(Path::new("m.toml"), MISSION_RADIO).expect("parses");
+        assert_eq!(r.wifi.gain_error_db, 0.0, "no gain error unless asked for");
+        let with = MISSION_RADIO.replace("[wifi]\n", "[wifi]\ngain_error_db = 3.0\n");
+        let ok: MissionRadio = parse_toml(Path::new("m.toml"), &with).expect("parses");
+        assert_eq!(ok.wifi.gain_error_db, 3.0);
+        assert_eq!(ok.validate(), Ok(()));
+        for bad_value in [-1.0, f64::NAN, f64::INFINITY, MAX_GAIN_ERROR_DB + 0.5] {
+            let mut bad = ok.clone();
+            bad.wifi.gain_error_db = bad_value;
+            let e = bad.validate().expect_err("out of range");
+            assert_eq!(e.0, "radio.wifi.gain_error_db", "{bad_value}: {e:?}");
+        }
+        let text = MISSION_RADIO.replace("[wifi]\n", "[wifi]\ngain_error_db = \"3 dB\"\n");
+        let e = parse_toml::<MissionRadio>(Path::new("m.toml"), &text).expect_err("not a number");
+        assert!(e.to_string().contains("gain_error_db"), "{e}");
     }
 
     #[test]

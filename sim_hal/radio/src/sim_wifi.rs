@@ -39,7 +39,12 @@ pub struct SimWifi {
     rng: ChaCha8Rng,
     heard: Vec<Option<f64>>,
     reported: Option<usize>,
+    gain_errors_db: Vec<f64>,
 }
+
+/// Sub-seed stream of the per-adapter gain errors (of the adapters' seed): a stream of its own, so
+/// that the noise draws are the same whatever the gain error.
+pub const GAIN_ERROR_STREAM: u64 = 0x6761_696e_6572;
 
 impl SimWifi {
     /// Adapters per `cfg` in `world`; the link adapter is the one placed at the centre.
@@ -59,6 +64,12 @@ impl SimWifi {
             cfg.max_age_s.is_finite() && cfg.max_age_s > 0.0,
             "max_age_s",
             "must be > 0",
+        )?;
+        check(
+            cfg.gain_error_db.is_finite()
+                && (0.0..=settings::radio::MAX_GAIN_ERROR_DB).contains(&cfg.gain_error_db),
+            "gain_error_db",
+            "must be between 0 and 10 dB",
         )?;
         let l = &cfg.link;
         check(
@@ -135,7 +146,12 @@ impl SimWifi {
             ErrorKind::Timeout,
             0,
         );
+        let mut gains = stream(cfg.seed, GAIN_ERROR_STREAM);
+        let gain_errors_db = (0..n)
+            .map(|_| cfg.gain_error_db * (2.0 * crate::rng::uniform(&mut gains) - 1.0))
+            .collect();
         Ok(Self {
+            gain_errors_db,
             heard: vec![None; world.ap_count()],
             world,
             adapters: cfg.adapters.clone(),
@@ -199,6 +215,12 @@ impl SimWifi {
         self.link.filtered_dbm(i)
     }
 
+    /// Each adapter's true gain less the robot file's, dB (ground truth: for tests and reports,
+    /// never for onboard code).
+    pub fn gain_errors_db(&self) -> &[f64] {
+        &self.gain_errors_db
+    }
+
     /// Index of the link (centre) adapter.
     pub fn link_index(&self) -> usize {
         self.link_index
@@ -221,7 +243,9 @@ impl SimWifi {
         let p = self.adapter_position(adapter);
         let a = &self.adapters[adapter];
         let bearing = self.world.bearing(ap, p, now)?;
-        let gain = a.antenna.gain_db(bearing - self.pose[2] - a.boresight_rad);
+        // The true antenna: the robot file's pattern plus this unit's (unknown) gain error.
+        let gain = a.antenna.gain_db(bearing - self.pose[2] - a.boresight_rad)
+            + self.gain_errors_db.get(adapter).copied().unwrap_or(0.0);
         let r = self.world.params();
         let mut v = self.world.received_dbm(ap, p, now, gain)? + r.measurement_noise_std_db * noise;
         if r.quantize_dbm {

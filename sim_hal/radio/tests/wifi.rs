@@ -343,3 +343,67 @@ antenna = { kind = "omni", gain_dbi = 2.0 }
         toml::from_str("trials = 2\nfailed = \"back_left\"\n").expect("valid");
     assert_eq!(eval.failed, AdapterPlacement::BackLeft);
 }
+
+fn with_gain_error(seed: u64, gain_error_db: f64) -> SimWifi {
+    let world = RadioWorld::new(&WorldConfig {
+        seed: 11,
+        aps: vec![ap("a", 1, 0, 0.0, vec![])],
+        ..WorldConfig::default()
+    })
+    .expect("valid world");
+    SimWifi::new(
+        world,
+        &SimWifiConfig {
+            seed,
+            gain_error_db,
+            ..SimWifiConfig::default()
+        },
+    )
+    .expect("valid adapters")
+}
+
+#[test]
+fn gain_errors_are_seeded_bounded_and_added_to_the_readings() {
+    let a = with_gain_error(5, 3.0);
+    let b = with_gain_error(5, 3.0);
+    let c = with_gain_error(6, 3.0);
+    assert_eq!(a.gain_errors_db(), b.gain_errors_db(), "same seed, same errors");
+    assert_ne!(a.gain_errors_db(), c.gain_errors_db(), "another seed, other errors");
+    assert_eq!(a.gain_errors_db().len(), 5);
+    assert!(a.gain_errors_db().iter().all(|e| e.abs() <= 3.0));
+    assert!(a.gain_errors_db().iter().any(|e| e.abs() > 0.1));
+    let none = with_gain_error(5, 0.0);
+    assert!(none.gain_errors_db().iter().all(|e| *e == 0.0));
+    // The noise stream is the same with and without the error: the readings differ by the error
+    // (to the whole-dBm rounding), sample by sample.
+    let (mut with, mut without) = (a, none);
+    let (mut r1, mut r0) = (WifiReadings::default(), WifiReadings::default());
+    let mut sum = [0.0; 5];
+    let samples = 200u64;
+    for k in 0..samples {
+        let t = k * 200 * MS;
+        let (x, yaw) = (4.0 + 0.01 * k as f64, 0.05 * k as f64);
+        with.set_pose(x, 1.0, yaw, t);
+        without.set_pose(x, 1.0, yaw, t);
+        with.read_all(t, &mut r1);
+        without.read_all(t, &mut r0);
+        for (j, s) in sum.iter_mut().enumerate() {
+            *s += f64::from(r1.adapters[j].value.rss_dbm - r0.adapters[j].value.rss_dbm);
+        }
+    }
+    for (j, s) in sum.iter().enumerate() {
+        let mean = s / samples as f64;
+        let e = with.gain_errors_db()[j];
+        assert!((mean - e).abs() < 0.6, "adapter {j}: {mean} vs {e}");
+    }
+    let world = RadioWorld::new(&WorldConfig::default()).expect("valid world");
+    let bad = SimWifi::new(
+        world,
+        &SimWifiConfig {
+            gain_error_db: -1.0,
+            ..SimWifiConfig::default()
+        },
+    )
+    .expect_err("negative bound");
+    assert_eq!(bad.key, "gain_error_db");
+}

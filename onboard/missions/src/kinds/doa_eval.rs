@@ -45,10 +45,11 @@ const OBSERVED_SPAN_S: f64 = 1.0;
 /// The adapter failed in the degraded run (as `sim_radio::eval`).
 const FAILED_PLACEMENT: AdapterPlacement = AdapterPlacement::FrontLeft;
 
-/// Targets of the issue, reported (never used to change anything).
-const TARGET_ERROR_REDUCTION: f64 = 0.20;
-const TARGET_TRUE: [f64; 4] = [0.74, 0.83, 0.82, 0.78];
-const TARGET_FAILED_RATIO: f64 = 1.5;
+/// Targets of the issue, reported (never used to change anything): issue 10 part 5 asks for our
+/// error at least 15 % below the reference's in every cell of the matrix.
+pub(super) const TARGET_ERROR_REDUCTION: f64 = 0.15;
+pub(super) const TARGET_TRUE: [f64; 4] = [0.74, 0.83, 0.82, 0.78];
+pub(super) const TARGET_FAILED_RATIO: f64 = 1.5;
 
 /// One estimator's figures in the mission.
 #[derive(Debug, Clone, Serialize)]
@@ -60,6 +61,10 @@ pub struct DoaFigures {
     /// The figures of annex C §3.4 (see `sim_radio::eval::metrics::Figures`).
     #[serde(flatten)]
     pub figures: Figures,
+    /// The oracle's figures on the same samples: the DoA of the noise-free local-mean gradient
+    /// (error 0 by definition), scored as table 1 against the filtered centre adapter.
+    #[serde(skip)]
+    pub oracle: Figures,
     /// DoA reports the controller gave out.
     pub reports_published: u64,
     /// DoA reports an operator-station subscriber received over iceoryx2.
@@ -106,16 +111,36 @@ struct DoaEvalReport {
     #[serde(flatten)]
     mission: MissionReport,
     doa: DoaFigures,
+    doa_oracle: Figures,
     doa_reference: DoaFigures,
     doa_one_adapter_failed: DoaFigures,
     targets: Targets,
 }
 
-struct Variant {
-    run: &'static str,
-    estimator: EstimatorKind,
-    fail: bool,
+pub(super) struct Variant {
+    pub(super) run: &'static str,
+    pub(super) estimator: EstimatorKind,
+    pub(super) fail: bool,
 }
+
+/// The three variants of every evaluation: ours, the reference, ours with one adapter failed.
+pub(super) const VARIANTS: [Variant; 3] = [
+    Variant {
+        run: "doa",
+        estimator: EstimatorKind::WorldFit,
+        fail: false,
+    },
+    Variant {
+        run: "doa_reference",
+        estimator: EstimatorKind::FiniteDifference,
+        fail: false,
+    },
+    Variant {
+        run: "doa_one_adapter_failed",
+        estimator: EstimatorKind::WorldFit,
+        fail: true,
+    },
+];
 
 /// Runs the three variants and prints the report; true when every run succeeded.
 pub fn run(
@@ -123,27 +148,20 @@ pub fn run(
     o: &SimOptions,
     picture: Option<&PictureTarget>,
 ) -> Result<bool, MissionError> {
-    let variants = [
-        Variant {
-            run: "doa",
-            estimator: EstimatorKind::WorldFit,
-            fail: false,
-        },
-        Variant {
-            run: "doa_reference",
-            estimator: EstimatorKind::FiniteDifference,
-            fail: false,
-        },
-        Variant {
-            run: "doa_one_adapter_failed",
-            estimator: EstimatorKind::WorldFit,
-            fail: true,
-        },
-    ];
+    if let Some(matrix) = &files.mission.doa_matrix {
+        if o.record.is_some() || picture.is_some() {
+            return Err(MissionError::Usage(
+                "a mission with [doa_matrix] is neither recorded nor drawn: drop --record and --svg"
+                    .into(),
+            ));
+        }
+        return super::doa_matrix::run(files, matrix, o.json);
+    }
+    let variants = &VARIANTS;
     let mut record = crate::recording::create(o.record.as_deref(), &files.mission)?;
     let mut results = Vec::with_capacity(3);
     for (i, v) in variants.iter().enumerate() {
-        let (m, r) = variant_configs(files, v)?;
+        let (m, r) = variant_configs(files, &files.mission, v)?;
         log::info!(
             "doa evaluation run {}: {:?}{}",
             i + 1,
@@ -154,7 +172,7 @@ pub fn run(
                 ""
             }
         );
-        let out = run_once(files, &m, &r, record.as_mut(), v)?;
+        let out = run_once(files, &m, &r, record.as_mut(), v, v.run)?;
         let interrupted = out.0.report.interrupted;
         results.push(out);
         if interrupted {
@@ -214,6 +232,7 @@ pub fn run(
     if o.json {
         let full = DoaEvalReport {
             mission: report,
+            doa_oracle: ours.oracle,
             doa: ours,
             doa_reference: reference,
             doa_one_adapter_failed: failed,
@@ -233,8 +252,9 @@ pub fn run(
 
 /// The mission and robot of a variant: the radio task's estimator, and a failed front-left
 /// adapter from the start.
-fn variant_configs(
+pub(super) fn variant_configs(
     files: &MissionFiles,
+    mission: &MissionConfig,
     v: &Variant,
 ) -> Result<(MissionConfig, RobotConfig), MissionError> {
     let mut r = files.robot.clone();
@@ -260,7 +280,8 @@ fn variant_configs(
         ),
     );
     let failed_index = r.radio_or_default().adapter_at(FAILED_PLACEMENT);
-    let mut m = files.mission.clone();
+    let mut m = mission.clone();
+    m.doa_matrix = None;
     if v.fail {
         let (Some(index), Some(mr)) = (failed_index, m.radio.as_mut()) else {
             return Err(MissionError::Config(ConfigError::Invalid {
@@ -278,7 +299,7 @@ fn variant_configs(
     Ok((m, r))
 }
 
-fn targets(ours: &Figures, reference: &Figures, failed: &Figures) -> Targets {
+pub(super) fn targets(ours: &Figures, reference: &Figures, failed: &Figures) -> Targets {
     let reduction = 1.0 - ours.mean_abs_doa_error_rad / reference.mean_abs_doa_error_rad;
     let ours_true = [
         ours.sensitivity_true,
@@ -303,6 +324,8 @@ fn targets(ours: &Figures, reference: &Figures, failed: &Figures) -> Targets {
 /// The scoring of one run, fed once per RSS sample (outside the cycle).
 struct Scorer {
     tally: Tally,
+    /// The bound: sign(<grad R, v>) of the simulator's noise-free local-mean field.
+    oracle: Tally,
     los: u64,
     distance_sum: f64,
     centre: Ewma,
@@ -316,6 +339,7 @@ impl Scorer {
         let radio = robot.radio_or_default();
         Self {
             tally: Tally::default(),
+            oracle: Tally::default(),
             los: 0,
             distance_sum: 0.0,
             centre: Ewma::new(ewma_alpha),
@@ -366,6 +390,11 @@ impl Scorer {
             }
             _ => None,
         };
+        let true_rise = speed * (g[0] * yaw.cos() + g[1] * yaw.sin()) > 0.0;
+        self.oracle.epoch(Some((0.0, 1.0)));
+        if speed.abs() > MIN_SPEED_MPS {
+            self.oracle.sign(true_rise, observed, true_rise);
+        }
         let valid = report.filter(|r| r.status == 0);
         self.tally.epoch(valid.map(|r| {
             (
@@ -377,7 +406,6 @@ impl Scorer {
             && speed.abs() > MIN_SPEED_MPS
         {
             let predicted = r.gradient_robot.x * speed > 0.0;
-            let true_rise = speed * (g[0] * yaw.cos() + g[1] * yaw.sin()) > 0.0;
             self.tally.sign(predicted, observed, true_rise);
         }
     }
@@ -462,12 +490,13 @@ impl CycleObserver for DoaObserver {
     }
 }
 
-fn run_once(
+pub(super) fn run_once(
     files: &MissionFiles,
     mission: &MissionConfig,
     robot: &RobotConfig,
     record: Option<&mut crate::recording::Recording>,
     variant: &Variant,
+    run_name: &str,
 ) -> Result<(NavigationRun, DoaFigures), MissionError> {
     let sample_rate = mission
         .radio
@@ -493,7 +522,7 @@ fn run_once(
         received: 0,
         samples: 0,
     };
-    let run = run_lockstep(files, mission, robot, variant.run, record, &mut obs)?;
+    let run = run_lockstep(files, mission, robot, run_name, record, &mut obs)?;
     obs.after_run();
     let scored = obs.scorer.history.len().max(1) as f64;
     let report = &run.report;
@@ -504,6 +533,7 @@ fn run_once(
         },
         failed_adapters,
         figures: obs.scorer.tally.figures(),
+        oracle: obs.scorer.oracle.figures(),
         reports_published: obs.published,
         reports_received_ipc: obs.received,
         radio_samples: obs.samples,

@@ -3,6 +3,7 @@
 
 pub mod arm_touch;
 pub mod doa_eval;
+pub mod doa_matrix;
 pub mod formation_carry;
 pub mod navigation;
 pub mod rcamp;

@@ -1,0 +1,318 @@
+//! Per-adapter gain offsets from turns on the spot, fitted against the centre (link) adapter.
+//!
+//! The robot file gives each antenna's nominal pattern; a real unit differs by a cable, connector
+//! or unit-to-unit offset nobody measured. While the robot turns on the spot the local field is
+//! fixed in the world and the centre adapter stays where it is, so each corner `j` reads
+//! `r_j - r_c = G_j(phi - psi_j) - G_c + o_j - o_c + noise` with `phi` the (unknown) arrival
+//! bearing and `psi_j` the corner's boresight, which sweeps with the turn. For every trial
+//! bearing on a grid the best offsets are the mean residuals; the bearing with the smallest
+//! residual spread wins and its offsets are this turn's estimates. Turns are pooled, weighted by
+//! their samples, so that fading (the corners move through it, the centre does not) averages out.
+//! The centre's own offset is not observable this way and is taken as 0: a common offset shifts
+//! the level, not the gradient, and the online path-loss fit absorbs it.
+//!
+//! Fixed-size state (sized by [`MAX_ADAPTERS`] and [`CAL_BEARINGS`]); no allocation, no panics.
+
+use core::f64::consts::{PI, TAU};
+
+use hal::wifi::MAX_ADAPTERS;
+
+use crate::pattern::GainTable;
+use hal::angle::wrap as wrap_pi;
+
+/// Trial bearings of a turn's fit (our choice: 10 degree steps, as the world fit's coarse grid).
+pub const CAL_BEARINGS: usize = 36;
+
+/// Tuning of the calibration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct CalibrationConfig {
+    /// Whether turns on the spot calibrate the adapters' gain offsets.
+    pub enabled: bool,
+    /// Below this speed the robot is on the spot, m/s (our choice: 0.03 m/s).
+    pub max_speed_mps: f64,
+    /// A turn ends when the centre has moved this far from where it began, m (our choice:
+    /// 0.15 m, a little over a wavelength: the centre's fading is still one realisation).
+    pub max_drift_m: f64,
+    /// Smallest rotation of a turn that counts, rad (our choice: 1.5 rad; the follower's turns
+    /// in place before a leg behind it are about 2 rad).
+    pub min_turn_rad: f64,
+    /// Fewest paired samples of every heard corner in a turn that counts (our choice: 8).
+    pub min_samples: u16,
+    /// Largest offset believed, dB (our choice: 10 dB; beyond it the adapter is broken).
+    pub max_offset_db: f64,
+}
+
+impl Default for CalibrationConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            max_speed_mps: 0.03,
+            max_drift_m: 0.15,
+            min_turn_rad: 1.5,
+            min_samples: 8,
+            max_offset_db: 10.0,
+        }
+    }
+}
+
+/// One turn in progress.
+#[derive(Debug, Clone, Copy)]
+struct Turn {
+    origin: [f64; 2],
+    last_yaw: f64,
+    rotation: f64,
+    sum: [[f64; MAX_ADAPTERS]; CAL_BEARINGS],
+    sum_sq: [[f64; MAX_ADAPTERS]; CAL_BEARINGS],
+    count: [u32; MAX_ADAPTERS],
+}
+
+impl Turn {
+    fn new(origin: [f64; 2], yaw: f64) -> Self {
+        Self {
+            origin,
+            last_yaw: yaw,
+            rotation: 0.0,
+            sum: [[0.0; MAX_ADAPTERS]; CAL_BEARINGS],
+            sum_sq: [[0.0; MAX_ADAPTERS]; CAL_BEARINGS],
+            count: [0; MAX_ADAPTERS],
+        }
+    }
+}
+
+/// The gain-offset calibration of one adapter set.
+#[derive(Debug, Clone)]
+pub struct Calibration {
+    cfg: CalibrationConfig,
+    n: usize,
+    centre: Option<usize>,
+    tables: [GainTable; MAX_ADAPTERS],
+    boresights: [f64; MAX_ADAPTERS],
+    turn: Option<Turn>,
+    pooled: [f64; MAX_ADAPTERS],
+    weight: [f64; MAX_ADAPTERS],
+    offsets: [f64; MAX_ADAPTERS],
+    turns: u16,
+}
+
+impl Calibration {
+    /// A calibration of `n` adapters with patterns `tables` and robot-frame boresights; `centre`
+    /// is the reference adapter (without one nothing is calibrated).
+    pub fn new(
+        cfg: CalibrationConfig,
+        n: usize,
+        centre: Option<usize>,
+        tables: [GainTable; MAX_ADAPTERS],
+        boresights: [f64; MAX_ADAPTERS],
+    ) -> Self {
+        Self {
+            cfg,
+            n: n.min(MAX_ADAPTERS),
+            centre,
+            tables,
+            boresights,
+            turn: None,
+            pooled: [0.0; MAX_ADAPTERS],
+            weight: [0.0; MAX_ADAPTERS],
+            offsets: [0.0; MAX_ADAPTERS],
+            turns: 0,
+        }
+    }
+
+    /// Each adapter's estimated gain offset, dB (true gain less the nominal pattern's, relative to
+    /// the centre adapter); 0 until a turn has been fitted.
+    pub fn offsets_db(&self) -> &[f64; MAX_ADAPTERS] {
+        &self.offsets
+    }
+
+    /// Turns fitted so far.
+    pub fn turns(&self) -> u16 {
+        self.turns
+    }
+
+    /// Forgets every turn (a new robot, not a new AP: the offsets belong to the adapters).
+    pub fn reset(&mut self) {
+        self.turn = None;
+        self.pooled = [0.0; MAX_ADAPTERS];
+        self.weight = [0.0; MAX_ADAPTERS];
+        self.offsets = [0.0; MAX_ADAPTERS];
+        self.turns = 0;
+    }
+
+    /// Drops the turn in progress without fitting it (the AP changed under it).
+    pub fn abandon_turn(&mut self) {
+        self.turn = None;
+    }
+
+    /// One cycle at pose `[x, y, yaw]` (odometry frame) moving at `speed_mps`, with this cycle's
+    /// new raw samples (NaN where none).
+    pub fn observe(&mut self, pose: [f64; 3], speed_mps: f64, raw: &[f64; MAX_ADAPTERS]) {
+        if !self.cfg.enabled {
+            return;
+        }
+        let Some(c) = self.centre.filter(|&c| c < self.n) else {
+            return;
+        };
+        let still = libm::fabs(speed_mps) <= self.cfg.max_speed_mps;
+        let ended = match &self.turn {
+            Some(t) => {
+                !still
+                    || libm::hypot(pose[0] - t.origin[0], pose[1] - t.origin[1])
+                        > self.cfg.max_drift_m
+            }
+            None => false,
+        };
+        if ended {
+            self.close();
+        }
+        if !still {
+            return;
+        }
+        let turn = self
+            .turn
+            .get_or_insert_with(|| Turn::new([pose[0], pose[1]], pose[2]));
+        turn.rotation += libm::fabs(wrap_pi(pose[2] - turn.last_yaw));
+        turn.last_yaw = pose[2];
+        let rc = raw[c];
+        if !rc.is_finite() {
+            return;
+        }
+        for k in 0..CAL_BEARINGS {
+            // Trial bearing in the odometry frame; each antenna sees it off its own boresight.
+            let phi = -PI + TAU * k as f64 / CAL_BEARINGS as f64;
+            let centre = rc - self.tables[c].gain_db(phi - pose[2] - self.boresights[c]);
+            for j in (0..self.n).filter(|&j| j != c) {
+                let r = raw[j];
+                if !r.is_finite() {
+                    continue;
+                }
+                let e = r - self.tables[j].gain_db(phi - pose[2] - self.boresights[j]) - centre;
+                turn.sum[k][j] += e;
+                turn.sum_sq[k][j] += e * e;
+            }
+        }
+        for j in (0..self.n).filter(|&j| j != c) {
+            if raw[j].is_finite() {
+                turn.count[j] = turn.count[j].saturating_add(1);
+            }
+        }
+    }
+
+    /// Fits the turn in progress (when it turned far enough) and pools its offsets.
+    fn close(&mut self) {
+        let Some(t) = self.turn.take() else {
+            return;
+        };
+        let Some(c) = self.centre else {
+            return;
+        };
+        let min = u32::from(self.cfg.min_samples);
+        let used = |j: usize| j != c && j < self.n && t.count[j] >= min;
+        if t.rotation < self.cfg.min_turn_rad || !(0..self.n).any(used) {
+            return;
+        }
+        let (mut best_k, mut best_cost) = (0, f64::INFINITY);
+        for k in 0..CAL_BEARINGS {
+            let mut cost = 0.0;
+            for j in (0..self.n).filter(|&j| used(j)) {
+                let n = f64::from(t.count[j]);
+                cost += t.sum_sq[k][j] - t.sum[k][j] * t.sum[k][j] / n;
+            }
+            if cost < best_cost {
+                (best_k, best_cost) = (k, cost);
+            }
+        }
+        if !best_cost.is_finite() {
+            return;
+        }
+        for j in (0..self.n).filter(|&j| used(j)) {
+            let n = f64::from(t.count[j]);
+            let o = t.sum[best_k][j] / n;
+            if !(o.is_finite() && libm::fabs(o) <= self.cfg.max_offset_db) {
+                continue;
+            }
+            self.pooled[j] += n * o;
+            self.weight[j] += n;
+            self.offsets[j] = self.pooled[j] / self.weight[j];
+        }
+        self.turns = self.turns.saturating_add(1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::ugv_default_adapters;
+
+    fn calibration() -> Calibration {
+        let adapters = ugv_default_adapters();
+        let omni = GainTable::new(&crate::pattern::AntennaPattern::Omni { gain_dbi: 0.0 });
+        let mut tables = [omni; MAX_ADAPTERS];
+        let mut bores = [0.0; MAX_ADAPTERS];
+        for (i, a) in adapters.iter().enumerate() {
+            tables[i] = GainTable::new(&a.antenna);
+            bores[i] = a.boresight_rad;
+        }
+        Calibration::new(CalibrationConfig::default(), 5, Some(4), tables, bores)
+    }
+
+    /// A synthetic turn on the spot: AP bearing `phi`, level -60 dBm, the true gains the nominal
+    /// ones plus `errors`, and a little deterministic noise.
+    fn turn(cal: &mut Calibration, at: [f64; 2], phi: f64, errors: &[f64; 5], turn_rad: f64) {
+        let adapters = ugv_default_adapters();
+        let steps = 60;
+        for s in 0..=steps {
+            let yaw = turn_rad * f64::from(s) / f64::from(steps);
+            let mut raw = [f64::NAN; MAX_ADAPTERS];
+            for (j, a) in adapters.iter().enumerate() {
+                let noise = 0.7 * libm::sin(1.7 * f64::from(s) + j as f64);
+                raw[j] = -60.0 + a.antenna.gain_db(phi - yaw - a.boresight_rad) + errors[j] + noise;
+            }
+            cal.observe([at[0], at[1], yaw], 0.0, &raw);
+        }
+        // Driving off ends the turn.
+        cal.observe([at[0] + 0.5, at[1], turn_rad], 0.3, &[f64::NAN; MAX_ADAPTERS]);
+    }
+
+    #[test]
+    fn a_turn_on_the_spot_recovers_injected_gain_errors_within_1_db() {
+        let errors = [2.7, -2.9, 1.4, -0.8, 1.9];
+        let mut cal = calibration();
+        assert_eq!(cal.offsets_db()[0], 0.0, "nothing before a turn");
+        turn(&mut cal, [3.0, 1.0], 0.9, &errors, TAU);
+        assert_eq!(cal.turns(), 1);
+        let o = cal.offsets_db();
+        for j in 0..4 {
+            // Relative to the centre, whose own error is not observable.
+            let want = errors[j] - errors[4];
+            assert!((o[j] - want).abs() < 1.0, "adapter {j}: {} vs {want}", o[j]);
+        }
+        assert_eq!(o[4], 0.0);
+        // A partial turn (the follower's 2 rad) at another bearing still gets within 1 dB.
+        let mut cal = calibration();
+        turn(&mut cal, [0.0, 0.0], -2.0, &errors, 2.0);
+        for j in 0..4 {
+            let want = errors[j] - errors[4];
+            assert!(
+                (cal.offsets_db()[j] - want).abs() < 1.0,
+                "partial turn, adapter {j}: {} vs {want}",
+                cal.offsets_db()[j]
+            );
+        }
+    }
+
+    #[test]
+    fn short_turns_and_driving_do_not_calibrate() {
+        let mut cal = calibration();
+        turn(&mut cal, [0.0, 0.0], 0.3, &[3.0, 0.0, 0.0, 0.0, 0.0], 1.0);
+        assert_eq!(cal.turns(), 0);
+        assert_eq!(cal.offsets_db()[0], 0.0);
+        let mut raw = [-60.0; MAX_ADAPTERS];
+        raw[0] = -50.0;
+        for s in 0..100 {
+            cal.observe([0.05 * f64::from(s), 0.0, 0.0], 0.25, &raw);
+        }
+        assert_eq!(cal.turns(), 0);
+    }
+}
