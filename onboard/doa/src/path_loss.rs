@@ -27,8 +27,10 @@ pub struct PathLossConfig {
     /// Smallest spread of the bearings' directions, as the smaller eigenvalue over the trace of
     /// their normal matrix (our choice: 0.05, bearings about 25 degrees apart on average).
     pub min_bearing_spread: f64,
-    /// Smallest spread of `10 log10 d` over the points, dB (our choice: 1.5 dB, distances in a
-    /// ratio of about 1.4).
+    /// Smallest spread of `10 log10 d` over the points, dB. Our choice: 0, no gate: when the
+    /// distances barely vary the anchor below holds `eta` and the level still fixes `P0` where
+    /// the robot is (a first gate of 1.5 dB kept the model off on the whole of the matrix's far
+    /// and behind-walls paths).
     pub min_log_distance_spread_db: f64,
     /// The exponent the regression is pulled toward when the distances barely vary (2: free space).
     pub eta_anchor: f64,
@@ -47,7 +49,7 @@ impl Default for PathLossConfig {
             spacing_m: 0.5,
             min_points: 20,
             min_bearing_spread: 0.05,
-            min_log_distance_spread_db: 1.5,
+            min_log_distance_spread_db: 0.0,
             eta_anchor: 2.0,
             eta_anchor_weight: 10.0,
             eta_range: [1.5, 6.0],
