@@ -89,11 +89,17 @@ pub struct Calibration {
     centre: Option<usize>,
     tables: [GainTable; MAX_ADAPTERS],
     boresights: [f64; MAX_ADAPTERS],
+    /// Robot-frame offsets of the adapters from the centre, m.
+    offsets_m: [[f64; 2]; MAX_ADAPTERS],
     turn: Option<Turn>,
     pooled: [f64; MAX_ADAPTERS],
     weight: [f64; MAX_ADAPTERS],
     offsets: [f64; MAX_ADAPTERS],
     turns: u16,
+    /// The AP's position (odometry frame) once located: a turn then needs no bearing search.
+    ap_hint: Option<[f64; 2]>,
+    /// True once the pool holds only turns fitted with a located AP.
+    anchored: bool,
 }
 
 impl Calibration {
@@ -105,6 +111,7 @@ impl Calibration {
         centre: Option<usize>,
         tables: [GainTable; MAX_ADAPTERS],
         boresights: [f64; MAX_ADAPTERS],
+        offsets_m: [[f64; 2]; MAX_ADAPTERS],
     ) -> Self {
         Self {
             cfg,
@@ -112,12 +119,22 @@ impl Calibration {
             centre,
             tables,
             boresights,
+            offsets_m,
             turn: None,
             pooled: [0.0; MAX_ADAPTERS],
             weight: [0.0; MAX_ADAPTERS],
             offsets: [0.0; MAX_ADAPTERS],
             turns: 0,
+            ap_hint: None,
+            anchored: false,
         }
+    }
+
+    /// Where the AP is, odometry frame, once the path-loss estimate has located it: later turns
+    /// take their bearing from it instead of searching (a 2 rad turn through fading leaves the
+    /// search a few degrees to choose from wrongly), and replace the searched turns in the pool.
+    pub fn set_ap_hint(&mut self, ap: Option<[f64; 2]>) {
+        self.ap_hint = ap.filter(|p| p[0].is_finite() && p[1].is_finite());
     }
 
     /// Each adapter's estimated gain offset, dB (true gain less the nominal pattern's, relative to
@@ -138,6 +155,7 @@ impl Calibration {
         self.weight = [0.0; MAX_ADAPTERS];
         self.offsets = [0.0; MAX_ADAPTERS];
         self.turns = 0;
+        self.anchored = false;
     }
 
     /// Drops the turn in progress without fitting it (the AP changed under it).
@@ -146,8 +164,16 @@ impl Calibration {
     }
 
     /// One cycle at pose `[x, y, yaw]` (odometry frame) moving at `speed_mps`, with this cycle's
-    /// new raw samples (NaN where none).
-    pub fn observe(&mut self, pose: [f64; 3], speed_mps: f64, raw: &[f64; MAX_ADAPTERS]) {
+    /// new raw samples (NaN where none) and the world fit's latest gradient (odometry frame,
+    /// dB/m), if any: a partial turn leaves each corner's mean position off the centre, and the
+    /// gradient across that offset would otherwise pass for a gain offset.
+    pub fn observe(
+        &mut self,
+        pose: [f64; 3],
+        speed_mps: f64,
+        raw: &[f64; MAX_ADAPTERS],
+        gradient: Option<[f64; 2]>,
+    ) {
         if !self.cfg.enabled {
             return;
         }
@@ -178,6 +204,17 @@ impl Calibration {
         if !rc.is_finite() {
             return;
         }
+        let g = gradient.filter(|g| g[0].is_finite() && g[1].is_finite());
+        let (sy, cy) = libm::sincos(pose[2]);
+        let mut slope = [0.0; MAX_ADAPTERS];
+        if let Some(g) = g {
+            for (j, s) in slope.iter_mut().enumerate().take(self.n) {
+                let [mx, my] = self.offsets_m[j];
+                let [cx, cy0] = self.offsets_m[c];
+                let (dx, dy) = (mx - cx, my - cy0);
+                *s = g[0] * (cy * dx - sy * dy) + g[1] * (sy * dx + cy * dy);
+            }
+        }
         for k in 0..CAL_BEARINGS {
             // Trial bearing in the odometry frame; each antenna sees it off its own boresight.
             let phi = -PI + TAU * k as f64 / CAL_BEARINGS as f64;
@@ -187,7 +224,10 @@ impl Calibration {
                 if !r.is_finite() {
                     continue;
                 }
-                let e = r - self.tables[j].gain_db(phi - pose[2] - self.boresights[j]) - centre;
+                let e = r
+                    - self.tables[j].gain_db(phi - pose[2] - self.boresights[j])
+                    - centre
+                    - slope[j];
                 turn.sum[k][j] += e;
                 turn.sum_sq[k][j] += e * e;
             }
@@ -212,28 +252,57 @@ impl Calibration {
         if t.rotation < self.cfg.min_turn_rad || !(0..self.n).any(used) {
             return;
         }
-        let (mut best_k, mut best_cost) = (0, f64::INFINITY);
-        for k in 0..CAL_BEARINGS {
-            let mut cost = 0.0;
-            for j in (0..self.n).filter(|&j| used(j)) {
-                let n = f64::from(t.count[j]);
-                cost += t.sum_sq[k][j] - t.sum[k][j] * t.sum[k][j] / n;
+        // The bearing: toward the located AP (interpolated between the grid's two nearest
+        // bearings), or the grid's best fit.
+        let step = TAU / CAL_BEARINGS as f64;
+        let (k0, k1, f) = match self.ap_hint {
+            Some(ap) => {
+                let phi = libm::atan2(ap[1] - t.origin[1], ap[0] - t.origin[0]);
+                let u = (wrap_pi(phi) + PI) / step;
+                let k0 = (libm::floor(u) as usize).min(CAL_BEARINGS - 1);
+                (k0, (k0 + 1) % CAL_BEARINGS, u - libm::floor(u))
             }
-            if cost < best_cost {
-                (best_k, best_cost) = (k, cost);
+            None => {
+                let (mut best_k, mut best_cost) = (0, f64::INFINITY);
+                for k in 0..CAL_BEARINGS {
+                    let mut cost = 0.0;
+                    for j in (0..self.n).filter(|&j| used(j)) {
+                        let n = f64::from(t.count[j]);
+                        cost += t.sum_sq[k][j] - t.sum[k][j] * t.sum[k][j] / n;
+                    }
+                    if cost < best_cost {
+                        (best_k, best_cost) = (k, cost);
+                    }
+                }
+                if !best_cost.is_finite() {
+                    return;
+                }
+                (best_k, best_k, 0.0)
             }
-        }
-        if !best_cost.is_finite() {
+        };
+        let anchored = self.ap_hint.is_some();
+        if anchored && !self.anchored {
+            // The first turn with a located AP: the searched turns before it leave the pool.
+            self.pooled = [0.0; MAX_ADAPTERS];
+            self.weight = [0.0; MAX_ADAPTERS];
+            self.offsets = [0.0; MAX_ADAPTERS];
+            self.anchored = true;
+        } else if !anchored && self.anchored {
             return;
         }
         for j in (0..self.n).filter(|&j| used(j)) {
             let n = f64::from(t.count[j]);
-            let o = t.sum[best_k][j] / n;
-            if !(o.is_finite() && libm::fabs(o) <= self.cfg.max_offset_db) {
+            let sum = (1.0 - f) * t.sum[k0][j] + f * t.sum[k1][j];
+            let sum_sq = (1.0 - f) * t.sum_sq[k0][j] + f * t.sum_sq[k1][j];
+            let o = sum / n;
+            // Each turn weighs by its samples over their spread about the offset: a turn through
+            // deep (out of sight) fading says less than one in line of sight.
+            let var = (sum_sq / n - o * o).max(0.25);
+            if !(o.is_finite() && libm::fabs(o) <= self.cfg.max_offset_db && var.is_finite()) {
                 continue;
             }
-            self.pooled[j] += n * o;
-            self.weight[j] += n;
+            self.pooled[j] += n * o / var;
+            self.weight[j] += n / var;
             self.offsets[j] = self.pooled[j] / self.weight[j];
         }
         self.turns = self.turns.saturating_add(1);
@@ -250,29 +319,45 @@ mod tests {
         let omni = GainTable::new(&crate::pattern::AntennaPattern::Omni { gain_dbi: 0.0 });
         let mut tables = [omni; MAX_ADAPTERS];
         let mut bores = [0.0; MAX_ADAPTERS];
+        let mut mounts = [[0.0; 2]; MAX_ADAPTERS];
         for (i, a) in adapters.iter().enumerate() {
             tables[i] = GainTable::new(&a.antenna);
             bores[i] = a.boresight_rad;
+            mounts[i] = [a.x_m, a.y_m];
         }
-        Calibration::new(CalibrationConfig::default(), 5, Some(4), tables, bores)
+        Calibration::new(CalibrationConfig::default(), 5, Some(4), tables, bores, mounts)
     }
 
-    /// A synthetic turn on the spot: AP bearing `phi`, level -60 dBm, the true gains the nominal
-    /// ones plus `errors`, and a little deterministic noise.
+    /// A synthetic turn on the spot: AP bearing `phi`, level -60 dBm with a 2 dB/m gradient
+    /// toward the AP (known to the calibration), the true gains the nominal ones plus `errors`,
+    /// and a little deterministic noise.
     fn turn(cal: &mut Calibration, at: [f64; 2], phi: f64, errors: &[f64; 5], turn_rad: f64) {
         let adapters = ugv_default_adapters();
+        let g = [2.0 * libm::cos(phi), 2.0 * libm::sin(phi)];
         let steps = 60;
         for s in 0..=steps {
             let yaw = turn_rad * f64::from(s) / f64::from(steps);
+            let (sy, cy) = libm::sincos(yaw);
             let mut raw = [f64::NAN; MAX_ADAPTERS];
             for (j, a) in adapters.iter().enumerate() {
                 let noise = 0.7 * libm::sin(1.7 * f64::from(s) + j as f64);
-                raw[j] = -60.0 + a.antenna.gain_db(phi - yaw - a.boresight_rad) + errors[j] + noise;
+                let (dx, dy) = (cy * a.x_m - sy * a.y_m, sy * a.x_m + cy * a.y_m);
+                raw[j] = -60.0
+                    + g[0] * dx
+                    + g[1] * dy
+                    + a.antenna.gain_db(phi - yaw - a.boresight_rad)
+                    + errors[j]
+                    + noise;
             }
-            cal.observe([at[0], at[1], yaw], 0.0, &raw);
+            cal.observe([at[0], at[1], yaw], 0.0, &raw, Some(g));
         }
         // Driving off ends the turn.
-        cal.observe([at[0] + 0.5, at[1], turn_rad], 0.3, &[f64::NAN; MAX_ADAPTERS]);
+        cal.observe(
+            [at[0] + 0.5, at[1], turn_rad],
+            0.3,
+            &[f64::NAN; MAX_ADAPTERS],
+            None,
+        );
     }
 
     #[test]
@@ -303,6 +388,26 @@ mod tests {
     }
 
     #[test]
+    fn a_located_ap_anchors_the_bearing_and_replaces_searched_turns() {
+        let errors = [-2.0, 2.5, -1.0, 3.0, 0.5];
+        let mut cal = calibration();
+        // A searched turn with a wrong-looking pattern (the bearing is off by the data alone)...
+        turn(&mut cal, [0.0, 0.0], 0.4, &[3.0, 3.0, -3.0, -3.0, 0.0], 2.0);
+        // ...then turns with the AP located at bearing 1.1 rad from the site.
+        cal.set_ap_hint(Some([10.0 * libm::cos(1.1), 10.0 * libm::sin(1.1)]));
+        turn(&mut cal, [0.0, 0.0], 1.1, &errors, 2.0);
+        assert_eq!(cal.turns(), 2);
+        for j in 0..4 {
+            let want = errors[j] - errors[4];
+            assert!(
+                (cal.offsets_db()[j] - want).abs() < 1.0,
+                "adapter {j}: {} vs {want}",
+                cal.offsets_db()[j]
+            );
+        }
+    }
+
+    #[test]
     fn short_turns_and_driving_do_not_calibrate() {
         let mut cal = calibration();
         turn(&mut cal, [0.0, 0.0], 0.3, &[3.0, 0.0, 0.0, 0.0, 0.0], 1.0);
@@ -311,7 +416,7 @@ mod tests {
         let mut raw = [-60.0; MAX_ADAPTERS];
         raw[0] = -50.0;
         for s in 0..100 {
-            cal.observe([0.05 * f64::from(s), 0.0, 0.0], 0.25, &raw);
+            cal.observe([0.05 * f64::from(s), 0.0, 0.0], 0.25, &raw, None);
         }
         assert_eq!(cal.turns(), 0);
     }

@@ -255,10 +255,7 @@ impl DoaConfig {
                 reason: "must be in [0, 0.5]",
             });
         }
-        non_negative(
-            "fit.path_loss.min_log_distance_spread_db",
-            p.min_log_distance_spread_db,
-        )?;
+        non_negative("fit.path_loss.min_distance_m", p.min_distance_m)?;
         positive("fit.path_loss.eta_anchor", p.eta_anchor)?;
         non_negative("fit.path_loss.eta_anchor_weight", p.eta_anchor_weight)?;
         let [lo, hi] = p.eta_range;

@@ -27,15 +27,16 @@ pub struct PathLossConfig {
     /// Smallest spread of the bearings' directions, as the smaller eigenvalue over the trace of
     /// their normal matrix (our choice: 0.05, bearings about 25 degrees apart on average).
     pub min_bearing_spread: f64,
-    /// Smallest spread of `10 log10 d` over the points, dB. Our choice: 0, no gate: when the
-    /// distances barely vary the anchor below holds `eta` and the level still fixes `P0` where
-    /// the robot is (a first gate of 1.5 dB kept the model off on the whole of the matrix's far
-    /// and behind-walls paths).
-    pub min_log_distance_spread_db: f64,
-    /// The exponent the regression is pulled toward when the distances barely vary (2: free space).
+    /// Points closer to the located AP than this do not measure the exponent, m (our choice:
+    /// 1.5 m: nearer, a metre of error in the AP's position is most of the distance).
+    pub min_distance_m: f64,
+    /// The exponent the estimate is pulled toward while it has few points (2: free space).
     pub eta_anchor: f64,
-    /// Weight of that pull, in points of 1 dB spread (our choice: 10).
+    /// Weight of that pull, in points of full confidence (our choice: 5).
     pub eta_anchor_weight: f64,
+    /// Whether the prior reads the distance from the fitted level through the learned `P0` and
+    /// `eta` (as annex B eq. 5 does with known ones) rather than from the located AP.
+    pub distance_from_level: bool,
     /// Range the estimated exponent is held in (our choice: 1.5 to 6, corridors to dense clutter).
     pub eta_range: [f64; 2],
     /// Each new bearing line scales the older ones by this (our choice: 0.99, a memory of about
@@ -49,10 +50,11 @@ impl Default for PathLossConfig {
             spacing_m: 0.5,
             min_points: 20,
             min_bearing_spread: 0.05,
-            min_log_distance_spread_db: 0.0,
+            min_distance_m: 1.5,
             eta_anchor: 2.0,
-            eta_anchor_weight: 10.0,
+            eta_anchor_weight: 5.0,
             eta_range: [1.5, 6.0],
+            distance_from_level: true,
             bearing_forgetting: 0.99,
         }
     }
@@ -77,7 +79,8 @@ pub struct PathLossLearner {
     a: [[f64; 2]; 2],
     b: [f64; 2],
     lines: u32,
-    points: [[f64; 3]; LEVEL_POINTS],
+    /// (x, y, level, gradient x, gradient y, weight) of each point.
+    points: [[f64; 6]; LEVEL_POINTS],
     next: usize,
     len: usize,
     last_travel: Option<f64>,
@@ -92,7 +95,7 @@ impl PathLossLearner {
             a: [[0.0; 2]; 2],
             b: [0.0; 2],
             lines: 0,
-            points: [[0.0; 3]; LEVEL_POINTS],
+            points: [[0.0; 6]; LEVEL_POINTS],
             next: 0,
             len: 0,
             last_travel: None,
@@ -110,9 +113,11 @@ impl PathLossLearner {
         self.model
     }
 
-    /// One fit at robot position `at` (odometry frame) after `travel_m` of travel: world-frame DoA
-    /// `bearing_rad`, its weight `w` in [0, 1] (the fit's confidence) and the fitted level, dBm.
-    pub fn add(&mut self, travel_m: f64, at: [f64; 2], bearing_rad: f64, w: f64, level_dbm: f64) {
+    /// One fit at robot position `at` (odometry frame) after `travel_m` of travel: world-frame
+    /// gradient `g` (dB/m), its weight `w` in [0, 1] (the fit's confidence) and the fitted
+    /// level, dBm.
+    pub fn add(&mut self, travel_m: f64, at: [f64; 2], g: [f64; 2], w: f64, level_dbm: f64) {
+        let bearing_rad = libm::atan2(g[1], g[0]);
         let ok = at[0].is_finite()
             && at[1].is_finite()
             && bearing_rad.is_finite()
@@ -140,7 +145,7 @@ impl PathLossLearner {
             }
         }
         self.lines = self.lines.saturating_add(1);
-        self.points[self.next] = [at[0], at[1], level_dbm];
+        self.points[self.next] = [at[0], at[1], level_dbm, g[0], g[1], w];
         self.next = (self.next + 1) % LEVEL_POINTS;
         self.len = (self.len + 1).min(LEVEL_POINTS);
         self.model = self.solve();
@@ -165,34 +170,32 @@ impl PathLossLearner {
         if !(ap[0].is_finite() && ap[1].is_finite()) {
             return None;
         }
-        // Regression of the level on u = -10 log10 d.
-        let n = self.len as f64;
-        let u = |p: &[f64; 3]| {
-            let dist = libm::hypot(p[0] - ap[0], p[1] - ap[1]).max(0.5);
-            -10.0 * libm::log10(dist)
-        };
+        // eta from the gradients along their bearings at the located distances, pulled toward
+        // the anchor while there are few points; then P0 from the levels.
         let pts = &self.points[..self.len];
-        let (mut su, mut sy) = (0.0, 0.0);
-        for p in pts {
-            su += u(p);
-            sy += p[2];
-        }
-        let (mu, my) = (su / n, sy / n);
-        let (mut suu, mut suy) = (0.0, 0.0);
-        for p in pts {
-            let du = u(p) - mu;
-            suu += du * du;
-            suy += du * (p[2] - my);
-        }
-        let spread = self.cfg.min_log_distance_spread_db;
-        if suu / n < spread * spread {
-            return None;
-        }
+        let dist = |p: &[f64; 6]| libm::hypot(p[0] - ap[0], p[1] - ap[1]);
         let k = self.cfg.eta_anchor_weight;
         let [lo, hi] = self.cfg.eta_range;
-        let eta = ((suy + k * self.cfg.eta_anchor) / (suu + k)).clamp(lo, hi);
-        let p0 = my - eta * mu;
-        p0.is_finite().then_some(PathLoss {
+        let (mut sw, mut se) = (k, k * self.cfg.eta_anchor);
+        for p in pts.iter().filter(|p| dist(p) >= self.cfg.min_distance_m) {
+            // The gradient toward the located AP: shadowing adds to it as often as it takes away,
+            // whereas the gradient's own length would grow with the shadowing.
+            let d = dist(p);
+            let along = (p[3] * (ap[0] - p[0]) + p[4] * (ap[1] - p[1])) / d;
+            let eta = along * d * core::f64::consts::LN_10 / 10.0;
+            // A fit far off the path-loss slope (a wall's step, a fading burst) is clipped, not
+            // trusted at face value.
+            sw += p[5];
+            se += p[5] * eta.clamp(-hi, 2.0 * hi);
+        }
+        let eta = (se / sw).clamp(lo, hi);
+        let (mut n, mut sp) = (0.0, 0.0);
+        for p in pts {
+            sp += p[2] + 10.0 * eta * libm::log10(dist(p).max(0.5));
+            n += 1.0;
+        }
+        let p0 = sp / n;
+        (eta.is_finite() && p0.is_finite()).then_some(PathLoss {
             rss_1m_dbm: p0,
             eta,
             ap_m: ap,
@@ -223,7 +226,10 @@ mod tests {
             let d = libm::hypot(ap[0] - at[0], ap[1] - at[1]);
             let bearing = libm::atan2(ap[1] - at[1], ap[0] - at[0]) + 0.1 * libm::sin(1.3 * t);
             let level = p0 - 10.0 * eta * libm::log10(d) + 2.0 * libm::sin(0.7 * t);
-            l.add(travel, at, bearing, 0.8, level);
+            // The path-loss slope with a zero-mean "shadowing" part.
+            let m = 10.0 * eta / (d * core::f64::consts::LN_10) * (1.0 + 0.3 * libm::sin(2.1 * t));
+            let g = [m * libm::cos(bearing), m * libm::sin(bearing)];
+            l.add(travel, at, g, 0.8, level);
         }
         l
     }
@@ -248,16 +254,16 @@ mod tests {
     fn no_model_from_parallel_bearings_or_too_few_points() {
         let mut l = PathLossLearner::new(PathLossConfig::default());
         for k in 0..10 {
-            l.add(f64::from(k), [f64::from(k), 0.0], 1.0, 1.0, -60.0);
+            l.add(f64::from(k), [f64::from(k), 0.0], [0.5, 0.8], 1.0, -60.0);
         }
         assert!(l.model().is_none(), "too few points");
         let mut l = PathLossLearner::new(PathLossConfig::default());
         for k in 0..100 {
             // Every bearing the same: the lines never cross.
-            l.add(f64::from(k), [f64::from(k), 0.0], 0.0, 1.0, -60.0);
+            l.add(f64::from(k), [f64::from(k), 0.0], [1.0, 0.0], 1.0, -60.0);
         }
         assert!(l.model().is_none(), "parallel bearings");
-        l.add(200.0, [f64::NAN, 0.0], 0.0, 1.0, -60.0);
+        l.add(200.0, [f64::NAN, 0.0], [1.0, 0.0], 1.0, -60.0);
         l.reset();
         assert!(l.model().is_none());
     }

@@ -67,23 +67,35 @@ pub struct Prior {
     magnitude_on: bool,
     rss_1m_dbm: f64,
     eta: f64,
+    located: Option<f64>,
 }
 
 impl Prior {
-    /// The prior of `cfg` against per-sample noise variance `noise_var`; `learned` is the online
-    /// path-loss model when `cfg.learn_path_loss` (without one yet, no magnitude prior).
-    pub fn new(cfg: &WorldFitConfig, noise_var: f64, learned: Option<PathLoss>) -> Self {
+    /// The prior of `cfg` against per-sample noise variance `noise_var` for a fit about `centre`
+    /// (odometry frame); `learned` is the online path-loss model when `cfg.learn_path_loss`: its
+    /// located AP gives the distance, its exponent the slope (without one yet, no magnitude prior).
+    pub fn new(
+        cfg: &WorldFitConfig,
+        noise_var: f64,
+        learned: Option<PathLoss>,
+        centre: [f64; 2],
+    ) -> Self {
         let s = cfg.cross_gradient_std_db_per_m;
-        let (magnitude_on, rss_1m_dbm, eta) = if cfg.learn_path_loss {
+        let (magnitude_on, rss_1m_dbm, eta, located) = if cfg.learn_path_loss {
             match learned {
-                Some(m) => (cfg.magnitude_prior, m.rss_1m_dbm, m.eta),
-                None => (false, f64::NAN, f64::NAN),
+                Some(m) => {
+                    let d = libm::hypot(centre[0] - m.ap_m[0], centre[1] - m.ap_m[1]);
+                    let located = (!cfg.path_loss.distance_from_level).then_some(d.max(0.5));
+                    (cfg.magnitude_prior, m.rss_1m_dbm, m.eta, located)
+                }
+                None => (false, f64::NAN, f64::NAN, None),
             }
         } else {
             (
                 cfg.magnitude_prior,
                 cfg.prior_rss_1m_dbm,
                 cfg.prior_path_loss_exponent,
+                None,
             )
         };
         Self {
@@ -93,12 +105,17 @@ impl Prior {
             magnitude_on,
             rss_1m_dbm,
             eta,
+            located,
         }
     }
 
-    /// The distance at which the nominal model gives a local mean of `rss_dbm`, m (annex B eq. 1
-    /// solved for d); closer than 0.5 m (our choice) the model is not trusted.
+    /// The distance to the AP, m: the located AP's when learned, else the distance at which the
+    /// nominal model gives a local mean of `rss_dbm` (annex B eq. 1 solved for d); closer than
+    /// 0.5 m (our choice) the model is not trusted.
     pub fn distance_m(&self, rss_dbm: f64) -> f64 {
+        if let Some(d) = self.located {
+            return d;
+        }
         let d = libm::pow(10.0, (self.rss_1m_dbm - rss_dbm) / (10.0 * self.eta));
         // NaN (no model yet) or overflow: no distance the prior could use.
         if d.is_finite() { d.max(0.5) } else { f64::INFINITY }

@@ -75,10 +75,12 @@ impl WorldFit {
         let mut mounts = [[0.0; 3]; MAX_ADAPTERS];
         let mut radius_m: f64 = 0.0;
         let mut boresights = [0.0; MAX_ADAPTERS];
+        let mut offsets_m = [[0.0; 2]; MAX_ADAPTERS];
         for (i, a) in cfg.adapters.iter().enumerate().take(MAX_ADAPTERS) {
             tables[i] = GainTable::new(&a.antenna);
             mounts[i] = [a.x_m, a.y_m, a.boresight_rad];
             boresights[i] = a.boresight_rad;
+            offsets_m[i] = [a.x_m, a.y_m];
             radius_m = radius_m.max(libm::hypot(a.x_m, a.y_m));
         }
         let n = cfg.adapters.len().min(MAX_ADAPTERS);
@@ -102,7 +104,14 @@ impl WorldFit {
             noise_var: s * s,
             last_level_dbm: None,
             cached: None,
-            calibration: Calibration::new(cfg.calibration, n, centre, tables, boresights),
+            calibration: Calibration::new(
+                cfg.calibration,
+                n,
+                centre,
+                tables,
+                boresights,
+                offsets_m,
+            ),
             learner: PathLossLearner::new(cfg.fit.path_loss),
         }
     }
@@ -148,10 +157,15 @@ impl WorldFit {
 
     /// Stores this cycle's new samples (and censored ones) at the adapters' odometry-frame positions.
     pub fn add(&mut self, now: Nanos, odom: &Odometry, new: &Ingested) {
+        self.calibration
+            .set_ap_hint(self.learner.model().map(|m| m.ap_m));
         self.calibration.observe(
             [odom.x_m, odom.y_m, odom.yaw_rad],
             odom.linear_mps,
             &new.raw,
+            // Not the fit's gradient: before the first calibration it carries the very offsets
+            // being calibrated (on the matrix it made the calibration worse, not better).
+            None,
         );
         let (s, c) = libm::sincos(odom.yaw_rad);
         for i in 0..self.n {
@@ -216,7 +230,7 @@ impl WorldFit {
         // Near the AP the gradient turns within a fraction of the distance: shorten the decay.
         let learned = self.learner.model();
         let near = self.last_level_dbm.map_or(f64::INFINITY, |l| {
-            cfg.near_field_decay_fraction * Prior::new(cfg, 1.0, learned).distance_m(l)
+            cfg.near_field_decay_fraction * Prior::new(cfg, 1.0, learned, centre).distance_m(l)
         });
         let offsets = *self.calibration.offsets_db();
         let decay = if near > 0.0 {
@@ -269,7 +283,7 @@ impl WorldFit {
             return Err(DoaStatus::NotEnoughTravel);
         }
         let rels = &mut self.scratch[..n];
-        let prior = Prior::new(&self.cfg, self.noise_var, self.learner.model());
+        let prior = Prior::new(&self.cfg, self.noise_var, self.learner.model(), centre);
         let a0 = normal_matrix(rels, false);
         let (mut phi, mut best) = (0.0, Solved::worst());
         for k in 0..COARSE_STEPS {
@@ -319,10 +333,9 @@ impl WorldFit {
             adapters: used,
         };
         // The fit's bearing and level teach the path-loss model its own prior will use.
-        let [gx, gy] = fitted.g_world;
         let w = confidence(angle_std(fitted.g_world, fitted.cov), self.cfg.confidence_angle_rad);
         self.learner
-            .add(self.travel_m, centre, libm::atan2(gy, gx), w, best.theta[0]);
+            .add(self.travel_m, centre, fitted.g_world, w, best.theta[0]);
         Ok(fitted)
     }
 }
