@@ -42,6 +42,10 @@ pub struct CalibrationConfig {
     pub min_samples: u16,
     /// Largest offset believed, dB (our choice: 10 dB; beyond it the adapter is broken).
     pub max_offset_db: f64,
+    /// Arc a corner sweeps per independent fading sample, m (our choice: 0.05 m, 0.4 lambda at
+    /// 2.4 GHz, the first zero of the fading's spatial correlation J0(2 pi d / lambda)): samples
+    /// closer along the arc repeat the same fade and count as one.
+    pub decorrelation_m: f64,
 }
 
 impl Default for CalibrationConfig {
@@ -53,6 +57,7 @@ impl Default for CalibrationConfig {
             min_turn_rad: 1.5,
             min_samples: 8,
             max_offset_db: 10.0,
+            decorrelation_m: 0.05,
         }
     }
 }
@@ -295,17 +300,65 @@ impl Calibration {
             let sum = (1.0 - f) * t.sum[k0][j] + f * t.sum[k1][j];
             let sum_sq = (1.0 - f) * t.sum_sq[k0][j] + f * t.sum_sq[k1][j];
             let o = sum / n;
+            let [mx, my] = self.offsets_m[j];
+            let arc = libm::hypot(mx, my) * t.rotation;
+            let independent = (arc / self.cfg.decorrelation_m).clamp(1.0, n);
             // Each turn weighs by its samples over their spread about the offset: a turn through
             // deep (out of sight) fading says less than one in line of sight.
             let var = (sum_sq / n - o * o).max(0.25);
             if !(o.is_finite() && libm::fabs(o) <= self.cfg.max_offset_db && var.is_finite()) {
                 continue;
             }
-            self.pooled[j] += n * o / var;
-            self.weight[j] += n / var;
-            self.offsets[j] = self.pooled[j] / self.weight[j];
+            self.pooled[j] += independent * o / var;
+            self.weight[j] += independent / var;
         }
+        self.shrink();
         self.turns = self.turns.saturating_add(1);
+    }
+
+    /// The offsets applied: each corner's pooled estimate, its deviation from the corners' mean
+    /// shrunk by how much of the corners' spread its own uncertainty explains (empirical Bayes:
+    /// the spread of the true offsets is learned from the estimates themselves, not assumed). One
+    /// turn through deep fading then moves the offsets little unless they really differ; the
+    /// common part is kept whole (it shifts the level, not the gradient).
+    fn shrink(&mut self) {
+        let c = self.centre.unwrap_or(usize::MAX);
+        let (mut k, mut sum) = (0.0, 0.0);
+        for j in (0..self.n).filter(|&j| j != c && self.weight[j] > 0.0) {
+            sum += self.pooled[j] / self.weight[j];
+            k += 1.0;
+        }
+        if k < 1.0 {
+            return;
+        }
+        let mean = sum / k;
+        let (mut spread, mut noise) = (0.0, 0.0);
+        for j in (0..self.n).filter(|&j| j != c && self.weight[j] > 0.0) {
+            let d = self.pooled[j] / self.weight[j] - mean;
+            spread += d * d;
+            noise += 1.0 / self.weight[j];
+        }
+        // Variance of the true offsets about their mean: the estimates' spread less their noise.
+        let tau2 = if k > 1.0 {
+            (spread / (k - 1.0) - noise / k).max(0.0)
+        } else {
+            0.0
+        };
+        for j in (0..self.n).filter(|&j| j != c && self.weight[j] > 0.0) {
+            let est = self.pooled[j] / self.weight[j];
+            let var = 1.0 / self.weight[j];
+            let keep = if tau2 + var > 0.0 {
+                tau2 / (tau2 + var)
+            } else {
+                0.0
+            };
+            self.offsets[j] = mean + keep * (est - mean);
+        }
+    }
+
+    /// The pooled estimate of adapter `j` before shrinkage, dB (for tests and telemetry).
+    pub fn pooled_db(&self, j: usize) -> Option<f64> {
+        (j < self.n && self.weight[j] > 0.0).then(|| self.pooled[j] / self.weight[j])
     }
 }
 
@@ -405,6 +458,36 @@ mod tests {
                 cal.offsets_db()[j]
             );
         }
+    }
+
+    #[test]
+    fn offsets_that_do_not_differ_beyond_their_noise_are_not_spread_apart() {
+        // No gain errors, but noisy samples: the pooled estimates scatter by their noise and the
+        // applied offsets stay closer together than the pooled ones.
+        let mut cal = calibration();
+        let adapters = ugv_default_adapters();
+        for s in 0..=40 {
+            let yaw = 2.0 * f64::from(s) / 40.0;
+            let mut raw = [f64::NAN; MAX_ADAPTERS];
+            for (j, a) in adapters.iter().enumerate() {
+                // Deterministic "fading", +-4 dB, different per adapter and step.
+                let fade = 4.0 * libm::sin(2.3 * f64::from(s) * (j as f64 + 1.0) + 0.7 * j as f64);
+                raw[j] = -70.0 + a.antenna.gain_db(0.5 - yaw - a.boresight_rad) + fade;
+            }
+            cal.observe([0.0, 0.0, yaw], 0.0, &raw, None);
+        }
+        cal.observe([1.0, 0.0, 2.0], 0.3, &[f64::NAN; MAX_ADAPTERS], None);
+        assert_eq!(cal.turns(), 1);
+        let pooled: [f64; 4] = core::array::from_fn(|j| cal.pooled_db(j).expect("pooled"));
+        let spread = |v: &[f64]| {
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            v.iter().map(|x| (x - m) * (x - m)).sum::<f64>()
+        };
+        let applied = &cal.offsets_db()[..4];
+        assert!(
+            spread(applied) <= spread(&pooled) + 1e-12,
+            "applied {applied:?} vs pooled {pooled:?}"
+        );
     }
 
     #[test]

@@ -276,6 +276,7 @@ impl DoaConfig {
         positive("calibration.max_drift_m", c.max_drift_m)?;
         positive("calibration.min_turn_rad", c.min_turn_rad)?;
         positive("calibration.max_offset_db", c.max_offset_db)?;
+        positive("calibration.decorrelation_m", c.decorrelation_m)?;
         if c.min_samples == 0 {
             return Err(ConfigError {
                 key: "calibration.min_samples",
