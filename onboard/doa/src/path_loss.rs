@@ -176,17 +176,28 @@ impl PathLossLearner {
         let dist = |p: &[f64; 6]| libm::hypot(p[0] - ap[0], p[1] - ap[1]);
         let k = self.cfg.eta_anchor_weight;
         let [lo, hi] = self.cfg.eta_range;
-        let (mut sw, mut se) = (k, k * self.cfg.eta_anchor);
+        // Least squares of g_a = (10 eta / ln 10) / d through the origin: each point's noise is
+        // about the same in dB/m wherever it is, so the near points, whose slope stands well
+        // above the shadowing, carry the estimate (a mean of g_a d would weigh the far ones up by
+        // d, noise and the bearing search's pull toward a longer gradient with them). The anchor
+        // counts as `k` points at 5 m (our choice, mid-range of the evaluation's distances).
+        let per = 10.0 / core::f64::consts::LN_10;
+        let anchor_inv_d2 = 1.0 / 25.0;
+        let (mut sw, mut se) = (
+            k * anchor_inv_d2,
+            k * anchor_inv_d2 * self.cfg.eta_anchor,
+        );
         for p in pts.iter().filter(|p| dist(p) >= self.cfg.min_distance_m) {
             // The gradient toward the located AP: shadowing adds to it as often as it takes away,
             // whereas the gradient's own length would grow with the shadowing.
             let d = dist(p);
             let along = (p[3] * (ap[0] - p[0]) + p[4] * (ap[1] - p[1])) / d;
-            let eta = along * d * core::f64::consts::LN_10 / 10.0;
             // A fit far off the path-loss slope (a wall's step, a fading burst) is clipped, not
             // trusted at face value.
-            sw += p[5];
-            se += p[5] * eta.clamp(-hi, 2.0 * hi);
+            let along = along.clamp(-hi * per / d, 2.0 * hi * per / d);
+            let x = 1.0 / d;
+            sw += p[5] * x * x;
+            se += p[5] * x * along / per;
         }
         let eta = (se / sw).clamp(lo, hi);
         let (mut n, mut sp) = (0.0, 0.0);
