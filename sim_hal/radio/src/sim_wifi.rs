@@ -148,7 +148,11 @@ impl SimWifi {
         );
         let mut gains = stream(cfg.seed, GAIN_ERROR_STREAM);
         let gain_errors_db = (0..n)
-            .map(|_| cfg.gain_error_db * (2.0 * crate::rng::uniform(&mut gains) - 1.0))
+            .map(|_| {
+                let e = cfg.gain_error_db * (2.0 * crate::rng::uniform(&mut gains) - 1.0);
+                // No error is +0, not the -0 of a zero bound times a negative draw.
+                if e == 0.0 { 0.0 } else { e }
+            })
             .collect();
         Ok(Self {
             gain_errors_db,
