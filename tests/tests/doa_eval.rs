@@ -231,7 +231,11 @@ fn doa_matrix_runs_every_cell_with_both_estimators_the_oracle_and_a_failed_adapt
     }
     // The gain errors are seeded from the mission seed: the first cell draws none, the second the
     // same as a second run of the same file.
-    let again = last_json(&run(&["sim", "config/missions/doa_matrix_quick.toml", "--json"]));
+    let again = last_json(&run(&[
+        "sim",
+        "config/missions/doa_matrix_quick.toml",
+        "--json",
+    ]));
     assert_eq!(
         again["cells"][1]["gain_errors_drawn_db"],
         cells[1]["gain_errors_drawn_db"]

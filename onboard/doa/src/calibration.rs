@@ -378,7 +378,14 @@ mod tests {
             bores[i] = a.boresight_rad;
             mounts[i] = [a.x_m, a.y_m];
         }
-        Calibration::new(CalibrationConfig::default(), 5, Some(4), tables, bores, mounts)
+        Calibration::new(
+            CalibrationConfig::default(),
+            5,
+            Some(4),
+            tables,
+            bores,
+            mounts,
+        )
     }
 
     /// A synthetic turn on the spot: AP bearing `phi`, level -60 dBm with a 2 dB/m gradient

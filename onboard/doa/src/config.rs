@@ -6,8 +6,8 @@ use hal::wifi::{AdapterPlacement, MAX_ADAPTERS};
 
 use crate::calibration::CalibrationConfig;
 use crate::geometry::{AdapterGeometry, ugv_default_adapters};
-use crate::path_loss::PathLossConfig;
 use crate::output::EstimatorKind;
+use crate::path_loss::PathLossConfig;
 
 /// Tuning of the world-frame fit ([`EstimatorKind::WorldFit`]).
 #[derive(Debug, Clone, Copy, PartialEq)]

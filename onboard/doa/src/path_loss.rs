@@ -124,7 +124,11 @@ impl PathLossLearner {
             && level_dbm.is_finite()
             && w.is_finite()
             && w > 0.0;
-        if !ok || self.last_travel.is_some_and(|t| travel_m - t < self.cfg.spacing_m) {
+        if !ok
+            || self
+                .last_travel
+                .is_some_and(|t| travel_m - t < self.cfg.spacing_m)
+        {
             return;
         }
         self.last_travel = Some(travel_m);
@@ -183,10 +187,7 @@ impl PathLossLearner {
         // counts as `k` points at 5 m (our choice, mid-range of the evaluation's distances).
         let per = 10.0 / core::f64::consts::LN_10;
         let anchor_inv_d2 = 1.0 / 25.0;
-        let (mut sw, mut se) = (
-            k * anchor_inv_d2,
-            k * anchor_inv_d2 * self.cfg.eta_anchor,
-        );
+        let (mut sw, mut se) = (k * anchor_inv_d2, k * anchor_inv_d2 * self.cfg.eta_anchor);
         for p in pts.iter().filter(|p| dist(p) >= self.cfg.min_distance_m) {
             // The gradient toward the located AP: shadowing adds to it as often as it takes away,
             // whereas the gradient's own length would grow with the shadowing.

@@ -118,7 +118,11 @@ impl Prior {
         }
         let d = libm::pow(10.0, (self.rss_1m_dbm - rss_dbm) / (10.0 * self.eta));
         // NaN (no model yet) or overflow: no distance the prior could use.
-        if d.is_finite() { d.max(0.5) } else { f64::INFINITY }
+        if d.is_finite() {
+            d.max(0.5)
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// The prior magnitude along the bearing for a local mean of `rss_dbm` (0 when off).

@@ -21,9 +21,9 @@ use crate::angle::rotate;
 use crate::calibration::Calibration;
 use crate::config::{DoaConfig, WorldFitConfig};
 use crate::estimate::{Estimate, angle_std, confidence};
-use crate::path_loss::{PathLoss, PathLossLearner};
 use crate::input::Ingested;
 use crate::output::DoaStatus;
+use crate::path_loss::{PathLoss, PathLossLearner};
 use crate::pattern::GainTable;
 use crate::plane_fit::{Prior, Rel, Solved, normal_matrix, refine, solve_bearing};
 use crate::window::{FitSample, SampleWindow, WINDOW_CAPACITY};
@@ -333,7 +333,10 @@ impl WorldFit {
             adapters: used,
         };
         // The fit's bearing and level teach the path-loss model its own prior will use.
-        let w = confidence(angle_std(fitted.g_world, fitted.cov), self.cfg.confidence_angle_rad);
+        let w = confidence(
+            angle_std(fitted.g_world, fitted.cov),
+            self.cfg.confidence_angle_rad,
+        );
         self.learner
             .add(self.travel_m, centre, fitted.g_world, w, best.theta[0]);
         Ok(fitted)

@@ -44,14 +44,20 @@ impl DoaMatrix {
                 Err("must list at least one value".into())
             }
         };
-        v.check("doa_matrix.ap_rss_d0_dbm", nonempty(self.ap_rss_d0_dbm.len()));
+        v.check(
+            "doa_matrix.ap_rss_d0_dbm",
+            nonempty(self.ap_rss_d0_dbm.len()),
+        );
         for (i, p) in self.ap_rss_d0_dbm.iter().enumerate() {
             v.check(
                 format!("doa_matrix.ap_rss_d0_dbm[{i}]"),
                 within(*p, -120.0, 30.0),
             );
         }
-        v.check("doa_matrix.gain_error_db", nonempty(self.gain_error_db.len()));
+        v.check(
+            "doa_matrix.gain_error_db",
+            nonempty(self.gain_error_db.len()),
+        );
         for (i, g) in self.gain_error_db.iter().enumerate() {
             v.check(
                 format!("doa_matrix.gain_error_db[{i}]"),

@@ -367,8 +367,16 @@ fn gain_errors_are_seeded_bounded_and_added_to_the_readings() {
     let a = with_gain_error(5, 3.0);
     let b = with_gain_error(5, 3.0);
     let c = with_gain_error(6, 3.0);
-    assert_eq!(a.gain_errors_db(), b.gain_errors_db(), "same seed, same errors");
-    assert_ne!(a.gain_errors_db(), c.gain_errors_db(), "another seed, other errors");
+    assert_eq!(
+        a.gain_errors_db(),
+        b.gain_errors_db(),
+        "same seed, same errors"
+    );
+    assert_ne!(
+        a.gain_errors_db(),
+        c.gain_errors_db(),
+        "another seed, other errors"
+    );
     assert_eq!(a.gain_errors_db().len(), 5);
     assert!(a.gain_errors_db().iter().all(|e| e.abs() <= 3.0));
     assert!(a.gain_errors_db().iter().any(|e| e.abs() > 0.1));
