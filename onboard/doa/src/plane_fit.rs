@@ -68,6 +68,8 @@ pub struct Prior {
     rss_1m_dbm: f64,
     eta: f64,
     located: Option<f64>,
+    /// Until the path loss is learned: the magnitude the recent fits found, and its relative spread.
+    empirical: Option<(f64, f64)>,
 }
 
 impl Prior {
@@ -80,6 +82,18 @@ impl Prior {
         learned: Option<PathLoss>,
         centre: [f64; 2],
     ) -> Self {
+        Self::with_fallback(cfg, noise_var, learned, centre, None)
+    }
+
+    /// [`Prior::new`], with `empirical` (magnitude, relative spread) standing in for the path-loss
+    /// model while `cfg.learn_path_loss` has none yet.
+    pub fn with_fallback(
+        cfg: &WorldFitConfig,
+        noise_var: f64,
+        learned: Option<PathLoss>,
+        centre: [f64; 2],
+        empirical: Option<(f64, f64)>,
+    ) -> Self {
         let s = cfg.cross_gradient_std_db_per_m;
         let (magnitude_on, rss_1m_dbm, eta, located) = if cfg.learn_path_loss {
             match learned {
@@ -88,7 +102,12 @@ impl Prior {
                     let located = (!cfg.path_loss.distance_from_level).then_some(d.max(0.5));
                     (cfg.magnitude_prior, m.rss_1m_dbm, m.eta, located)
                 }
-                None => (false, f64::NAN, f64::NAN, None),
+                None => (
+                    cfg.magnitude_prior && empirical.is_some(),
+                    f64::NAN,
+                    f64::NAN,
+                    None,
+                ),
             }
         } else {
             (
@@ -98,14 +117,17 @@ impl Prior {
                 None,
             )
         };
+        let empirical = empirical.filter(|_| cfg.learn_path_loss && learned.is_none());
+        let rel = empirical.map_or(cfg.magnitude_rel_std, |(_, r)| r.max(cfg.magnitude_rel_std));
         Self {
             noise_var,
             cross_var: s * s,
-            along_rel_var: cfg.magnitude_rel_std * cfg.magnitude_rel_std,
+            along_rel_var: rel * rel,
             magnitude_on,
             rss_1m_dbm,
             eta,
             located,
+            empirical,
         }
     }
 
@@ -129,6 +151,9 @@ impl Prior {
     fn magnitude(&self, rss_dbm: f64) -> f64 {
         if !self.magnitude_on || !rss_dbm.is_finite() {
             return 0.0;
+        }
+        if let Some((m, _)) = self.empirical {
+            return m;
         }
         10.0 * self.eta / (self.distance_m(rss_dbm) * core::f64::consts::LN_10)
     }

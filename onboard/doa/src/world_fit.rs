@@ -65,6 +65,9 @@ pub struct WorldFit {
     cached: Option<Fitted>,
     calibration: Calibration,
     learner: PathLossLearner,
+    /// Running mean and mean square of the fitted gradient magnitude, dB/m, and its weight: the
+    /// magnitude prior's stand-in until the path loss is learned.
+    magnitude_stats: [f64; 3],
 }
 
 impl WorldFit {
@@ -113,6 +116,7 @@ impl WorldFit {
                 offsets_m,
             ),
             learner: PathLossLearner::new(cfg.fit.path_loss),
+            magnitude_stats: [0.0; 3],
         }
     }
 
@@ -140,6 +144,7 @@ impl WorldFit {
         self.noise_var = s * s;
         // The path loss belongs to the AP; the gain offsets belong to the adapters and stay.
         self.learner.reset();
+        self.magnitude_stats = [0.0; 3];
         self.calibration.abandon_turn();
     }
 
@@ -221,6 +226,18 @@ impl WorldFit {
         })
     }
 
+    /// The recent fits' mean gradient magnitude and its relative spread, once there are some
+    /// (our choice: a total weight of 5 fits of full confidence).
+    fn empirical_magnitude(&self) -> Option<(f64, f64)> {
+        let [s, s2, w] = self.magnitude_stats;
+        if w < 5.0 {
+            return None;
+        }
+        let mean = s / w;
+        let var = (s2 / w - mean * mean).max(0.0);
+        (mean > 0.0).then(|| (mean, libm::sqrt(var) / mean))
+    }
+
     /// Copies the window's current samples into the scratch array; returns their count, the
     /// adapters heard, and the path the adapters swept since the oldest.
     fn select(&mut self, now: Nanos, centre: [f64; 2]) -> (usize, u8, f64) {
@@ -282,8 +299,15 @@ impl WorldFit {
         if travel < self.cfg.min_travel_m {
             return Err(DoaStatus::NotEnoughTravel);
         }
+        let empirical = self.empirical_magnitude();
         let rels = &mut self.scratch[..n];
-        let prior = Prior::new(&self.cfg, self.noise_var, self.learner.model(), centre);
+        let prior = Prior::with_fallback(
+            &self.cfg,
+            self.noise_var,
+            self.learner.model(),
+            centre,
+            empirical,
+        );
         let a0 = normal_matrix(rels, false);
         let (mut phi, mut best) = (0.0, Solved::worst());
         for k in 0..COARSE_STEPS {
@@ -339,6 +363,14 @@ impl WorldFit {
         );
         self.learner
             .add(self.travel_m, centre, fitted.g_world, w, best.theta[0]);
+        let m = libm::hypot(fitted.g_world[0], fitted.g_world[1]);
+        if m.is_finite() && w.is_finite() {
+            // Exponential memory of about 50 fits (10 s at 5 Hz; our choice).
+            let s = &mut self.magnitude_stats;
+            s[0] = 0.98 * s[0] + w * m;
+            s[1] = 0.98 * s[1] + w * m * m;
+            s[2] = 0.98 * s[2] + w;
+        }
         Ok(fitted)
     }
 }
