@@ -7,8 +7,12 @@
 //! - [`EstimatorKind::FiniteDifference`], the reference, kept as the baseline: central finite
 //!   differences of the four corner adapters (eq. 2) and `atan2` (eq. 3);
 //! - [`EstimatorKind::WorldFit`], ours: a world-frame least-squares fit of the local gradient
-//!   over a short window of travel, with every adapter, the odometry poses and the known antenna
-//!   gain patterns; it survives a failed adapter and reports a confidence from its own fit.
+//!   over a short window of travel, with every adapter, the odometry poses and the antenna gain
+//!   patterns; it survives a failed adapter and reports a confidence from its own fit. What it
+//!   assumes it learns: the adapters' gain offsets from turns on the spot ([`calibration`],
+//!   against the centre adapter), and the AP power and path-loss exponent of its magnitude prior
+//!   online ([`path_loss`]: the AP located by the fitted bearings, the exponent from the
+//!   gradients toward it).
 //!
 //! One [`Doa::update`] per control cycle returns a [`DoaOutput`] with the DoA in the robot and the
 //! camera frame, the gradient, a confidence, per-corner filtered RSS for the operator station, and
