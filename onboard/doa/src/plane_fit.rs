@@ -18,6 +18,7 @@ use hal::wifi::MAX_ADAPTERS;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::config::WorldFitConfig;
+use crate::path_loss::PathLoss;
 use crate::pattern::GainTable;
 
 /// dB per neper of power, 10 / ln 10.
@@ -66,33 +67,93 @@ pub struct Prior {
     magnitude_on: bool,
     rss_1m_dbm: f64,
     eta: f64,
+    located: Option<f64>,
+    /// Until the path loss is learned: the magnitude the recent fits found, and its relative spread.
+    empirical: Option<(f64, f64)>,
 }
 
 impl Prior {
-    /// The prior of `cfg` against per-sample noise variance `noise_var`.
-    pub fn new(cfg: &WorldFitConfig, noise_var: f64) -> Self {
+    /// The prior of `cfg` against per-sample noise variance `noise_var` for a fit about `centre`
+    /// (odometry frame); `learned` is the online path-loss model when `cfg.learn_path_loss`: its
+    /// located AP gives the distance, its exponent the slope (without one yet, no magnitude prior).
+    pub fn new(
+        cfg: &WorldFitConfig,
+        noise_var: f64,
+        learned: Option<PathLoss>,
+        centre: [f64; 2],
+    ) -> Self {
+        Self::with_fallback(cfg, noise_var, learned, centre, None)
+    }
+
+    /// [`Prior::new`], with `empirical` (magnitude, relative spread) standing in for the path-loss
+    /// model while `cfg.learn_path_loss` has none yet.
+    pub fn with_fallback(
+        cfg: &WorldFitConfig,
+        noise_var: f64,
+        learned: Option<PathLoss>,
+        centre: [f64; 2],
+        empirical: Option<(f64, f64)>,
+    ) -> Self {
         let s = cfg.cross_gradient_std_db_per_m;
+        let (magnitude_on, rss_1m_dbm, eta, located) = if cfg.learn_path_loss {
+            match learned {
+                Some(m) => {
+                    let d = libm::hypot(centre[0] - m.ap_m[0], centre[1] - m.ap_m[1]);
+                    let located = (!cfg.path_loss.distance_from_level).then_some(d.max(0.5));
+                    (cfg.magnitude_prior, m.rss_1m_dbm, m.eta, located)
+                }
+                None => (
+                    cfg.magnitude_prior && empirical.is_some(),
+                    f64::NAN,
+                    f64::NAN,
+                    None,
+                ),
+            }
+        } else {
+            (
+                cfg.magnitude_prior,
+                cfg.prior_rss_1m_dbm,
+                cfg.prior_path_loss_exponent,
+                None,
+            )
+        };
+        let empirical = empirical.filter(|_| cfg.learn_path_loss && learned.is_none());
+        let rel = empirical.map_or(cfg.magnitude_rel_std, |(_, r)| r.max(cfg.magnitude_rel_std));
         Self {
             noise_var,
             cross_var: s * s,
-            along_rel_var: cfg.magnitude_rel_std * cfg.magnitude_rel_std,
-            magnitude_on: cfg.magnitude_prior,
-            rss_1m_dbm: cfg.prior_rss_1m_dbm,
-            eta: cfg.prior_path_loss_exponent,
+            along_rel_var: rel * rel,
+            magnitude_on,
+            rss_1m_dbm,
+            eta,
+            located,
+            empirical,
         }
     }
 
-    /// The distance at which the nominal model gives a local mean of `rss_dbm`, m (annex B eq. 1
-    /// solved for d); closer than 0.5 m (our choice) the model is not trusted.
+    /// The distance to the AP, m: the located AP's when learned, else the distance at which the
+    /// nominal model gives a local mean of `rss_dbm` (annex B eq. 1 solved for d); closer than
+    /// 0.5 m (our choice) the model is not trusted.
     pub fn distance_m(&self, rss_dbm: f64) -> f64 {
-        let d = libm::pow(10.0, (self.rss_1m_dbm - rss_dbm) / (10.0 * self.eta)).max(0.5);
-        if d.is_finite() { d } else { f64::INFINITY }
+        if let Some(d) = self.located {
+            return d;
+        }
+        let d = libm::pow(10.0, (self.rss_1m_dbm - rss_dbm) / (10.0 * self.eta));
+        // NaN (no model yet) or overflow: no distance the prior could use.
+        if d.is_finite() {
+            d.max(0.5)
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// The prior magnitude along the bearing for a local mean of `rss_dbm` (0 when off).
     fn magnitude(&self, rss_dbm: f64) -> f64 {
         if !self.magnitude_on || !rss_dbm.is_finite() {
             return 0.0;
+        }
+        if let Some((m, _)) = self.empirical {
+            return m;
         }
         10.0 * self.eta / (self.distance_m(rss_dbm) * core::f64::consts::LN_10)
     }
