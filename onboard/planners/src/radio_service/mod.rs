@@ -535,6 +535,21 @@ impl RadioPlanner {
                     Err(e) => return Err(e),
                 }
             }
+            // Then on the predicted mean alone: a path the map expects to keep the link is
+            // better than eq. 12, which prefers ground it knows nothing about to ground it
+            // knows is weak.
+            let mean_only = MeanOnly(field);
+            for floor in [rss_min_dbm, rss_min_dbm - 2.0 * RSS_MIN_STEP_DB] {
+                let o = Objective::Hierarchical { rss_min_dbm: floor };
+                match self.rcamp.plan(start, goal, &mean_only, o) {
+                    Ok(p) => {
+                        log::info!("path keeps a predicted mean of {floor:.0} dBm");
+                        return Ok((p.waypoints, o));
+                    }
+                    Err(PlanError::GoalBelowRssMin { .. }) | Err(PlanError::NoPath { .. }) => {}
+                    Err(e) => return Err(e),
+                }
+            }
             log::warn!("no path keeps even the lowered RSS_min: planning with eq. 12 alone");
             self.rcamp
                 .plan(start, goal, field, Objective::Rcamp)
@@ -599,6 +614,24 @@ impl RadioPlanner {
     /// The traversability map.
     pub fn terrain(&self) -> &Terrain {
         self.rcamp.terrain()
+    }
+}
+
+/// A field's mean with no uncertainty: the hierarchical constraint on the prediction alone.
+struct MeanOnly<'a>(&'a dyn RssField);
+
+impl RssField for MeanOnly<'_> {
+    fn predict(&self, p: Point) -> radio::wmg::Prediction {
+        radio::wmg::Prediction {
+            var_db2: 0.0,
+            ..self.0.predict(p)
+        }
+    }
+    fn prior_var(&self) -> f64 {
+        self.0.prior_var()
+    }
+    fn version(&self) -> u64 {
+        self.0.version()
     }
 }
 
