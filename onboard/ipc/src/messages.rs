@@ -120,6 +120,9 @@ pub mod plan_objective {
     pub const SURVEY: u32 = 3;
     /// Self-repair after a link loss (annex B §III-D).
     pub const SELF_REPAIR: u32 = 4;
+    /// [`HIERARCHICAL`] with the floor kept by the predicted mean alone (no confidence margin):
+    /// the last try before eq. 12.
+    pub const HIERARCHICAL_MEAN: u32 = 5;
 
     /// The objective's name in reports.
     pub fn name(code: u32) -> &'static str {
@@ -129,6 +132,7 @@ pub mod plan_objective {
             HIERARCHICAL => "hierarchical",
             SURVEY => "survey",
             SELF_REPAIR => "self_repair",
+            HIERARCHICAL_MEAN => "hierarchical_mean",
             _ => "unknown",
         }
     }

@@ -262,7 +262,12 @@ impl RadioPlanner {
             let (points, values, start, prior_var): (Vec<Point>, Vec<f64>, _, _) = match layer {
                 Some(l) => {
                     let g = l.grf();
-                    (g.points().to_vec(), g.values().to_vec(), g.hyper(), g.hyper().signal_var())
+                    (
+                        g.points().to_vec(),
+                        g.values().to_vec(),
+                        g.hyper(),
+                        g.hyper().signal_var(),
+                    )
                 }
                 None => {
                     thinned = radio::wmg::thin(&log, self.cfg.wmg.sampling.min_spacing_m);
@@ -366,16 +371,14 @@ impl RadioPlanner {
                     self.repair_gave_up = true;
                     (
                         PlanPurpose::Goal,
-                        self.goal_path(start, goal)
-                            .map(|(w, o)| (w, objective_code(o))),
+                        self.goal_path(start, goal).map(|(w, k)| (w, k.code())),
                     )
                 }
             }
         } else {
             (
                 PlanPurpose::Goal,
-                self.goal_path(start, goal)
-                    .map(|(w, o)| (w, objective_code(o))),
+                self.goal_path(start, goal).map(|(w, k)| (w, k.code())),
             )
         };
         self.plan_seq += 1;
@@ -487,13 +490,15 @@ impl RadioPlanner {
     /// The global plan to the goal, its first stretch replaced by the local planner's path
     /// through the window around the robot (annex B §III-C.3: the global planner keeps the
     /// route, the local one the next metres, both replanned as the maps change).
-    fn goal_path(&self, start: Point, goal: Point) -> Result<(Vec<Point>, Objective), PlanError> {
-        let (global, objective) = self.global_path(start, goal)?;
+    fn goal_path(&self, start: Point, goal: Point) -> Result<(Vec<Point>, Kept), PlanError> {
+        let (global, kept) = self.global_path(start, goal)?;
         if self.cfg.kind != RadioPlannerKind::Rcamp {
-            return Ok((global, objective));
+            return Ok((global, kept));
         }
         let path = self.with_field(|field| {
-            match self.rcamp.plan_local(start, &global, field, objective) {
+            let mean_only = MeanOnly(field);
+            let field: &dyn RssField = if kept.mean_only { &mean_only } else { field };
+            match self.rcamp.plan_local(start, &global, field, kept.objective) {
                 Ok(local) => splice(&local.waypoints, &global),
                 Err(e) => {
                     log::debug!("local plan: {e}; following the global plan");
@@ -501,11 +506,11 @@ impl RadioPlanner {
                 }
             }
         });
-        Ok((path, objective))
+        Ok((path, kept))
     }
 
     /// The global plan and the objective it kept.
-    fn global_path(&self, start: Point, goal: Point) -> Result<(Vec<Point>, Objective), PlanError> {
+    fn global_path(&self, start: Point, goal: Point) -> Result<(Vec<Point>, Kept), PlanError> {
         let objective = match self.cfg.kind {
             RadioPlannerKind::ShortestPath => Objective::ShortestPath,
             RadioPlannerKind::Rcamp if !self.wmg_ready() => Objective::ShortestPath,
@@ -516,7 +521,7 @@ impl RadioPlanner {
                 return self
                     .rcamp
                     .plan(start, goal, field, objective)
-                    .map(|p| (p.waypoints, objective));
+                    .map(|p| (p.waypoints, Kept::full(objective)));
             };
             // No path keeps RSS_min all the way (the robot or the goal may sit where the map
             // predicts less): keep the best floor there is, RSS_min lowered in steps, before
@@ -529,7 +534,7 @@ impl RadioPlanner {
                         if k > 0 {
                             log::info!("path keeps a predicted {floor:.0} dBm (RSS_min lowered)");
                         }
-                        return Ok((p.waypoints, o));
+                        return Ok((p.waypoints, Kept::full(o)));
                     }
                     Err(PlanError::GoalBelowRssMin { .. }) | Err(PlanError::NoPath { .. }) => {}
                     Err(e) => return Err(e),
@@ -544,7 +549,13 @@ impl RadioPlanner {
                 match self.rcamp.plan(start, goal, &mean_only, o) {
                     Ok(p) => {
                         log::info!("path keeps a predicted mean of {floor:.0} dBm");
-                        return Ok((p.waypoints, o));
+                        return Ok((
+                            p.waypoints,
+                            Kept {
+                                objective: o,
+                                mean_only: true,
+                            },
+                        ));
                     }
                     Err(PlanError::GoalBelowRssMin { .. }) | Err(PlanError::NoPath { .. }) => {}
                     Err(e) => return Err(e),
@@ -553,7 +564,7 @@ impl RadioPlanner {
             log::warn!("no path keeps even the lowered RSS_min: planning with eq. 12 alone");
             self.rcamp
                 .plan(start, goal, field, Objective::Rcamp)
-                .map(|p| (p.waypoints, Objective::Rcamp))
+                .map(|p| (p.waypoints, Kept::full(Objective::Rcamp)))
         })
     }
 
@@ -672,13 +683,33 @@ fn fit_waypoints(path: &[Point]) -> Vec<Point> {
         .collect()
 }
 
-/// A plan's objective as the message carries it: code and RSS floor.
-fn objective_code(o: Objective) -> (u32, f32) {
-    match o {
-        Objective::ShortestPath => (plan_objective::SHORTEST_PATH, 0.0),
-        Objective::Rcamp => (plan_objective::RCAMP, 0.0),
-        Objective::Hierarchical { rss_min_dbm } => {
-            (plan_objective::HIERARCHICAL, rss_min_dbm as f32)
+/// What a goal path was planned with: the objective, and whether the hierarchical floor was
+/// kept by the predicted mean alone (no confidence margin).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Kept {
+    objective: Objective,
+    mean_only: bool,
+}
+
+impl Kept {
+    fn full(objective: Objective) -> Self {
+        Self {
+            objective,
+            mean_only: false,
+        }
+    }
+
+    /// As the plan message carries it: code and RSS floor.
+    fn code(self) -> (u32, f32) {
+        match self.objective {
+            Objective::ShortestPath => (plan_objective::SHORTEST_PATH, 0.0),
+            Objective::Rcamp => (plan_objective::RCAMP, 0.0),
+            Objective::Hierarchical { rss_min_dbm } if self.mean_only => {
+                (plan_objective::HIERARCHICAL_MEAN, rss_min_dbm as f32)
+            }
+            Objective::Hierarchical { rss_min_dbm } => {
+                (plan_objective::HIERARCHICAL, rss_min_dbm as f32)
+            }
         }
     }
 }

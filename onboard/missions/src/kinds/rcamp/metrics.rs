@@ -74,7 +74,8 @@ pub struct PlanNote {
     pub t_s: f64,
     /// The planner's plan number.
     pub plan_seq: u64,
-    /// `shortest_path`, `rcamp_eq12`, `hierarchical`, `survey` or `self_repair`.
+    /// `shortest_path`, `rcamp_eq12`, `hierarchical`, `hierarchical_mean`, `survey` or
+    /// `self_repair`.
     pub objective: &'static str,
     /// With `hierarchical`: the RSS floor kept, dBm (the mission's RSS_min, or lower where
     /// no path keeps it).
@@ -157,8 +158,11 @@ impl RunMetrics {
                 t_s,
                 plan_seq: p.plan_seq,
                 objective: ipc::plan_objective::name(p.objective),
-                rss_min_dbm: (p.objective == ipc::plan_objective::HIERARCHICAL)
-                    .then_some(f64::from(p.rss_min_dbm)),
+                rss_min_dbm: matches!(
+                    p.objective,
+                    ipc::plan_objective::HIERARCHICAL | ipc::plan_objective::HIERARCHICAL_MEAN
+                )
+                .then_some(f64::from(p.rss_min_dbm)),
             });
         }
     }
