@@ -163,15 +163,6 @@ impl RadioPlanner {
             self.log.push(m);
         }
 
-        let cur = self.current?;
-        if self.cfg.kind != RadioPlannerKind::Rcamp || cur.purpose == PlanPurpose::Survey {
-            return None;
-        }
-        let lost = was_connected && !self.connected;
-        if lost {
-            self.lost_bssid = self.last_bssid;
-        }
-        let regained = !was_connected && self.connected;
         let here = [s.pose.x, s.pose.y];
         if !self.connected
             && here.iter().all(|v| v.is_finite())
@@ -182,6 +173,16 @@ impl RadioPlanner {
         {
             self.dead_spots.push(here);
         }
+
+        let cur = self.current?;
+        if self.cfg.kind != RadioPlannerKind::Rcamp || cur.purpose == PlanPurpose::Survey {
+            return None;
+        }
+        let lost = was_connected && !self.connected;
+        if lost {
+            self.lost_bssid = self.last_bssid;
+        }
+        let regained = !was_connected && self.connected;
         if regained {
             self.repair_target = None;
             self.repair_gave_up = false;
@@ -717,6 +718,124 @@ impl Kept {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The radio planner of scenario 1 (building in the middle, start west, goal east).
+    fn scenario1_planner() -> RadioPlanner {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/missions/rcamp_scenario1.toml");
+        let (mission, robot) = settings::load_mission(&path).expect("scenario 1 loads");
+        let rc = mission.rcamp.as_ref().expect("rcamp section");
+        let terrain = terrain_for(&mission, rc, robot.geometry.radius_m).expect("terrain");
+        let cfg = RadioPlannerConfig::for_mission(&mission, RadioPlannerKind::Rcamp, -95.0)
+            .expect("config");
+        RadioPlanner::new(cfg, terrain).expect("planner")
+    }
+
+    const AP: [u8; 8] = [2, 0, 0, 0, 0, 1, 0, 0];
+
+    fn sample(seq: u64, at: Point, rss: Option<f32>) -> RadioSample {
+        let mut s = RadioSample {
+            seq,
+            stamp_ns: seq * 200_000_000,
+            pose: ipc::Pose2 {
+                x: at[0],
+                y: at[1],
+                yaw: 0.0,
+            },
+            count: 1,
+            link_adapter: 0,
+            link_state: if rss.is_some() {
+                ipc::link_code::CONNECTED
+            } else {
+                ipc::link_code::DISCONNECTED
+            },
+            link_bssid: if rss.is_some() { AP } else { [0; 8] },
+            ..RadioSample::default()
+        };
+        s.rss_dbm[0] = rss.unwrap_or(f32::NAN);
+        s.status[0] = 0;
+        s
+    }
+
+    fn request(seq: u64, from: Point, goal: Point) -> PlanRequest {
+        PlanRequest {
+            seq,
+            stamp_ns: 0,
+            start: ipc::Pose2 {
+                x: from[0],
+                y: from[1],
+                yaw: 0.0,
+            },
+            goal: Point2 {
+                x: goal[0],
+                y: goal[1],
+            },
+            goal_tolerance_m: 0.5,
+        }
+    }
+
+    /// Connected readings every 0.5 m from (4, 13) north to (4, 25): the layer becomes ready.
+    fn drive_north(p: &mut RadioPlanner, rss: f32) -> u64 {
+        let mut seq = 0;
+        for k in 0..25 {
+            seq += 1;
+            p.on_sample(&sample(seq, [4.0, 13.0 + 0.5 * f64::from(k)], Some(rss)));
+        }
+        seq
+    }
+
+    #[test]
+    fn a_goal_beyond_coverage_gets_one_repair_then_the_robot_goes_on() {
+        let mut p = scenario1_planner();
+        let goal = [36.0, 13.0];
+        let mut seq = drive_north(&mut p, -60.0);
+        let plan = p.answer(&request(1, [4.0, 25.0], goal));
+        assert_eq!(plan.status, plan_status::OK);
+        // The link drops: a repair is asked for and planned.
+        seq += 1;
+        let notice = p.on_sample(&sample(seq, [10.0, 25.0], None));
+        assert_eq!(notice.map(|n| n.status), Some(plan_status::MAP_CHANGED));
+        let repair = p.answer(&request(2, [10.0, 25.0], goal));
+        assert_eq!(repair.objective, plan_objective::SELF_REPAIR);
+        // It comes back on the repair leg; the goal leg follows.
+        seq += 1;
+        assert!(
+            p.on_sample(&sample(seq, [8.0, 25.0], Some(-70.0)))
+                .is_some()
+        );
+        let on = p.answer(&request(3, [8.0, 25.0], goal));
+        assert_ne!(on.objective, plan_objective::SELF_REPAIR);
+        // Lost again on the way: no second repair for this goal.
+        seq += 1;
+        let _ = p.on_sample(&sample(seq, [20.0, 25.0], None));
+        let again = p.answer(&request(4, [20.0, 25.0], goal));
+        assert_eq!(again.status, plan_status::OK);
+        assert_ne!(again.objective, plan_objective::SELF_REPAIR);
+        // A new goal may be repaired for again.
+        let other = p.answer(&request(5, [20.0, 25.0], [36.0, 20.0]));
+        assert_eq!(other.objective, plan_objective::SELF_REPAIR);
+    }
+
+    #[test]
+    fn with_no_place_to_repair_to_the_robot_goes_on_to_the_goal() {
+        // The plain map (eq. 6's constant mean): the extrapolating one would place a hoped-for
+        // AP somewhere and send the robot looking.
+        let mut p = scenario1_planner();
+        p.cfg.extrapolation = None;
+        // A weak link everywhere it went, then none at the start itself: no predicted coverage,
+        // and the start is no longer a known-good place.
+        let mut seq = drive_north(&mut p, -84.0);
+        for k in 0..24 {
+            seq += 1;
+            let y = 25.0 - 0.5 * f64::from(k);
+            p.on_sample(&sample(seq, [4.0, y], Some(-84.0)));
+        }
+        seq += 1;
+        p.on_sample(&sample(seq, [4.0, 13.0], None));
+        let plan = p.answer(&request(1, [4.0, 13.0], [36.0, 13.0]));
+        assert_eq!(plan.status, plan_status::OK, "{plan:?}");
+        assert_ne!(plan.objective, plan_objective::SELF_REPAIR);
+    }
 
     #[test]
     fn the_local_path_replaces_the_global_one_up_to_where_it_ends() {
