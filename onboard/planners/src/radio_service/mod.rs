@@ -817,6 +817,36 @@ mod tests {
     }
 
     #[test]
+    fn the_map_extrapolates_only_for_rcamp_with_the_path_loss_mean() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/missions/rcamp_scenario1.toml");
+        let (mut mission, _) = settings::load_mission(&path).expect("scenario 1 loads");
+        let cfg = |m: &settings::MissionConfig, k| {
+            RadioPlannerConfig::for_mission(m, k, -95.0).expect("config")
+        };
+        let x = cfg(&mission, RadioPlannerKind::Rcamp)
+            .extrapolation
+            .expect("path loss is the default");
+        // The robot's map: the one building, as the mission's world has it.
+        assert_eq!(x.footprints.len(), 1);
+        assert_eq!(x.footprints[0].min, [14.0, 8.0]);
+        assert_eq!(x.footprints[0].max, [26.0, 20.0]);
+        assert!(
+            cfg(&mission, RadioPlannerKind::ShortestPath)
+                .extrapolation
+                .is_none()
+        );
+        if let Some(rc) = mission.rcamp.as_mut() {
+            rc.map_mean = settings::rcamp::MapMean::Constant;
+        }
+        assert!(
+            cfg(&mission, RadioPlannerKind::Rcamp)
+                .extrapolation
+                .is_none()
+        );
+    }
+
+    #[test]
     fn with_no_place_to_repair_to_the_robot_goes_on_to_the_goal() {
         // The plain map (eq. 6's constant mean): the extrapolating one would place a hoped-for
         // AP somewhere and send the robot looking.

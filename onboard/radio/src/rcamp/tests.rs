@@ -183,6 +183,26 @@ fn self_repair_falls_back_to_the_ap_then_the_start() {
     let r = self_repair(&rc, robot, None, Some(s.start), &[], map, &cfg).expect("repair plan");
     assert_eq!(r.kind, RepairTarget::Start);
     assert_eq!(r.target, s.start);
+    // A start the robot has been at without a link is no target: nothing is left.
+    assert!(self_repair(&rc, robot, None, None, &[], map, &cfg).is_err());
+}
+
+#[test]
+fn self_repair_never_targets_where_the_robot_already_is() {
+    let (s, map) = fixture();
+    let rc = planner(5);
+    let cfg = RepairConfig::default();
+    // A place the map predicts connected, with the robot on it and no link: the target is
+    // elsewhere, at least min_target_distance_m away.
+    let robot = self_repair(&rc, [20.0, 8.0], None, Some(s.start), &[], map, &cfg)
+        .expect("repair plan")
+        .target;
+    let r = self_repair(&rc, robot, None, Some(s.start), &[], map, &cfg).expect("repair plan");
+    assert!(
+        dist(r.target, robot) >= cfg.min_target_distance_m,
+        "{:?}",
+        r.target
+    );
 }
 
 #[test]
