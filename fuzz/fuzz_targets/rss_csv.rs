@@ -1,4 +1,4 @@
-//! RSS logs and query points are outside text (recorded on robots, edited by people): any bytes
+//! RSS logs, query points and radio maps (the oracle's `--oracle-map`) are outside text (recorded on robots, edited by people): any bytes
 //! give rows or an error naming a line inside the file, never a panic, and every row read is
 //! finite and survives a write and a second read unchanged.
 #![no_main]
@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use libfuzzer_sys::fuzz_target;
-use radio::tool::csv::{RssLogWriter, parse_points, parse_rss_log};
+use radio::tool::csv::{RssLogWriter, parse_points, parse_radio_map, parse_rss_log};
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
@@ -30,5 +30,15 @@ fuzz_target!(|data: &[u8]| {
     }
     if let Err(e) = parse_points(text, path) {
         assert!((1..=lines + 1).contains(&e.line), "{e}");
+    }
+    match parse_radio_map(text, path) {
+        // A map read is a full regular grid with a usable normalisation.
+        Ok(map) => {
+            assert!(map.grid().len() >= 4);
+            assert!(map.mean().len() == map.grid().len() && map.var().len() == map.grid().len());
+            assert!(map.var().iter().all(|v| *v >= 0.0));
+            assert!(radio::wmg::RssField::prior_var(&map) > 0.0);
+        }
+        Err(e) => assert!((1..=lines + 1).contains(&e.line), "{e}"),
     }
 });

@@ -1,4 +1,4 @@
-//! RSS logs, query points, `--hyper` values and terrain specs are outside text: a seeded
+//! RSS logs, query points, radio maps, `--hyper` values and terrain specs are outside text: a seeded
 //! mutation loop (a few thousand damaged copies each, on the stable toolchain, as part of
 //! `cargo test`; the same checks as the `rss_csv` fuzz target) never panics a parser, every
 //! row read is finite and survives a write and a second read, and every refusal names its line.
@@ -6,9 +6,11 @@
 use std::path::Path;
 
 use radio::terrain::Terrain;
-use radio::tool::csv::{RssLogWriter, parse_points, parse_rss_log};
+use radio::tool::csv::{
+    RssLogWriter, parse_points, parse_radio_map, parse_rss_log, write_predictions,
+};
 use radio::tool::parse_hyper;
-use radio::wmg::Measurement;
+use radio::wmg::{Measurement, Prediction, RssField};
 use testkit::Mutator;
 
 const TOKENS: &[&[u8]] = &[
@@ -57,7 +59,42 @@ fn csv_checks(text: &str) -> bool {
     if let Err(e) = parse_points(text, path) {
         assert!((1..=lines + 1).contains(&e.line), "{e}");
     }
-    read
+    read | map_checks(text)
+}
+
+/// The radio-map part of the fuzz target: a full grid, or a refusal naming a line.
+fn map_checks(text: &str) -> bool {
+    let lines = text.lines().count().max(1);
+    match parse_radio_map(text, Path::new("FUZZ.csv")) {
+        Ok(map) => {
+            assert!(map.grid().len() >= 4);
+            assert_eq!(map.mean().len(), map.grid().len());
+            assert!(map.var().iter().all(|v| *v >= 0.0));
+            assert!(map.prior_var() > 0.0);
+            true
+        }
+        Err(e) => {
+            assert!((1..=lines + 1).contains(&e.line), "{e}");
+            false
+        }
+    }
+}
+
+fn seed_map() -> String {
+    let rows: Vec<_> = (0..12)
+        .map(|k| {
+            (
+                [0.25 + 0.5 * (k % 4) as f64, 0.25 + 0.5 * (k / 4) as f64],
+                Prediction {
+                    mean_dbm: -50.0 - k as f64,
+                    var_db2: 0.5 * k as f64,
+                },
+            )
+        })
+        .collect();
+    let mut out = Vec::new();
+    write_predictions(&mut out, &rows).expect("in memory");
+    String::from_utf8(out).expect("utf-8")
 }
 
 fn seed_log() -> String {
@@ -79,6 +116,7 @@ fn damaged_rss_logs_and_points_never_panic() {
     let seeds = [
         seed_log(),
         "# points\nx,y\n1.0,2.0\n-3.5,4e2\n\n\"5\",6\n".to_string(),
+        seed_map(),
     ];
     let mut m = Mutator(0x2545_f491_4f6c_dd1d);
     let (mut n, mut read) = (0, 0);
