@@ -241,6 +241,9 @@ enum RcampCommand {
         /// Print one JSON object as the last line of stdout.
         #[arg(long)]
         json: bool,
+        /// RCAMP's radio map mean: `path_loss` (extrapolates) or `constant` (annex B eq. 6).
+        #[arg(long, value_parser = parse_map_mean, default_value = "path_loss")]
+        map_mean: settings::rcamp::MapMean,
     },
 }
 
@@ -311,6 +314,14 @@ fn parse_radio_kind(s: &str) -> Result<planners::radio_service::RadioPlannerKind
         _ => Err(format!(
             "unknown radio planner {s:?}: use rcamp or shortest"
         )),
+    }
+}
+
+fn parse_map_mean(s: &str) -> Result<settings::rcamp::MapMean, String> {
+    match s {
+        "path_loss" => Ok(settings::rcamp::MapMean::PathLoss),
+        "constant" => Ok(settings::rcamp::MapMean::Constant),
+        _ => Err(format!("unknown map mean {s:?}: use path_loss or constant")),
     }
 }
 
@@ -459,6 +470,7 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
             robot,
             out,
             json,
+            map_mean,
         }) => outcome(missions::kinds::rcamp::bench::run(
             &missions::kinds::rcamp::bench::BenchOptions {
                 layouts,
@@ -466,6 +478,7 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
                 robot,
                 out: out.unwrap_or_else(|| PathBuf::from("runs/rcamp_bench")),
                 json,
+                map_mean,
             },
         )),
         Command::Planner { mission, ns } => {

@@ -34,6 +34,8 @@ pub struct BenchOptions {
     pub out: PathBuf,
     /// Print one JSON object as the last line of stdout.
     pub json: bool,
+    /// The radio map's mean function in the layouts' missions (`rcamp.map_mean`).
+    pub map_mean: settings::rcamp::MapMean,
 }
 
 /// One planner's figures on one layout.
@@ -144,6 +146,8 @@ pub struct Targets {
 pub struct BenchReport {
     /// First seed.
     pub seed: u64,
+    /// The radio map's mean function RCAMP used.
+    pub map_mean: settings::rcamp::MapMean,
     /// Per layout.
     pub layouts: Vec<LayoutResult>,
     /// Means of the baseline.
@@ -185,7 +189,7 @@ pub fn run(o: &BenchOptions) -> Result<bool, MissionError> {
             break;
         }
         let seed = o.seed.wrapping_add(index as u64);
-        match run_layout(index, seed, &robot, &dir)? {
+        match run_layout(index, seed, &robot, &dir, o.map_mean)? {
             Some(r) => {
                 eprintln!(
                     "layout {index:3} (seed {seed}): connected baseline {:.2}, RCAMP {:.2}, oracle {:.2}; path {:.0} / {:.0} / {:.0} m",
@@ -210,7 +214,8 @@ pub fn run(o: &BenchOptions) -> Result<bool, MissionError> {
         ));
     }
     let picture = draw(&results, &o.out)?;
-    let report = summarise(o.seed, results, picture, interrupted, wall);
+    let mut report = summarise(o.seed, results, picture, interrupted, wall);
+    report.map_mean = o.map_mean;
     print(&report, o.json);
     let clean = report
         .layouts
@@ -225,11 +230,16 @@ fn run_layout(
     seed: u64,
     robot: &Path,
     dir: &Path,
+    map_mean: settings::rcamp::MapMean,
 ) -> Result<Option<LayoutResult>, MissionError> {
     let layout = Layout::random(seed);
     let name = format!("layout_{index:03}");
     let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, layout.mission_toml(&name, robot))
+    let mean = match map_mean {
+        settings::rcamp::MapMean::PathLoss => "path_loss",
+        settings::rcamp::MapMean::Constant => "constant",
+    };
+    std::fs::write(&path, layout.mission_toml(&name, robot, mean))
         .map_err(|e| MissionError::Usage(format!("{}: cannot write: {e}", path.display())))?;
     let files = MissionFiles::load(&path)?;
     let out = dir.join(&name);
@@ -292,6 +302,7 @@ fn summarise(
         && path_ratio <= 1.5;
     BenchReport {
         seed,
+        map_mean: settings::rcamp::MapMean::default(),
         targets: Targets {
             layouts: layouts.len(),
             layouts_that_matter: matter.len(),

@@ -167,8 +167,8 @@ impl Layout {
     }
 
     /// The site as an `rcamp` mission file for `robot` (an absolute path, or one relative to
-    /// where the file is written).
-    pub fn mission_toml(&self, name: &str, robot: &Path) -> String {
+    /// where the file is written), its radio map with `map_mean` (`path_loss` or `constant`).
+    pub fn mission_toml(&self, name: &str, robot: &Path, map_mean: &str) -> String {
         let mut s = String::new();
         // Writing into a String cannot fail.
         let _ = writeln!(
@@ -199,7 +199,7 @@ impl Layout {
         let _ = writeln!(
             s,
             "]\n\n[sim]\nplanner_reply_wait_ms = 60000\n\n[rcamp]\nobjective = \"hierarchical\"\n\
-             rss_min_dbm = -80.0\nsurvey = ["
+             rss_min_dbm = -80.0\nmap_mean = \"{map_mean}\"\nsurvey = ["
         );
         for p in &self.survey {
             let _ = writeln!(
@@ -282,7 +282,7 @@ mod tests {
         let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robots/ugv.toml");
         for seed in [3, 17, 40] {
             let path = dir.join(format!("l{seed}.toml"));
-            std::fs::write(&path, Layout::random(seed).mission_toml("l", &robot)).expect("write");
+            std::fs::write(&path, Layout::random(seed).mission_toml("l", &robot, "path_loss")).expect("write");
             let (m, _) = settings::load_mission(&path).expect("a valid mission");
             assert_eq!(m.seed, seed);
             let r = m.radio.expect("radio");
