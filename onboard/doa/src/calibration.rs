@@ -427,22 +427,23 @@ mod tests {
         assert_eq!(cal.offsets_db()[0], 0.0, "nothing before a turn");
         turn(&mut cal, [3.0, 1.0], 0.9, &errors, TAU);
         assert_eq!(cal.turns(), 1);
-        let o = cal.offsets_db();
-        for j in 0..4 {
-            // Relative to the centre, whose own error is not observable.
-            let want = errors[j] - errors[4];
-            assert!((o[j] - want).abs() < 1.0, "adapter {j}: {} vs {want}", o[j]);
-        }
-        assert_eq!(o[4], 0.0);
+        assert_offsets_within_1_db(&cal, &errors, "full turn");
+        assert_eq!(cal.offsets_db()[4], 0.0);
         // A partial turn (the follower's 2 rad) at another bearing still gets within 1 dB.
         let mut cal = calibration();
         turn(&mut cal, [0.0, 0.0], -2.0, &errors, 2.0);
+        assert_offsets_within_1_db(&cal, &errors, "partial turn");
+    }
+
+    /// Each corner's offset within 1 dB of its error relative to the centre's (whose own
+    /// error is not observable).
+    fn assert_offsets_within_1_db(cal: &Calibration, errors: &[f64; 5], what: &str) {
         for j in 0..4 {
             let want = errors[j] - errors[4];
+            let got = cal.offsets_db()[j];
             assert!(
-                (cal.offsets_db()[j] - want).abs() < 1.0,
-                "partial turn, adapter {j}: {} vs {want}",
-                cal.offsets_db()[j]
+                (got - want).abs() < 1.0,
+                "{what}, adapter {j}: {got} vs {want}"
             );
         }
     }
@@ -457,14 +458,7 @@ mod tests {
         cal.set_ap_hint(Some([10.0 * libm::cos(1.1), 10.0 * libm::sin(1.1)]));
         turn(&mut cal, [0.0, 0.0], 1.1, &errors, 2.0);
         assert_eq!(cal.turns(), 2);
-        for j in 0..4 {
-            let want = errors[j] - errors[4];
-            assert!(
-                (cal.offsets_db()[j] - want).abs() < 1.0,
-                "adapter {j}: {} vs {want}",
-                cal.offsets_db()[j]
-            );
-        }
+        assert_offsets_within_1_db(&cal, &errors, "anchored");
     }
 
     #[test]

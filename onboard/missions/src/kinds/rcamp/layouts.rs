@@ -282,7 +282,11 @@ mod tests {
         let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robots/ugv.toml");
         for seed in [3, 17, 40] {
             let path = dir.join(format!("l{seed}.toml"));
-            std::fs::write(&path, Layout::random(seed).mission_toml("l", &robot, "path_loss")).expect("write");
+            std::fs::write(
+                &path,
+                Layout::random(seed).mission_toml("l", &robot, "path_loss"),
+            )
+            .expect("write");
             let (m, _) = settings::load_mission(&path).expect("a valid mission");
             assert_eq!(m.seed, seed);
             let r = m.radio.expect("radio");
