@@ -12,6 +12,7 @@ pub mod epm;
 pub mod geometry;
 pub mod hil;
 pub mod lockstep;
+pub mod mav;
 mod noise;
 pub mod paced;
 pub mod points;

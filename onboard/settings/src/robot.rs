@@ -167,6 +167,9 @@ pub struct Devices {
     /// The CANopen drive base (`drive_base = "canopen_tracks"`): bus and track drives.
     #[serde(default)]
     pub canopen: Option<crate::canopen::CanopenSettings>,
+    /// The MAV's autopilot over MAVLink 2 ([`crate::mavlink`]).
+    #[serde(default)]
+    pub mavlink: Option<crate::mavlink::MavlinkSettings>,
 }
 
 /// The longest robot name: service names are `<namespace>/<robot>/<topic>` within iceoryx2's
@@ -248,6 +251,9 @@ impl RobotConfig {
         crate::wifi_devices::validate(&d.wifi, &d.wifi_reader, &radio.adapters, &mut v);
         if let Some(c) = &d.canopen {
             c.validate(self.control.rate_hz, &mut v);
+        }
+        if let Some(m) = &d.mavlink {
+            m.validate(self.control.rate_hz, &mut v);
         }
         if self.control.rate_hz.is_finite() && self.control.rate_hz > 0.0 {
             self.graph.validate(1e6 / self.control.rate_hz, &mut v);
