@@ -273,6 +273,35 @@ mod tests {
     }
 
     #[test]
+    fn a_section_parses_with_defaults_and_bad_values_name_their_key() {
+        let s: MavlinkSettings = toml::from_str(
+            "connection = \"udpin:0.0.0.0:14540\"\nautopilot = \"ardupilot\"\nsystem_id = 2",
+        )
+        .expect("parses");
+        assert_eq!(s.autopilot, Autopilot::Ardupilot);
+        assert_eq!((s.system_id, s.component_id, s.setpoint_rate_hz), (2, 191, 50.0));
+        let mut v = Validator::new();
+        s.validate(100.0, &mut v);
+        assert_eq!(v.finish(), Ok(()));
+        assert!(toml::from_str::<MavlinkSettings>("connection = \"udpin:0.0.0.0:1\"\nrate = 3").is_err());
+        for (edit, key) in [
+            (&(|s: &mut MavlinkSettings| s.connection = "tcp:1.2.3.4:5".into()) as &dyn Fn(&mut MavlinkSettings), "connection"),
+            (&|s: &mut MavlinkSettings| s.setpoint_rate_hz = 10.0, "setpoint_rate_hz"),
+            (&|s: &mut MavlinkSettings| s.setpoint_rate_hz = 200.0, "setpoint_rate_hz"),
+            (&|s: &mut MavlinkSettings| s.signing_key = Some("00".into()), "signing_key"),
+            (&|s: &mut MavlinkSettings| s.land_after_s = 0.5, "land_after_s"),
+            (&|s: &mut MavlinkSettings| s.target_system = 0, "target_system"),
+        ] {
+            let mut bad = s.clone();
+            edit(&mut bad);
+            let mut v = Validator::new();
+            bad.validate(100.0, &mut v);
+            let (k, reason) = v.finish().expect_err(key);
+            assert_eq!(k, format!("devices.mavlink.{key}"), "{reason}");
+        }
+    }
+
+    #[test]
     fn keys_are_64_hex_digits() {
         let k = parse_key(&"0f".repeat(32)).expect("key");
         assert_eq!(k, [0x0f; 32]);

@@ -23,7 +23,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use hal::mav::MavMode;
-use mavlink::common::{
+use mavlink::dialects::common::{
     ATTITUDE_DATA, COMMAND_ACK_DATA, DEBUG_VECT_DATA, EXTENDED_SYS_STATE_DATA, HEARTBEAT_DATA,
     LOCAL_POSITION_NED_DATA, MavAutopilot, MavCmd, MavLandedState, MavMessage, MavModeFlag,
     MavResult, MavState, MavType, MavVtolState,
@@ -397,10 +397,10 @@ impl Autopilot {
         while rest.len() >= 12 && rest[0] == 0xFD {
             let flags = rest[2];
             let len = 12 + usize::from(rest[1]) + if flags & 1 != 0 { 13 } else { 0 };
-            if len > rest.len() || len > 280 {
+            if len > rest.len() || len > mavlink::consts::MAX_FRAME_SIZE {
                 break;
             }
-            let mut frame = [0u8; 280];
+            let mut frame = [0u8; mavlink::consts::MAX_FRAME_SIZE];
             frame[..len].copy_from_slice(&rest[..len]);
             rest = &rest[len..];
             let raw = MAVLinkV2MessageRaw::from_bytes_unparsed(frame);
@@ -463,7 +463,7 @@ impl Autopilot {
         }
     }
 
-    fn command(&mut self, d: &mavlink::common::COMMAND_LONG_DATA, r: &mut Report) -> MavResult {
+    fn command(&mut self, d: &mavlink::dialects::common::COMMAND_LONG_DATA, r: &mut Report) -> MavResult {
         let on_ground = self.quad.on_ground();
         match d.command {
             MavCmd::MAV_CMD_DO_SET_MODE => {

@@ -108,7 +108,6 @@ pub struct Target {
 }
 
 /// The quadrotor's state.
-#[derive(Debug, Clone)]
 pub struct Quad {
     /// Parameters.
     pub params: QuadParams,

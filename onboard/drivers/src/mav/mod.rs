@@ -32,8 +32,9 @@ use std::net::{SocketAddr, UdpSocket};
 
 use epm_firmware::ByteLink;
 use hal::mav::{Mav, MavMode, MavSetpoint, MavState};
-use hal::{ErrorKind, Nanos, Reading, secs_to_nanos};
-use mavlink::common::{
+use hal::clock::secs_to_nanos;
+use hal::{ErrorKind, Nanos, Reading};
+use mavlink::dialects::common::{
     COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavFrame, MavLandedState,
     MavMessage, MavModeFlag, MavResult, MavState as MavSysState, MavType, PositionTargetTypemask,
     SET_POSITION_TARGET_LOCAL_NED_DATA,
@@ -200,7 +201,7 @@ pub struct MavStats {
 }
 
 /// The latest noteworthy event, latched until the next [`MavLink::engage`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum MavEvent {
     /// Nothing.
     None,
@@ -242,7 +243,6 @@ enum Step {
 /// A mode we command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Target {
-    Offboard,
     Hold,
     Land,
 }
@@ -367,6 +367,7 @@ pub struct MavLink {
     state: MavState,
     pose_at: Option<Nanos>,
     heartbeat_at: Option<Nanos>,
+    heard_at: Option<Nanos>,
     engaged_at: Nanos,
     seen_offboard: bool,
     landed: MavLandedState,
@@ -389,13 +390,13 @@ impl core::fmt::Debug for MavLink {
 }
 
 /// Copies a message out of the parser's callback without allocating: the ones we use.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 enum Rx {
-    Heartbeat(MavHeader, HEARTBEAT_DATA),
-    Position(mavlink::common::LOCAL_POSITION_NED_DATA),
-    Attitude(mavlink::common::ATTITUDE_DATA),
-    Extended(mavlink::common::EXTENDED_SYS_STATE_DATA),
-    Ack(mavlink::common::COMMAND_ACK_DATA),
+    Heartbeat(HEARTBEAT_DATA),
+    Position(mavlink::dialects::common::LOCAL_POSITION_NED_DATA),
+    Attitude(mavlink::dialects::common::ATTITUDE_DATA),
+    Extended(mavlink::dialects::common::EXTENDED_SYS_STATE_DATA),
+    Ack(mavlink::dialects::common::COMMAND_ACK_DATA),
     Force([f32; 3]),
 }
 
@@ -427,6 +428,7 @@ impl MavLink {
             state: MavState::default(),
             pose_at: None,
             heartbeat_at: None,
+            heard_at: None,
             engaged_at: 0,
             seen_offboard: false,
             landed: MavLandedState::MAV_LANDED_STATE_UNDEFINED,
@@ -469,10 +471,29 @@ impl MavLink {
         self.landed
     }
 
-    /// True while the autopilot's heartbeat is current.
+    /// True while the autopilot is heard: a message within `heartbeat_timeout_s` and a
+    /// HEARTBEAT within three of them.
+    ///
+    /// A 1 s timeout on PX4's 1 Hz HEARTBEAT alone would fire on the jitter of every other beat,
+    /// so the timeout counts from the autopilot's last message of any kind (it streams position
+    /// at 30-50 Hz); the heartbeat itself must not go missing for long either.
     pub fn autopilot_alive(&self, now: Nanos) -> bool {
-        self.heartbeat_at
-            .is_some_and(|t| now.saturating_sub(t) <= self.config.heartbeat_timeout_ns)
+        self.lost_for(now)
+            .is_some_and(|l| l <= self.config.heartbeat_timeout_ns)
+    }
+
+    /// How long the autopilot has not been heard (see [`MavLink::autopilot_alive`]); `None`
+    /// before its first heartbeat.
+    fn lost_for(&self, now: Nanos) -> Option<Nanos> {
+        let hb = now.saturating_sub(self.heartbeat_at?);
+        let heard = self.heard_at.map_or(hb, |t| now.saturating_sub(t));
+        let hb_limit = 3 * self.config.heartbeat_timeout_ns;
+        // A missing heartbeat counts as lost from the timeout on.
+        Some(if hb > hb_limit {
+            heard.max(hb - hb_limit + self.config.heartbeat_timeout_ns)
+        } else {
+            heard
+        })
     }
 
     /// Starts the handshake: stream setpoints (the newest given, else hold where the MAV is),
@@ -651,6 +672,7 @@ impl MavLink {
     fn receive(&mut self, now: Nanos) {
         let mut got: heapless::Vec<Rx, 64> = heapless::Vec::new();
         let mut ignored = 0;
+        let mut heard = false;
         for _ in 0..READS_PER_CYCLE {
             let n = match &mut self.io {
                 Transport::Udp {
@@ -688,8 +710,9 @@ impl MavLink {
             );
             let mut take = |h: MavHeader, m: MavMessage| {
                 let from_autopilot = h.system_id == ts && h.component_id == tc;
+                heard |= from_autopilot;
                 let rx = match m {
-                    MavMessage::HEARTBEAT(d) if from_autopilot => Some(Rx::Heartbeat(h, d)),
+                    MavMessage::HEARTBEAT(d) if from_autopilot => Some(Rx::Heartbeat(d)),
                     MavMessage::LOCAL_POSITION_NED(d) if from_autopilot => Some(Rx::Position(d)),
                     MavMessage::ATTITUDE(d) if from_autopilot => Some(Rx::Attitude(d)),
                     MavMessage::EXTENDED_SYS_STATE(d) if from_autopilot => Some(Rx::Extended(d)),
@@ -699,9 +722,12 @@ impl MavLink {
                     }
                     _ => None,
                 };
-                match rx {
-                    Some(rx) if got.push(rx).is_ok() => {}
-                    _ => ignored += 1,
+                let kept = match rx {
+                    Some(rx) => got.push(rx).is_ok(),
+                    None => false,
+                };
+                if !kept {
+                    ignored += 1;
                 }
             };
             let bytes = &self.rx_buf[..n];
@@ -718,17 +744,21 @@ impl MavLink {
             }
         }
         self.stats.ignored += ignored;
+        if heard && self.heartbeat_at.is_some() {
+            self.heard_at = Some(now);
+        }
     }
 
     fn on_message(&mut self, rx: Rx, now: Nanos) {
         match rx {
-            Rx::Heartbeat(_, d) => {
+            Rx::Heartbeat(d) => {
                 if d.mavtype == MavType::MAV_TYPE_GCS || d.mavtype == MavType::MAV_TYPE_ONBOARD_CONTROLLER {
                     self.stats.ignored += 1;
                     return;
                 }
                 self.stats.heartbeats_received += 1;
                 self.heartbeat_at = Some(now);
+                self.heard_at = Some(now);
                 self.state.mode = decode_mode(self.config.autopilot, d.base_mode, d.custom_mode);
                 self.state.armed = d.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
             }
@@ -826,10 +856,10 @@ impl MavLink {
 
     /// The heartbeat and offboard failsafes.
     fn failsafes(&mut self, now: Nanos) {
-        let lost_for = self.heartbeat_at.map(|t| now.saturating_sub(t));
+        let lost_for = self.lost_for(now);
         let active = matches!(
             self.phase,
-            Phase::Engaging(_) | Phase::Engaged | Phase::LostHold | Phase::Commanding(Target::Offboard)
+            Phase::Engaging(_) | Phase::Engaged | Phase::LostHold | Phase::Commanding(Target::Hold)
         );
         if let Some(lost) = lost_for {
             if active && self.phase != Phase::LostHold && lost > self.config.heartbeat_timeout_ns {
@@ -872,7 +902,6 @@ impl MavLink {
         {
             let wanted = match self.phase {
                 Phase::LostHold | Phase::Commanding(Target::Hold) => MavMode::Hold,
-                Phase::Commanding(Target::Offboard) => MavMode::Offboard,
                 _ => MavMode::Land,
             };
             if self.state.mode == wanted && self.autopilot_alive(now) {

@@ -7,7 +7,7 @@
 //! the next call, and never allocates or blocks. Anything that is not a good frame is counted
 //! ([`RxStats`]) and skipped, never an error: a noisy line must not stop the MAV.
 
-use mavlink::common::MavMessage;
+use mavlink::dialects::common::MavMessage;
 use mavlink::{MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, Message};
 
 /// MAVLink 2's start byte.
@@ -209,7 +209,7 @@ pub fn encode(header: MavHeader, msg: &MavMessage, out: &mut MAVLinkV2MessageRaw
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mavlink::common::{ATTITUDE_DATA, HEARTBEAT_DATA};
+    use mavlink::dialects::common::{ATTITUDE_DATA, HEARTBEAT_DATA};
 
     fn frame(seq: u8, msg: &MavMessage) -> Vec<u8> {
         let mut raw = MAVLinkV2MessageRaw::new();

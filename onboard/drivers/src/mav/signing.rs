@@ -8,7 +8,7 @@
 //! the signature, tested against the crate's `SigningData` by the simulated autopilot.
 
 use hal::Nanos;
-use mavlink::common::MavMessage;
+use mavlink::dialects::common::MavMessage;
 use mavlink::{MAVLinkV2MessageRaw, MavHeader};
 
 use super::parser::Verify;
@@ -135,7 +135,7 @@ impl Verify for Signer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mavlink::common::HEARTBEAT_DATA;
+    use mavlink::dialects::common::HEARTBEAT_DATA;
 
     fn hb() -> MavMessage {
         MavMessage::HEARTBEAT(HEARTBEAT_DATA::default())
