@@ -79,16 +79,31 @@ impl Rig {
 
     fn wait_for_autopilot(&mut self) {
         let ok = self.run_until(3.0, None, |m, _| m.autopilot_alive(monotonic_now()));
-        assert!(ok, "no heartbeat from the simulated autopilot: {:?}", self.mav.stats());
+        assert!(
+            ok,
+            "no heartbeat from the simulated autopilot: {:?}",
+            self.mav.stats()
+        );
     }
 
     fn engage_and_climb(&mut self, sp: &MavSetpoint) {
         self.wait_for_autopilot();
         self.mav.engage(monotonic_now()).expect("engage");
         let ok = self.run_until(5.0, Some(sp), |m, _| m.event() == MavEvent::Engaged);
-        assert!(ok, "not engaged: {:?} {:?}", self.mav.event(), self.sim.report().commands);
-        let ok = self.run_until(15.0, Some(sp), |_, r| dist(r.value.position_m, sp.position_m) < 0.1);
-        assert!(ok, "setpoint not reached: at {:?}", self.sim.report().position_m);
+        assert!(
+            ok,
+            "not engaged: {:?} {:?}",
+            self.mav.event(),
+            self.sim.report().commands
+        );
+        let ok = self.run_until(15.0, Some(sp), |_, r| {
+            dist(r.value.position_m, sp.position_m) < 0.1
+        });
+        assert!(
+            ok,
+            "setpoint not reached: at {:?}",
+            self.sim.report().position_m
+        );
     }
 }
 
@@ -149,7 +164,10 @@ fn handshake_survives_a_lost_ack_streams_above_20_hz_and_reaches_the_setpoint() 
     let (_, r) = rig.cycle(Some(&sp));
     assert_eq!(r.status, Status::Fresh);
     let truth = rig.sim.report();
-    assert!(dist(r.value.position_m, truth.position_m) < 0.05, "{r:?} vs {truth:?}");
+    assert!(
+        dist(r.value.position_m, truth.position_m) < 0.05,
+        "{r:?} vs {truth:?}"
+    );
     assert!(dist(truth.position_m, sp.position_m) < 0.1);
     let yaw = drivers::mav::ned::quat_to_euler(r.value.attitude)[2];
     assert!((yaw - 2.0).abs() < 0.05, "yaw {yaw}");
@@ -185,13 +203,24 @@ fn heartbeat_loss_holds_after_one_second_then_lands() {
         report.position_m[2],
         report.armed
     );
-    assert!((1.0..1.4).contains(&(hold - t0)), "hold {:.2} s after", hold - t0);
-    assert!((2.5..2.9).contains(&(land - t0)), "land {:.2} s after", land - t0);
+    assert!(
+        (1.0..1.4).contains(&(hold - t0)),
+        "hold {:.2} s after",
+        hold - t0
+    );
+    assert!(
+        (2.5..2.9).contains(&(land - t0)),
+        "land {:.2} s after",
+        land - t0
+    );
     assert!(saw_timeout, "the reading never said timeout");
     assert_eq!(rig.mav.event(), MavEvent::HeartbeatLostLand);
     // The stream stopped with the hold (the last setpoint within one period of it).
     let last_sp = report.setpoint_times_s.last().copied().unwrap_or(0.0);
-    assert!(last_sp < hold + 0.05, "setpoints until {last_sp:.2}, hold at {hold:.2}");
+    assert!(
+        last_sp < hold + 0.05,
+        "setpoints until {last_sp:.2}, hold at {hold:.2}"
+    );
     assert!(report.position_m[2] < 0.05 && !report.armed, "{report:?}");
     assert_eq!(rig.mav.stats().heartbeat_losses, 1);
 }
@@ -264,7 +293,12 @@ fn garbage_on_the_socket_is_counted_and_not_fatal() {
         x ^= x << 17;
         let len = 1 + (x % 300) as usize;
         let d: Vec<u8> = (0..len)
-            .map(|i| ((x >> (i % 56)) as u8).wrapping_mul(31).wrapping_add(i as u8) & 0x7F)
+            .map(|i| {
+                ((x >> (i % 56)) as u8)
+                    .wrapping_mul(31)
+                    .wrapping_add(i as u8)
+                    & 0x7F
+            })
             .collect();
         noise_bytes += d.len();
         noise.send_to(&d, to).expect("send");
@@ -304,7 +338,11 @@ fn signed_links_work_and_a_wrong_key_is_refused() {
     good.wait_for_autopilot();
     good.mav.engage(monotonic_now()).expect("engage");
     let sp = hover([0.0, 0.0, 0.5], 0.0);
-    assert!(good.run_until(3.0, Some(&sp), |m, _| m.is_engaged()), "{:?}", good.mav.event());
+    assert!(
+        good.run_until(3.0, Some(&sp), |m, _| m.is_engaged()),
+        "{:?}",
+        good.mav.event()
+    );
     assert_eq!(good.mav.stats().rx.bad_signature, 0);
     drop(good);
 
@@ -313,5 +351,8 @@ fn signed_links_work_and_a_wrong_key_is_refused() {
     let s = wrong.mav.stats();
     assert!(!wrong.mav.autopilot_alive(monotonic_now()));
     assert!(s.rx.bad_signature > 0 && s.rx.frames == 0, "{s:?}");
-    assert!(wrong.sim.report().bad_datagrams > 0, "the autopilot took our frames");
+    assert!(
+        wrong.sim.report().bad_datagrams > 0,
+        "the autopilot took our frames"
+    );
 }

@@ -50,7 +50,9 @@ impl Connection {
             "udpout" => {
                 let addr = addr(rest)?;
                 if addr.port() == 0 || addr.ip().is_unspecified() {
-                    return Err(format!("udpout needs the autopilot's address and port, got {rest:?}"));
+                    return Err(format!(
+                        "udpout needs the autopilot's address and port, got {rest:?}"
+                    ));
                 }
                 Ok(Self::UdpOut { addr })
             }
@@ -168,8 +170,8 @@ pub fn parse_key(hex: &str) -> Result<[u8; 32], String> {
     }
     let mut key = [0u8; 32];
     for (i, k) in key.iter_mut().enumerate() {
-        *k = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16)
-            .map_err(|e| format!("byte {i}: {e}"))?;
+        *k =
+            u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|e| format!("byte {i}: {e}"))?;
     }
     Ok(key)
 }
@@ -209,7 +211,10 @@ impl MavlinkSettings {
         let k = |s: &str| format!("devices.mavlink.{s}");
         v.check(k("connection"), self.connection().map(|_| ()));
         v.check(k("signing_key"), self.key().map(|_| ()));
-        v.check(k("setpoint_rate_hz"), within(self.setpoint_rate_hz, 20.0, 500.0));
+        v.check(
+            k("setpoint_rate_hz"),
+            within(self.setpoint_rate_hz, 20.0, 500.0),
+        );
         if self.setpoint_rate_hz.is_finite() && control_rate_hz < self.setpoint_rate_hz {
             v.check(
                 k("setpoint_rate_hz"),
@@ -219,7 +224,10 @@ impl MavlinkSettings {
                 )),
             );
         }
-        v.check(k("heartbeat_timeout_s"), within(self.heartbeat_timeout_s, 0.1, 10.0));
+        v.check(
+            k("heartbeat_timeout_s"),
+            within(self.heartbeat_timeout_s, 0.1, 10.0),
+        );
         v.check(k("land_after_s"), within(self.land_after_s, 0.0, 600.0));
         if self.land_after_s < self.heartbeat_timeout_s {
             v.check(
@@ -228,7 +236,10 @@ impl MavlinkSettings {
             );
         }
         v.check(k("ack_timeout_s"), within(self.ack_timeout_s, 0.01, 5.0));
-        for (key, id) in [("system_id", self.system_id), ("target_system", self.target_system)] {
+        for (key, id) in [
+            ("system_id", self.system_id),
+            ("target_system", self.target_system),
+        ] {
             if id == 0 {
                 v.check(k(key), Err("0 is the broadcast id, not a system".into()));
             }
@@ -279,18 +290,43 @@ mod tests {
         )
         .expect("parses");
         assert_eq!(s.autopilot, Autopilot::Ardupilot);
-        assert_eq!((s.system_id, s.component_id, s.setpoint_rate_hz), (2, 191, 50.0));
+        assert_eq!(
+            (s.system_id, s.component_id, s.setpoint_rate_hz),
+            (2, 191, 50.0)
+        );
         let mut v = Validator::new();
         s.validate(100.0, &mut v);
         assert_eq!(v.finish(), Ok(()));
-        assert!(toml::from_str::<MavlinkSettings>("connection = \"udpin:0.0.0.0:1\"\nrate = 3").is_err());
+        assert!(
+            toml::from_str::<MavlinkSettings>("connection = \"udpin:0.0.0.0:1\"\nrate = 3")
+                .is_err()
+        );
         for (edit, key) in [
-            (&(|s: &mut MavlinkSettings| s.connection = "tcp:1.2.3.4:5".into()) as &dyn Fn(&mut MavlinkSettings), "connection"),
-            (&|s: &mut MavlinkSettings| s.setpoint_rate_hz = 10.0, "setpoint_rate_hz"),
-            (&|s: &mut MavlinkSettings| s.setpoint_rate_hz = 200.0, "setpoint_rate_hz"),
-            (&|s: &mut MavlinkSettings| s.signing_key = Some("00".into()), "signing_key"),
-            (&|s: &mut MavlinkSettings| s.land_after_s = 0.5, "land_after_s"),
-            (&|s: &mut MavlinkSettings| s.target_system = 0, "target_system"),
+            (
+                &(|s: &mut MavlinkSettings| s.connection = "tcp:1.2.3.4:5".into())
+                    as &dyn Fn(&mut MavlinkSettings),
+                "connection",
+            ),
+            (
+                &|s: &mut MavlinkSettings| s.setpoint_rate_hz = 10.0,
+                "setpoint_rate_hz",
+            ),
+            (
+                &|s: &mut MavlinkSettings| s.setpoint_rate_hz = 200.0,
+                "setpoint_rate_hz",
+            ),
+            (
+                &|s: &mut MavlinkSettings| s.signing_key = Some("00".into()),
+                "signing_key",
+            ),
+            (
+                &|s: &mut MavlinkSettings| s.land_after_s = 0.5,
+                "land_after_s",
+            ),
+            (
+                &|s: &mut MavlinkSettings| s.target_system = 0,
+                "target_system",
+            ),
         ] {
             let mut bad = s.clone();
             edit(&mut bad);

@@ -165,7 +165,9 @@ pub struct SimAutopilot {
 
 impl std::fmt::Debug for SimAutopilot {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SimAutopilot").field("addr", &self.addr).finish()
+        f.debug_struct("SimAutopilot")
+            .field("addr", &self.addr)
+            .finish()
     }
 }
 
@@ -379,7 +381,8 @@ impl Autopilot {
         let on_ground = self.quad.on_ground();
         // Disarmed, or armed on the ground in hold: the motors do not lift it.
         let flying = self.armed && (!on_ground || self.mode == MavMode::Offboard);
-        self.quad.step(dt, if flying { target.as_ref() } else { None });
+        self.quad
+            .step(dt, if flying { target.as_ref() } else { None });
         if self.armed && self.mode == MavMode::Land && self.quad.on_ground() {
             let since = *self.landed_since.get_or_insert(now);
             if now.duration_since(since) > Duration::from_secs(1) {
@@ -463,7 +466,11 @@ impl Autopilot {
         }
     }
 
-    fn command(&mut self, d: &mavlink::dialects::common::COMMAND_LONG_DATA, r: &mut Report) -> MavResult {
+    fn command(
+        &mut self,
+        d: &mavlink::dialects::common::COMMAND_LONG_DATA,
+        r: &mut Report,
+    ) -> MavResult {
         let on_ground = self.quad.on_ground();
         match d.command {
             MavCmd::MAV_CMD_DO_SET_MODE => {
@@ -474,9 +481,9 @@ impl Autopilot {
                     (1..=3 | 5 | 7, _) => MavMode::Manual,
                     _ => return MavResult::MAV_RESULT_UNSUPPORTED,
                 };
-                let fresh = self.setpoint.is_some_and(|(_, t)| {
-                    t.elapsed() < Duration::from_millis(500)
-                });
+                let fresh = self
+                    .setpoint
+                    .is_some_and(|(_, t)| t.elapsed() < Duration::from_millis(500));
                 if mode == MavMode::Offboard && !fresh {
                     // PX4: no offboard without a setpoint stream.
                     return MavResult::MAV_RESULT_DENIED;

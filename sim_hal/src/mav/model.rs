@@ -313,7 +313,10 @@ mod tests {
             q.step(0.004, Some(&t));
             vmax = vmax.max(q.v[0].hypot(q.v[1]));
         }
-        let e: f64 = (0..3).map(|i| (q.p[i] - t.position_m[i]).powi(2)).sum::<f64>().sqrt();
+        let e: f64 = (0..3)
+            .map(|i| (q.p[i] - t.position_m[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
         assert!(e < 0.05, "error {e} at {:?}", q.p);
         assert!(vmax <= 5.0 + 1e-6, "{vmax}");
         assert!((q.yaw - 1.0).abs() < 1e-3);

@@ -31,12 +31,12 @@ pub mod signing;
 use std::net::{SocketAddr, UdpSocket};
 
 use epm_firmware::ByteLink;
-use hal::mav::{Mav, MavMode, MavSetpoint, MavState};
 use hal::clock::secs_to_nanos;
+use hal::mav::{Mav, MavMode, MavSetpoint, MavState};
 use hal::{ErrorKind, Nanos, Reading};
 use mavlink::dialects::common::{
-    COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavFrame, MavLandedState,
-    MavMessage, MavModeFlag, MavResult, MavState as MavSysState, MavType, PositionTargetTypemask,
+    COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavFrame, MavLandedState, MavMessage,
+    MavModeFlag, MavResult, MavState as MavSysState, MavType, PositionTargetTypemask,
     SET_POSITION_TARGET_LOCAL_NED_DATA,
 };
 use mavlink::{MAVLinkV2MessageRaw, MavHeader};
@@ -521,12 +521,7 @@ impl MavLink {
     /// Commands disarming (the autopilot refuses in the air).
     pub fn disarm(&mut self, now: Nanos) {
         self.phase = Phase::Idle;
-        self.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [0.0; 7],
-            false,
-            now,
-        );
+        self.command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [0.0; 7], false, now);
     }
 
     fn next_seq(&mut self) -> u8 {
@@ -609,9 +604,9 @@ impl MavLink {
             return;
         }
         // Half a millisecond early is on time: the loop's period and ours are the same clock.
-        let due = self.setpoint_sent_at.is_none_or(|t| {
-            now.saturating_sub(t) + 500_000 >= self.config.setpoint_period_ns
-        });
+        let due = self
+            .setpoint_sent_at
+            .is_none_or(|t| now.saturating_sub(t) + 500_000 >= self.config.setpoint_period_ns);
         if !(due || force) {
             return;
         }
@@ -752,7 +747,9 @@ impl MavLink {
     fn on_message(&mut self, rx: Rx, now: Nanos) {
         match rx {
             Rx::Heartbeat(d) => {
-                if d.mavtype == MavType::MAV_TYPE_GCS || d.mavtype == MavType::MAV_TYPE_ONBOARD_CONTROLLER {
+                if d.mavtype == MavType::MAV_TYPE_GCS
+                    || d.mavtype == MavType::MAV_TYPE_ONBOARD_CONTROLLER
+                {
                     self.stats.ignored += 1;
                     return;
                 }
@@ -760,7 +757,9 @@ impl MavLink {
                 self.heartbeat_at = Some(now);
                 self.heard_at = Some(now);
                 self.state.mode = decode_mode(self.config.autopilot, d.base_mode, d.custom_mode);
-                self.state.armed = d.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                self.state.armed = d
+                    .base_mode
+                    .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
             }
             Rx::Position(d) => {
                 self.state.position_m = ned::ned_to_enu([d.x, d.y, d.z].map(f64::from));
@@ -812,7 +811,11 @@ impl MavLink {
                     return;
                 }
                 if p.tries > self.config.retries && !p.persistent {
-                    log::warn!("mavlink: no COMMAND_ACK for {:?} after {} tries", p.command, p.tries);
+                    log::warn!(
+                        "mavlink: no COMMAND_ACK for {:?} after {} tries",
+                        p.command,
+                        p.tries
+                    );
                     self.pending = None;
                     self.on_failed(p.command);
                     return;
@@ -833,7 +836,12 @@ impl MavLink {
         match (self.phase, command) {
             (Phase::Engaging(Step::Offboard), MavCmd::MAV_CMD_DO_SET_MODE) => {
                 self.phase = Phase::Engaging(Step::Arm);
-                self.command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, arm_params(), false, now);
+                self.command(
+                    MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                    arm_params(),
+                    false,
+                    now,
+                );
             }
             (Phase::Engaging(Step::Arm), MavCmd::MAV_CMD_COMPONENT_ARM_DISARM) => {
                 self.phase = Phase::Engaged;
@@ -863,14 +871,20 @@ impl MavLink {
         );
         if let Some(lost) = lost_for {
             if active && self.phase != Phase::LostHold && lost > self.config.heartbeat_timeout_ns {
-                log::warn!("mavlink: autopilot heartbeat lost for {} ms: hold", lost / 1_000_000);
+                log::warn!(
+                    "mavlink: autopilot heartbeat lost for {} ms: hold",
+                    lost / 1_000_000
+                );
                 self.stats.heartbeat_losses += 1;
                 self.phase = Phase::LostHold;
                 self.event = MavEvent::HeartbeatLostHold;
                 self.command_mode(MavMode::Hold, true, now);
             }
             if self.phase == Phase::LostHold && lost > self.config.land_after_ns {
-                log::warn!("mavlink: autopilot heartbeat lost for {} ms: land", lost / 1_000_000);
+                log::warn!(
+                    "mavlink: autopilot heartbeat lost for {} ms: land",
+                    lost / 1_000_000
+                );
                 self.phase = Phase::LostLand;
                 self.event = MavEvent::HeartbeatLostLand;
                 self.command_mode(MavMode::Land, true, now);
@@ -943,7 +957,10 @@ impl hal::Device for MavLink {
 
     /// Holds position: the stream stops and hold is commanded until the autopilot shows it.
     fn safe_state(&mut self, now: Nanos) -> Result<(), ErrorKind> {
-        if matches!(self.phase, Phase::LostLand | Phase::Commanding(Target::Land)) {
+        if matches!(
+            self.phase,
+            Phase::LostLand | Phase::Commanding(Target::Land)
+        ) {
             return Ok(());
         }
         self.phase = Phase::Commanding(Target::Hold);
@@ -972,7 +989,11 @@ impl Mav for MavLink {
     /// Stores the setpoint (ENU) and sends it when the stream is due. `NotSupported` unless
     /// engaging or engaged (after a failsafe, only [`MavLink::engage`] resumes).
     fn send_setpoint(&mut self, sp: &MavSetpoint, now: Nanos) -> Result<(), ErrorKind> {
-        if !(sp.position_m.iter().chain(&sp.velocity_mps).all(|v| v.is_finite())
+        if !(sp
+            .position_m
+            .iter()
+            .chain(&sp.velocity_mps)
+            .all(|v| v.is_finite())
             && sp.yaw_rad.is_finite())
         {
             return Err(ErrorKind::InvalidData);
@@ -994,14 +1015,25 @@ mod tests {
     fn modes_round_trip_for_both_autopilots() {
         let base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
         for ap in [Autopilot::Px4, Autopilot::Ardupilot] {
-            for m in [MavMode::Offboard, MavMode::Hold, MavMode::Land, MavMode::Manual] {
+            for m in [
+                MavMode::Offboard,
+                MavMode::Hold,
+                MavMode::Land,
+                MavMode::Manual,
+            ] {
                 let c = encode_mode(ap, m).expect("mode");
                 assert_eq!(decode_mode(ap, base, c), m, "{ap:?} {m:?}");
             }
         }
         // PX4 OFFBOARD is main mode 6 in bits 16-23.
-        assert_eq!(encode_mode(Autopilot::Px4, MavMode::Offboard), Some(6 << 16));
-        assert_eq!(decode_mode(Autopilot::Px4, MavModeFlag::empty(), 6 << 16), MavMode::Unknown);
+        assert_eq!(
+            encode_mode(Autopilot::Px4, MavMode::Offboard),
+            Some(6 << 16)
+        );
+        assert_eq!(
+            decode_mode(Autopilot::Px4, MavModeFlag::empty(), 6 << 16),
+            MavMode::Unknown
+        );
         let p = set_mode_params(Autopilot::Px4, MavMode::Land);
         assert_eq!((p[1], p[2]), (4.0, 6.0));
     }
@@ -1010,10 +1042,16 @@ mod tests {
     fn bad_connections_and_keys_name_their_key() {
         let mut s = MavlinkSettings::with_connection("tcp:1.2.3.4:5");
         let e = MavLinkConfig::from_settings(&s).expect_err("tcp");
-        assert!(e.to_string().starts_with("devices.mavlink.connection"), "{e}");
+        assert!(
+            e.to_string().starts_with("devices.mavlink.connection"),
+            "{e}"
+        );
         s.connection = "udpout:127.0.0.1:14580".into();
         s.signing_key = Some("12".into());
         let e = MavLinkConfig::from_settings(&s).expect_err("key");
-        assert!(e.to_string().starts_with("devices.mavlink.signing_key"), "{e}");
+        assert!(
+            e.to_string().starts_with("devices.mavlink.signing_key"),
+            "{e}"
+        );
     }
 }

@@ -132,7 +132,10 @@ mod tests {
         // Nose up 0.3 rad (NED pitch positive is nose up): the nose climbs in ENU.
         let q = attitude_ned_to_enu_quat(0.0, 0.3, FRAC_PI_2);
         let nose = rotate(q, [1.0, 0.0, 0.0]);
-        assert!(close(nose[0], 0.3_f64.cos()) && close(nose[2], 0.3_f64.sin()), "{nose:?}");
+        assert!(
+            close(nose[0], 0.3_f64.cos()) && close(nose[2], 0.3_f64.sin()),
+            "{nose:?}"
+        );
         // Right wing down (NED roll positive): FLU's left wing (y) goes up.
         let q = attitude_ned_to_enu_quat(0.2, 0.0, 0.0);
         let left = rotate(q, [0.0, 1.0, 0.0]);
@@ -140,7 +143,10 @@ mod tests {
         // Round trips.
         for (r, p, y) in [(0.1, -0.2, 2.5), (-0.4, 0.3, -3.0), (0.0, 0.0, 0.7)] {
             let [r2, p2, y2] = enu_quat_to_attitude_ned(attitude_ned_to_enu_quat(r, p, y));
-            assert!(close(r, r2) && close(p, p2) && close(wrap_pi(y), y2), "{r} {p} {y}");
+            assert!(
+                close(r, r2) && close(p, p2) && close(wrap_pi(y), y2),
+                "{r} {p} {y}"
+            );
         }
     }
 }

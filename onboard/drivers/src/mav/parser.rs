@@ -146,7 +146,11 @@ impl FrameParser {
             let total = HEAD
                 + usize::from(buf[1])
                 + CRC
-                + if flags & IFLAG_SIGNED != 0 { SIGNATURE } else { 0 };
+                + if flags & IFLAG_SIGNED != 0 {
+                    SIGNATURE
+                } else {
+                    0
+                };
             if self.len < total {
                 continue;
             }

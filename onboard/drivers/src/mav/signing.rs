@@ -82,7 +82,8 @@ impl Signer {
         out.serialize_message_for_signing(header, msg);
         *out.signature_link_id_mut() = self.link_id;
         let ts = self.timestamp(now).to_le_bytes();
-        out.signature_timestamp_bytes_mut().copy_from_slice(&ts[..6]);
+        out.signature_timestamp_bytes_mut()
+            .copy_from_slice(&ts[..6]);
         let mut sig = [0u8; 6];
         out.calculate_signature(&self.key, &mut sig);
         out.signature_value_mut().copy_from_slice(&sig);
