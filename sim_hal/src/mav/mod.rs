@@ -308,13 +308,13 @@ impl Autopilot {
             self.step(dt, &mut sh.report);
             let silent = sh.controls.silent;
             if !silent {
-                if tick % per_s == 0 {
+                if tick.is_multiple_of(per_s) {
                     self.send_heartbeat();
                 }
-                if tick % (per_s / 50).max(1) == 0 {
+                if tick.is_multiple_of((per_s / 50).max(1)) {
                     self.send_state();
                 }
-                if tick % (per_s / 5).max(1) == 0 {
+                if tick.is_multiple_of((per_s / 5).max(1)) {
                     self.send_extended();
                 }
             }
@@ -458,7 +458,6 @@ impl Autopilot {
                     self.send(&MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
                         command: d.command,
                         result,
-                        ..COMMAND_ACK_DATA::default()
                     }));
                 }
             }

@@ -9,6 +9,9 @@
 //! and 4 m/s² vertical, a first-order thrust lag of 50 ms (motors and attitude loop).
 //! The airframe: 1.5 kg, drag area CdA 0.05 m² (a 0.5 m quadrotor with its payload).
 
+// Per-axis formulas over several arrays read clearer indexed than zipped.
+#![allow(clippy::needless_range_loop)]
+
 use crate::noise::Gaussian;
 
 /// Gravity, m/s².

@@ -827,7 +827,7 @@ impl MavLink {
                     q.acked = None;
                 }
                 // MAVLink's confirmation counts the resends.
-                self.send_command(p.tries.min(255), now);
+                self.send_command(p.tries, now);
             }
         }
     }
