@@ -47,6 +47,12 @@ pub const ROLES: &[Role] = &[
         // The board's protocol over a serial port (`crate::epm`).
         drivers: &["serial"],
     },
+    Role {
+        key: "mavlink",
+        what: "MAV autopilot (PX4, ArduPilot) over MAVLink 2",
+        // `devices.mavlink.connection`'s schemes (`crate::mav`).
+        drivers: &["udpin", "udpout", "serial"],
+    },
 ];
 
 /// The role of `key`, if it is one.

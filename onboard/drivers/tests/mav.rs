@@ -5,6 +5,7 @@
 //! Real time (the autopilot is its own thread), so the tests take one lock and run one at a time
 //! on a shared machine; each flies for a few seconds.
 
+use std::alloc::System;
 use std::net::UdpSocket;
 use std::sync::Mutex;
 use std::time::Duration;
@@ -15,8 +16,12 @@ use hal::mav::{Mav, MavMode, MavSetpoint, MavState};
 use hal::{Device, ErrorKind, Nanos, Reading, Status};
 use mavlink::MavHeader;
 use mavlink::dialects::common::{HEARTBEAT_DATA, MavMessage};
+use runtime::alloc_count::{CountingAllocator, thread_allocations};
 use settings::mavlink::MavlinkSettings;
 use sim_hal::mav::{SimAutopilot, SimAutopilotConfig};
+
+#[global_allocator]
+static GLOBAL: CountingAllocator<System> = CountingAllocator(System);
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
@@ -26,6 +31,8 @@ struct Rig {
     sim: SimAutopilot,
     mav: MavLink,
     next: Nanos,
+    /// Allocations inside the driver's per-cycle calls (the autopilot's thread is not counted).
+    allocs: u64,
 }
 
 fn rig(sim: SimAutopilotConfig, tweak: impl FnOnce(&mut MavlinkSettings)) -> Rig {
@@ -39,6 +46,7 @@ fn rig(sim: SimAutopilotConfig, tweak: impl FnOnce(&mut MavlinkSettings)) -> Rig
         sim,
         mav,
         next: now,
+        allocs: 0,
     }
 }
 
@@ -46,10 +54,12 @@ impl Rig {
     /// One 50 Hz cycle: read, then the setpoint (when given), then sleep to the next deadline.
     fn cycle(&mut self, sp: Option<&MavSetpoint>) -> (Nanos, Reading<MavState>) {
         let now = monotonic_now();
+        let before = thread_allocations();
         let r = self.mav.read_state(now);
         if let Some(sp) = sp {
             let _ = self.mav.send_setpoint(sp, now);
         }
+        self.allocs += thread_allocations() - before;
         self.next += PERIOD;
         let after = monotonic_now();
         if self.next > after {
@@ -173,6 +183,7 @@ fn handshake_survives_a_lost_ack_streams_above_20_hz_and_reaches_the_setpoint() 
     assert!((yaw - 2.0).abs() < 0.05, "yaw {yaw}");
     assert!(r.value.armed && r.value.mode == MavMode::Offboard);
     println!("{:?}", rig.mav.stats());
+    assert_eq!(rig.allocs, 0, "the driver allocated in its cycle");
 }
 
 #[test]
@@ -223,6 +234,7 @@ fn heartbeat_loss_holds_after_one_second_then_lands() {
     );
     assert!(report.position_m[2] < 0.05 && !report.armed, "{report:?}");
     assert_eq!(rig.mav.stats().heartbeat_losses, 1);
+    assert_eq!(rig.allocs, 0, "the driver allocated in its cycle");
 }
 
 #[test]
@@ -253,6 +265,7 @@ fn leaving_offboard_is_reported_and_stops_the_stream() {
     );
     assert!(last_sp <= t_report + 0.05, "the stream went on");
     assert_eq!(rig.mav.stats().left_offboard, 1);
+    assert_eq!(rig.allocs, 0, "the driver allocated in its cycle");
 }
 
 #[test]
@@ -323,6 +336,7 @@ fn garbage_on_the_socket_is_counted_and_not_fatal() {
     // Still flying where it was told.
     rig.run_until(1.0, Some(&sp), |_, _| false);
     assert!(dist(rig.sim.report().position_m, sp.position_m) < 0.1);
+    assert_eq!(rig.allocs, 0, "the driver allocated in its cycle");
 }
 
 #[test]

@@ -1,7 +1,8 @@
-//! nl80211 replies and `/proc/net/wireless` are outside bytes (the kernel's and drivers we do not
-//! control): a seeded mutation loop over the fixtures (a few thousand damaged copies each, on
-//! the stable toolchain, as part of `cargo test`; the same checks as the fuzz targets
-//! `nl80211_reply` and `proc_net_wireless`) never panics a parser and keeps their promises.
+//! nl80211 replies, `/proc/net/wireless` and the MAVLink stream are outside bytes (the kernel's,
+//! drivers' and autopilots' we do not control): a seeded mutation loop over the fixtures (a few
+//! thousand damaged copies each, on the stable toolchain, as part of `cargo test`; the same
+//! checks as the fuzz targets `nl80211_reply`, `proc_net_wireless` and `mavlink_bytes`) never
+//! panics a parser and keeps their promises.
 
 use std::path::{Path, PathBuf};
 
@@ -132,4 +133,77 @@ fn damaged_proc_net_wireless_never_panics() {
     }
     // Most damaged copies keep some good lines: the checks on parsed levels ran.
     assert!(levels > 1000, "{levels}");
+}
+
+/// The body of the `mavlink_bytes` fuzz target.
+fn mavlink_checks(data: &[u8]) {
+    use drivers::mav::parser::{FrameParser, NoSigning, encode};
+    let chunk = usize::from(data.first().copied().unwrap_or(1)).max(1);
+    let mut p = FrameParser::new();
+    let mut got = Vec::new();
+    for c in data.chunks(chunk) {
+        p.push(c, &mut NoSigning, |h, m| got.push((h, m)));
+    }
+    assert_eq!(p.stats().frames as usize, got.len());
+    assert!(p.stats().garbage_bytes as usize <= data.len());
+    let mut raw = mavlink::MAVLinkV2MessageRaw::new();
+    for (h, m) in &got {
+        let n = encode(*h, m, &mut raw);
+        let mut again = FrameParser::new();
+        let mut k = 0;
+        again.push(&raw.raw_bytes()[..n], &mut NoSigning, |_, _| k += 1);
+        assert_eq!(k, 1);
+    }
+    let mut signed = FrameParser::new();
+    let mut signer = drivers::mav::signing::Signer::new([0x42; 32], 0);
+    let mut k = 0u32;
+    signed.push(data, &mut signer, |_, _| k += 1);
+    assert_eq!(k, signed.stats().frames);
+}
+
+#[test]
+fn damaged_mavlink_streams_never_panic() {
+    use mavlink::MavHeader;
+    use mavlink::dialects::common::*;
+    let h = MavHeader {
+        system_id: 1,
+        component_id: 1,
+        sequence: 7,
+    };
+    let msgs = [
+        MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
+        MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+            x: 1.0,
+            z: -2.0,
+            ..LOCAL_POSITION_NED_DATA::default()
+        }),
+        MavMessage::ATTITUDE(ATTITUDE_DATA {
+            yaw: 0.5,
+            ..ATTITUDE_DATA::default()
+        }),
+        MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA::default()),
+        MavMessage::COMMAND_ACK(COMMAND_ACK_DATA::default()),
+    ];
+    let mut stream = Vec::new();
+    let mut raw = mavlink::MAVLinkV2MessageRaw::new();
+    for m in &msgs {
+        let n = drivers::mav::parser::encode(h, m, &mut raw);
+        stream.extend_from_slice(&raw.raw_bytes()[..n]);
+    }
+    let mut signer = drivers::mav::signing::Signer::new([0x42; 32], 0);
+    let n = signer.encode(h, &msgs[0], &mut raw, 1);
+    stream.extend_from_slice(&raw.raw_bytes()[..n]);
+    mavlink_checks(&stream);
+    // MAVLink's numbers: STX, v1's STX, the signed flag, lengths.
+    let tokens: &[&[u8]] = &[
+        &[0xFD],
+        &[0xFE],
+        &[0xFD, 0xFF, 0x01],
+        &[0xFD, 0x00, 0x00],
+        &[0xFF; 4],
+    ];
+    let mut m = Mutator(0x6a09_e667_f3bc_c908);
+    for _ in 0..4000 {
+        mavlink_checks(&m.mutate(&stream, tokens));
+    }
 }

@@ -370,6 +370,8 @@ pub struct MavLink {
     heard_at: Option<Nanos>,
     engaged_at: Nanos,
     seen_offboard: bool,
+    /// A heartbeat after engaging showed neither offboard nor armed.
+    left: bool,
     landed: MavLandedState,
     next_heartbeat: Nanos,
     setpoint: Option<MavSetpoint>,
@@ -431,6 +433,7 @@ impl MavLink {
             heard_at: None,
             engaged_at: 0,
             seen_offboard: false,
+            left: false,
             landed: MavLandedState::MAV_LANDED_STATE_UNDEFINED,
             next_heartbeat: 0,
             setpoint: None,
@@ -505,6 +508,7 @@ impl MavLink {
         }
         self.event = MavEvent::None;
         self.seen_offboard = false;
+        self.left = false;
         self.phase = Phase::Engaging(Step::Offboard);
         // PX4 refuses offboard unless setpoints already stream: this cycle's goes out first.
         self.stream(now, true);
@@ -760,6 +764,19 @@ impl MavLink {
                 self.state.armed = d
                     .base_mode
                     .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                if self.phase == Phase::Engaged {
+                    // Only heartbeats that arrive after the arm ACK count: one sent before it
+                    // may still show the old mode or disarmed. A link that reorders gets a
+                    // heartbeat period and a half of grace until offboard has been seen.
+                    let following = self.state.mode == MavMode::Offboard && self.state.armed;
+                    if following {
+                        self.seen_offboard = true;
+                    } else if self.seen_offboard
+                        || now.saturating_sub(self.engaged_at) > 1_500_000_000
+                    {
+                        self.left = true;
+                    }
+                }
             }
             Rx::Position(d) => {
                 self.state.position_m = ned::ned_to_enu([d.x, d.y, d.z].map(f64::from));
@@ -890,24 +907,15 @@ impl MavLink {
                 self.command_mode(MavMode::Land, true, now);
             }
         }
-        if self.phase == Phase::Engaged {
-            if self.state.mode == MavMode::Offboard {
-                self.seen_offboard = true;
-            }
-            // The heartbeat that follows the ack may still show the old mode: wait for one that
-            // shows offboard, or a heartbeat period and a half.
-            let settled = self.seen_offboard || now.saturating_sub(self.engaged_at) > 1_500_000_000;
-            let left = self.state.mode != MavMode::Offboard || !self.state.armed;
-            if settled && left && self.autopilot_alive(now) {
-                log::warn!(
-                    "mavlink: left offboard ({:?}, armed {}): setpoint stream stopped",
-                    self.state.mode,
-                    self.state.armed
-                );
-                self.stats.left_offboard += 1;
-                self.event = MavEvent::LeftOffboard(self.state.mode);
-                self.phase = Phase::Idle;
-            }
+        if self.phase == Phase::Engaged && core::mem::take(&mut self.left) {
+            log::warn!(
+                "mavlink: left offboard ({:?}, armed {}): setpoint stream stopped",
+                self.state.mode,
+                self.state.armed
+            );
+            self.stats.left_offboard += 1;
+            self.event = MavEvent::LeftOffboard(self.state.mode);
+            self.phase = Phase::Idle;
         }
         // A persistent command is done once the autopilot reports the mode it asked for.
         if let (Some(p), Phase::LostHold | Phase::LostLand | Phase::Commanding(_)) =
