@@ -370,3 +370,59 @@ fn signed_links_work_and_a_wrong_key_is_refused() {
         "the autopilot took our frames"
     );
 }
+
+#[test]
+fn without_retries_a_lost_ack_fails_the_engage() {
+    let _one = ONE_AT_A_TIME.lock();
+    let mut rig = rig(SimAutopilotConfig::default(), |s| s.retries = 0);
+    rig.sim.control(|c| c.drop_acks = 1);
+    rig.wait_for_autopilot();
+    rig.mav.engage(monotonic_now()).expect("engage");
+    let sp = hover([0.0, 0.0, 1.0], 0.0);
+    let failed = rig.run_until(2.0, Some(&sp), |m, _| {
+        matches!(m.event(), MavEvent::EngageFailed(_))
+    });
+    assert!(failed, "{:?}", rig.mav.event());
+    assert!(!rig.mav.is_engaged());
+    assert_eq!(rig.mav.stats().commands_failed, 1);
+    // The stream stopped with the failure.
+    assert_eq!(
+        rig.mav.send_setpoint(&sp, monotonic_now()),
+        Err(ErrorKind::NotSupported)
+    );
+}
+
+#[test]
+fn the_wind_force_estimate_arrives_in_enu() {
+    let _one = ONE_AT_A_TIME.lock();
+    let windy = SimAutopilotConfig {
+        wind: sim_hal::mav::WindParams {
+            // 6 m/s from the west, blowing east.
+            mean_mps: [6.0, 0.0, 0.0],
+            ..sim_hal::mav::WindParams::default()
+        },
+        ..SimAutopilotConfig::default()
+    };
+    let mut rig = rig(windy, |_| {});
+    let sp = hover([0.0, 0.0, 1.5], 0.0);
+    rig.engage_and_climb(&sp);
+    rig.run_until(3.0, Some(&sp), |_, _| false);
+    let (_, r) = rig.cycle(Some(&sp));
+    let truth = rig.sim.report();
+    let f = r.value.external_force_n;
+    // Drag ½ ρ CdA v² = 0.5 · 1.225 · 0.05 · 36 = 1.10 N, eastward (ENU +x).
+    println!(
+        "external force: driver {f:?} N, truth {:?} N",
+        truth.external_force_n
+    );
+    assert!(
+        (f[0] - 1.10).abs() < 0.15 && f[1].abs() < 0.1 && f[2].abs() < 0.15,
+        "{f:?}"
+    );
+    assert!((f[0] - truth.external_force_n[0]).abs() < 0.15);
+    assert!(
+        dist(truth.position_m, sp.position_m) < 0.1,
+        "{:?}",
+        truth.position_m
+    );
+}
