@@ -425,4 +425,36 @@ fn the_wind_force_estimate_arrives_in_enu() {
         "{:?}",
         truth.position_m
     );
+
+    // A gripped object (table III's bent plate, 520 g) pulls down by its weight: eq. 5's F_z.
+    use sim_hal::mav::gripper::BENT_PLATE;
+    rig.sim.control(|c| c.grip = Some((BENT_PLATE, 0.02)));
+    // The weight makes it sag until the vertical integral has caught up.
+    rig.run_until(1.0, Some(&sp), |_, _| false);
+    let back = rig.run_until(10.0, Some(&sp), |_, r| {
+        dist(r.value.position_m, sp.position_m) < 0.1
+    });
+    assert!(back, "not back at the setpoint with the load");
+    let (_, r) = rig.cycle(Some(&sp));
+    let truth = rig.sim.report();
+    let fz = r.value.external_force_n[2];
+    println!(
+        "holding the bent plate: F_z {fz:.2} N (weight {:.2} N)",
+        -BENT_PLATE.mass_kg * 9.81
+    );
+    assert!(truth.holding && truth.losses.is_empty());
+    assert!((fz + BENT_PLATE.mass_kg * 9.81).abs() < 0.3, "F_z {fz}");
+    assert!(
+        dist(truth.position_m, sp.position_m) < 0.15,
+        "{:?}",
+        truth.position_m
+    );
+    rig.sim.control(|c| c.release = true);
+    rig.run_until(2.0, Some(&sp), |_, _| false);
+    let (_, r) = rig.cycle(Some(&sp));
+    assert!(
+        r.value.external_force_n[2].abs() < 0.3,
+        "{:?}",
+        r.value.external_force_n
+    );
 }

@@ -14,6 +14,7 @@
 //! switch) and read ground truth through [`SimAutopilot::report`]. Signing, when configured, is
 //! the `mavlink` crate's own `SigningData`, a second implementation beside the driver's.
 
+pub mod gripper;
 pub mod model;
 
 use std::net::{SocketAddr, UdpSocket};
@@ -74,8 +75,13 @@ pub struct Controls {
     pub drop_acks: u32,
     /// A mode switch by the pilot's radio, applied at the next step.
     pub pilot_mode: Option<MavMode>,
-    /// A load's force on the vehicle (a gripped object), N ENU.
+    /// A load's force on the vehicle besides the gripper's object, N ENU.
     pub load_n: [f64; 3],
+    /// Grip this object at this offset from its centre (m) at the next step: the EPM switched
+    /// on in contact. `release` drops it.
+    pub grip: Option<(gripper::GripObject, f64)>,
+    /// Release the held object at the next step.
+    pub release: bool,
 }
 
 /// A command as it arrived.
@@ -124,6 +130,10 @@ pub struct Report {
     pub force_estimate_n: [f64; 3],
     /// The wind, m/s ENU.
     pub wind_mps: [f64; 3],
+    /// The gripper holds an object.
+    pub holding: bool,
+    /// Objects lost in flight, and why.
+    pub losses: Vec<(f64, gripper::Loss)>,
 }
 
 impl Report {
@@ -250,6 +260,7 @@ struct Autopilot {
     peer: Option<SocketAddr>,
     signing: Option<mavlink::SigningData>,
     quad: Quad,
+    gripper: gripper::Gripper,
     mode: MavMode,
     armed: bool,
     /// Where hold and land keep the vehicle.
@@ -274,6 +285,7 @@ impl Autopilot {
             peer: None,
             signing,
             quad,
+            gripper: gripper::Gripper::new(),
             mode: MavMode::Hold,
             armed: false,
             anchor_yaw: 0.0,
@@ -300,7 +312,31 @@ impl Autopilot {
             if let Some(m) = sh.controls.pilot_mode.take() {
                 self.set_mode(m, &mut sh.report);
             }
-            self.quad.f_load = sh.controls.load_n;
+            if let Some((obj, offset)) = sh.controls.grip.take() {
+                self.gripper.grip(obj, offset);
+            }
+            if std::mem::take(&mut sh.controls.release) {
+                self.gripper.release();
+            }
+            // The object hangs from the vehicle: its weight and inertia at the vehicle's
+            // vertical acceleration (the thrust's, less gravity, as the last step left it).
+            let a_up = self.quad.a_thrust[2] + self.quad.f_ext[2] / self.config.quad.mass_kg;
+            let on_ground = self.quad.on_ground();
+            let grip = if on_ground {
+                Ok([0.0; 3])
+            } else {
+                self.gripper.step(a_up)
+            };
+            let f_obj = match grip {
+                Ok(f) => f,
+                Err(loss) => {
+                    let t = self.t();
+                    sh.report.losses.push((t, loss));
+                    [0.0; 3]
+                }
+            };
+            let load = sh.controls.load_n;
+            self.quad.f_load = [load[0] + f_obj[0], load[1] + f_obj[1], load[2] + f_obj[2]];
             while let Ok((n, from)) = self.socket.recv_from(&mut buf) {
                 self.peer = Some(from);
                 self.on_datagram(&buf[..n], &mut sh);
@@ -341,6 +377,7 @@ impl Autopilot {
         r.external_force_n = self.quad.f_ext;
         r.force_estimate_n = self.quad.f_est;
         r.wind_mps = self.quad.wind;
+        r.holding = self.gripper.held.is_some();
     }
 
     fn set_mode(&mut self, mode: MavMode, r: &mut Report) {

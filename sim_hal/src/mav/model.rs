@@ -2,11 +2,13 @@
 //! wind gusts, and the autopilot's external-force estimate. World ENU, SI units.
 //!
 //! Our choices, in the range of PX4's multicopter defaults (MPC_*): position gain 1.0 1/s
-//! (MPC_XY_P 0.95, MPC_Z_P 1), velocity gains 2.5 / 4 1/s horizontal / vertical with an integral
-//! of 0.8 1/s² (MPC_XY_VEL_I_ACC 0.4, raised so a steady wind is trimmed within seconds), speed
+//! (MPC_XY_P 0.95, MPC_Z_P 1), velocity gains 2.5 / 4 1/s horizontal / vertical with integrals
+//! of 0.8 1/s² horizontal (MPC_XY_VEL_I_ACC 0.4, raised so a steady wind is trimmed within
+//! seconds) and 2 1/s² vertical (MPC_Z_VEL_I_ACC 2: a gripped object's weight), speed
 //! limits 5 m/s horizontal, 2 m/s up, 1 m/s down (MPC_XY_VEL_MAX 12, MPC_Z_VEL_MAX_UP 3 and
 //! _DN 1.5, lowered for picking), acceleration limits 5 m/s² horizontal (about 27° of tilt)
-//! and 4 m/s² vertical, a first-order thrust lag of 50 ms (motors and attitude loop).
+//! and 8 m/s² vertical (a thrust-to-weight ratio of 1.8: enough to hover with table III's
+//! 870 g plate), a first-order thrust lag of 50 ms (motors and attitude loop).
 //! The airframe: 1.5 kg, drag area CdA 0.05 m² (a 0.5 m quadrotor with its payload).
 
 // Per-axis formulas over several arrays read clearer indexed than zipped.
@@ -31,8 +33,10 @@ pub struct QuadParams {
     pub kv_xy: f64,
     /// Vertical velocity gain, 1/s.
     pub kv_z: f64,
-    /// Velocity integral gain, 1/s².
+    /// Horizontal velocity integral gain, 1/s².
     pub ki: f64,
+    /// Vertical velocity integral gain, 1/s².
+    pub ki_z: f64,
     /// Speed limits, m/s: horizontal, up, down.
     pub v_max_xy: f64,
     /// Climb limit, m/s.
@@ -60,11 +64,12 @@ impl Default for QuadParams {
             kv_xy: 2.5,
             kv_z: 4.0,
             ki: 0.8,
+            ki_z: 2.0,
             v_max_xy: 5.0,
             v_max_up: 2.0,
             v_max_down: 1.0,
             a_max_xy: 5.0,
-            a_max_z: 4.0,
+            a_max_z: 8.0,
             thrust_tau_s: 0.05,
             force_tau_s: 0.1,
             yaw_rate_max: 1.5,
@@ -279,7 +284,8 @@ impl Quad {
             let kv = if i == 2 { q.kv_z } else { q.kv_xy };
             let lim = if i == 2 { q.a_max_z } else { q.a_max_xy };
             // Anti-windup: the integral stays within the acceleration limit.
-            self.integral[i] = (self.integral[i] + q.ki * e * dt).clamp(-lim, lim);
+            let ki = if i == 2 { q.ki_z } else { q.ki };
+            self.integral[i] = (self.integral[i] + ki * e * dt).clamp(-lim, lim);
             a[i] = kv * e + self.integral[i];
         }
         let (ax, ay) = clamp_norm2(a[0], a[1], q.a_max_xy);
