@@ -46,7 +46,13 @@ impl Connection {
             })
         };
         match scheme {
-            "udpin" => Ok(Self::UdpIn { addr: addr(rest)? }),
+            "udpin" => {
+                let addr = addr(rest)?;
+                if addr.port() == 0 {
+                    return Err("udpin needs a fixed port: the autopilot sends to it".into());
+                }
+                Ok(Self::UdpIn { addr })
+            }
             "udpout" => {
                 let addr = addr(rest)?;
                 if addr.port() == 0 || addr.ip().is_unspecified() {
@@ -274,6 +280,7 @@ mod tests {
             ("tcp:127.0.0.1:5760", "not supported"),
             ("udpin:localhost:14540", "not an IP address"),
             ("udpout:0.0.0.0:14540", "autopilot's address"),
+            ("udpin:0.0.0.0:0", "fixed port"),
             ("serial:/dev/ttyUSB0:12345", "12345"),
             ("serial:/dev/ttyUSB0", "DEVICE:BAUD"),
             ("14540", "SCHEME:ADDRESS"),
