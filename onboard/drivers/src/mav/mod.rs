@@ -16,9 +16,11 @@
 //!   (landed state), COMMAND_ACK, and DEBUG_VECT named `FEXT` (the autopilot's external-force
 //!   estimate, N, NED: MAVLink has no standard message for it; the simulated autopilot sends it,
 //!   a real one needs a module that does).
-//! - Failsafes: the autopilot's heartbeat lost for `heartbeat_timeout_s` → the setpoint stream
-//!   stops and HOLD is commanded (sent until acknowledged); lost for `land_after_s` → LAND is
-//!   commanded. Left offboard while engaged (a pilot took over, the autopilot's own failsafe)
+//! - Failsafes: the autopilot unheard for `heartbeat_timeout_s` (see
+//!   [`MavLink::autopilot_alive`]: its last message, and a HEARTBEAT within three timeouts) → the
+//!   setpoint stream stops and HOLD is commanded (sent until the autopilot reports it); unheard
+//!   for `land_after_s` → LAND is commanded. The driver does not resume by itself when the link
+//!   comes back. Left offboard while engaged (a pilot took over, the autopilot's own failsafe)
 //!   → the stream stops, [`MavLink::event`] says so and it is logged; only a new
 //!   [`MavLink::engage`] resumes.
 //! - Frames: NED/FRD on the wire, ENU/FLU in `hal` ([`ned`]); the conversion happens here only.
