@@ -19,6 +19,16 @@ pub enum EpmCommand {
     Demagnetize,
 }
 
+/// A pulse request to the EPM's endpoint: sent once each time `seq` changes, so a task writes
+/// it every cycle without pulsing twice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct EpmRequest {
+    /// Bumped for each new request.
+    pub seq: u32,
+    /// The pulse; `None` asks nothing.
+    pub command: Option<EpmCommand>,
+}
+
 /// The magnet's state as the driver knows it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum EpmState {

@@ -50,6 +50,28 @@ pub struct MavState {
     pub armed: bool,
 }
 
+/// What a task asks of the MAV besides setpoints: the autopilot's mode changes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum MavAction {
+    /// Nothing.
+    #[default]
+    None,
+    /// Offboard (guided) and armed: follow our setpoints.
+    Engage,
+    /// Land where it is.
+    Land,
+}
+
+/// A request to the MAV's endpoint: carried out once each time `seq` changes, so a task writes
+/// it every cycle without repeating the command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct MavRequest {
+    /// Bumped for each new request.
+    pub seq: u32,
+    /// What to do.
+    pub action: MavAction,
+}
+
 /// A MAV reached through its autopilot. Its safe state is holding position.
 pub trait Mav: Device {
     /// The latest state, with its status.
@@ -57,4 +79,11 @@ pub trait Mav: Device {
 
     /// Sends a setpoint (the autopilot must be in offboard mode to follow it).
     fn send_setpoint(&mut self, sp: &MavSetpoint, now: Nanos) -> Result<(), Self::Error>;
+
+    /// Starts the switch to offboard (or guided) and arming; the state's mode and `armed` say
+    /// when it is done.
+    fn engage(&mut self, now: Nanos) -> Result<(), Self::Error>;
+
+    /// Commands a landing where the MAV is; setpoints stop being followed.
+    fn land(&mut self, now: Nanos) -> Result<(), Self::Error>;
 }

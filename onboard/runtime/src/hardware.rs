@@ -1,12 +1,13 @@
 //! `hal` devices bound to slots: one endpoint kind per device role. Each reads its device into
 //! its output slots at the start of a cycle and writes its input slots to the device at the end,
 //! and forwards the device's lifecycle. Device kinds in robot files: [`DRIVE_BASE`], [`WIFI`],
-//! [`POINT_ROBOT`], [`ARM`], [`FORCE_SENSOR`] (in [`arm`]).
+//! [`POINT_ROBOT`], [`ARM`], [`FORCE_SENSOR`] (in [`arm`]), [`MAV`], [`EPM`] (in [`mav`]).
 //!
 //! A device that rejects a command is not an error of the loop: the rejection reaches the tasks
 //! in the next cycle through the device's `fault` slot (a safety task stops the robot on it).
 
 mod arm;
+mod mav;
 
 use std::any::Any;
 
@@ -21,6 +22,7 @@ use crate::ports::{Input, Io, Output, PortBinder};
 use crate::task::Context;
 
 pub use arm::{ARM, ArmEndpoint, FORCE_SENSOR, ForceSensorEndpoint};
+pub use mav::{EPM, EpmEndpoint, MAV, MavEndpoint};
 
 /// A drive base: `odometry`, `fault` out; `command` in.
 pub const DRIVE_BASE: &str = "drive_base";

@@ -16,12 +16,15 @@
 
 pub mod gripper;
 pub mod model;
+pub mod world;
 
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+
+use hal::Nanos;
 
 use hal::mav::MavMode;
 use mavlink::dialects::common::{
@@ -82,6 +85,9 @@ pub struct Controls {
     pub grip: Option<(gripper::GripObject, f64)>,
     /// Release the held object at the next step.
     pub release: bool,
+    /// The held object still rests on what it lay on (the gripper has not lifted it yet): its
+    /// weight does not hang from the vehicle.
+    pub supported: bool,
 }
 
 /// A command as it arrived.
@@ -235,6 +241,90 @@ impl Drop for SimAutopilot {
     }
 }
 
+/// The same autopilot stepped by its caller, for lock-step simulation: [`SteppedAutopilot::
+/// advance_to`] runs the physics steps up to a time and answers what arrived on its socket in
+/// between, in the caller's thread. The driver still talks to it over UDP on loopback.
+pub struct SteppedAutopilot {
+    addr: SocketAddr,
+    ap: Autopilot,
+    shared: Shared,
+}
+
+impl std::fmt::Debug for SteppedAutopilot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SteppedAutopilot")
+            .field("addr", &self.addr)
+            .field("t_s", &self.ap.t_s)
+            .finish()
+    }
+}
+
+impl SteppedAutopilot {
+    /// Binds 127.0.0.1 on a free port, on the ground at time 0.
+    pub fn bind(config: SimAutopilotConfig) -> std::io::Result<Self> {
+        let socket = UdpSocket::bind("127.0.0.1:0")?;
+        socket.set_nonblocking(true)?;
+        let addr = socket.local_addr()?;
+        Ok(Self {
+            addr,
+            ap: Autopilot::new(config, socket),
+            shared: Shared {
+                controls: Controls::default(),
+                report: Report::default(),
+            },
+        })
+    }
+
+    /// Where the autopilot listens (`udpout:` this, for the driver).
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// The simulated time, ns.
+    pub fn now(&self) -> Nanos {
+        (self.ap.t_s * 1e9).round() as Nanos
+    }
+
+    /// The physics step, ns.
+    pub fn step_ns(&self) -> Nanos {
+        (1e9 / self.ap.config.physics_hz).round() as Nanos
+    }
+
+    /// Runs one physics step.
+    pub fn tick(&mut self) {
+        self.ap.tick(&mut self.shared);
+    }
+
+    /// Runs the physics steps due up to `t` (ns).
+    pub fn advance_to(&mut self, t: Nanos) {
+        let dt = 1.0 / self.ap.config.physics_hz;
+        let t_s = t as f64 * 1e-9;
+        while self.ap.t_s + 0.5 * dt <= t_s {
+            self.ap.tick(&mut self.shared);
+        }
+    }
+
+    /// The controls, to change between steps.
+    pub fn controls_mut(&mut self) -> &mut Controls {
+        &mut self.shared.controls
+    }
+
+    /// What the autopilot saw and did.
+    pub fn report(&self) -> &Report {
+        &self.shared.report
+    }
+
+    /// The vehicle (ground truth: wind, the true external force).
+    pub fn quad(&self) -> &Quad {
+        &self.ap.quad
+    }
+
+    /// The gripper (ground truth: what it holds).
+    pub fn gripper(&self) -> &gripper::Gripper {
+        &self.ap.gripper
+    }
+}
+
 /// PX4's custom mode bits for `mode`.
 fn px4_custom(mode: MavMode) -> u32 {
     let (main, sub): (u32, u32) = match mode {
@@ -266,10 +356,14 @@ struct Autopilot {
     /// Where hold and land keep the vehicle.
     anchor: [f64; 3],
     anchor_yaw: f64,
-    setpoint: Option<(Target, Instant)>,
-    landed_since: Option<Instant>,
+    /// The newest setpoint and when it arrived, s.
+    setpoint: Option<(Target, f64)>,
+    landed_since: Option<f64>,
     seq: u8,
-    start: Instant,
+    /// Simulated time since start, s: one physics step a tick (real time paces the ticks in
+    /// [`SimAutopilot`]; [`SteppedAutopilot`] steps them from the lock-step clock).
+    t_s: f64,
+    tick: u64,
 }
 
 impl Autopilot {
@@ -292,71 +386,22 @@ impl Autopilot {
             setpoint: None,
             landed_since: None,
             seq: 0,
-            start: Instant::now(),
+            t_s: 0.0,
+            tick: 0,
         }
     }
 
     fn t(&self) -> f64 {
-        self.start.elapsed().as_secs_f64()
+        self.t_s
     }
 
     fn run(&mut self, shared: &Mutex<Shared>, stop: &AtomicBool) {
-        let dt = 1.0 / self.config.physics_hz;
-        let period = Duration::from_secs_f64(dt);
+        let period = Duration::from_secs_f64(1.0 / self.config.physics_hz);
         let mut next = Instant::now();
-        let mut tick: u64 = 0;
-        let mut buf = [0u8; 2048];
-        let per_s = self.config.physics_hz.round() as u64;
         while !stop.load(Ordering::Relaxed) {
             let Ok(mut sh) = shared.lock() else { return };
-            if let Some(m) = sh.controls.pilot_mode.take() {
-                self.set_mode(m, &mut sh.report);
-            }
-            if let Some((obj, offset)) = sh.controls.grip.take() {
-                self.gripper.grip(obj, offset);
-            }
-            if std::mem::take(&mut sh.controls.release) {
-                self.gripper.release();
-            }
-            // The object hangs from the vehicle: its weight and inertia at the vehicle's
-            // vertical acceleration (the thrust's, less gravity, as the last step left it).
-            let a_up = self.quad.a_thrust[2] + self.quad.f_ext[2] / self.config.quad.mass_kg;
-            let on_ground = self.quad.on_ground();
-            let grip = if on_ground {
-                Ok([0.0; 3])
-            } else {
-                self.gripper.step(a_up)
-            };
-            let f_obj = match grip {
-                Ok(f) => f,
-                Err(loss) => {
-                    let t = self.t();
-                    sh.report.losses.push((t, loss));
-                    [0.0; 3]
-                }
-            };
-            let load = sh.controls.load_n;
-            self.quad.f_load = [load[0] + f_obj[0], load[1] + f_obj[1], load[2] + f_obj[2]];
-            while let Ok((n, from)) = self.socket.recv_from(&mut buf) {
-                self.peer = Some(from);
-                self.on_datagram(&buf[..n], &mut sh);
-            }
-            self.step(dt, &mut sh.report);
-            let silent = sh.controls.silent;
-            if !silent {
-                if tick.is_multiple_of(per_s) {
-                    self.send_heartbeat();
-                }
-                if tick.is_multiple_of((per_s / 50).max(1)) {
-                    self.send_state();
-                }
-                if tick.is_multiple_of((per_s / 5).max(1)) {
-                    self.send_extended();
-                }
-            }
-            self.fill(&mut sh.report);
+            self.tick(&mut sh);
             drop(sh);
-            tick += 1;
             next += period;
             let now = Instant::now();
             if next > now {
@@ -366,6 +411,61 @@ impl Autopilot {
                 next = now;
             }
         }
+    }
+
+    /// One physics step: the controls, what arrived, the vehicle, what is due to be sent.
+    fn tick(&mut self, sh: &mut Shared) {
+        let dt = 1.0 / self.config.physics_hz;
+        let per_s = self.config.physics_hz.round() as u64;
+        if let Some(m) = sh.controls.pilot_mode.take() {
+            self.set_mode(m, &mut sh.report);
+        }
+        if let Some((obj, offset)) = sh.controls.grip.take() {
+            self.gripper.grip(obj, offset);
+        }
+        if std::mem::take(&mut sh.controls.release) {
+            self.gripper.release();
+        }
+        // The object hangs from the vehicle: its weight and inertia at the vehicle's
+        // vertical acceleration (the thrust's, less gravity, as the last step left it).
+        let a_up = self.quad.a_thrust[2] + self.quad.f_ext[2] / self.config.quad.mass_kg;
+        let on_ground = self.quad.on_ground() || sh.controls.supported;
+        let grip = if on_ground {
+            Ok([0.0; 3])
+        } else {
+            self.gripper.step(a_up)
+        };
+        let f_obj = match grip {
+            Ok(f) => f,
+            Err(loss) => {
+                let t = self.t();
+                sh.report.losses.push((t, loss));
+                [0.0; 3]
+            }
+        };
+        let load = sh.controls.load_n;
+        self.quad.f_load = [load[0] + f_obj[0], load[1] + f_obj[1], load[2] + f_obj[2]];
+        let mut buf = [0u8; 2048];
+        while let Ok((n, from)) = self.socket.recv_from(&mut buf) {
+            self.peer = Some(from);
+            self.on_datagram(&buf[..n], sh);
+        }
+        self.step(dt, &mut sh.report);
+        self.t_s += dt;
+        let tick = self.tick;
+        if !sh.controls.silent {
+            if tick.is_multiple_of(per_s) {
+                self.send_heartbeat();
+            }
+            if tick.is_multiple_of((per_s / 50).max(1)) {
+                self.send_state();
+            }
+            if tick.is_multiple_of((per_s / 5).max(1)) {
+                self.send_extended();
+            }
+        }
+        self.fill(&mut sh.report);
+        self.tick += 1;
     }
 
     fn fill(&self, r: &mut Report) {
@@ -392,10 +492,8 @@ impl Autopilot {
     }
 
     fn step(&mut self, dt: f64, r: &mut Report) {
-        let now = Instant::now();
-        let fresh = self
-            .setpoint
-            .is_some_and(|(_, t)| now.duration_since(t) < Duration::from_millis(500));
+        let now = self.t_s;
+        let fresh = self.setpoint.is_some_and(|(_, t)| now - t < 0.5);
         if self.mode == MavMode::Offboard && !fresh {
             // PX4's offboard loss failsafe (COM_OF_LOSS_T 0.5 s, COM_OBL_RC_ACT hold).
             self.set_mode(MavMode::Hold, r);
@@ -422,7 +520,7 @@ impl Autopilot {
             .step(dt, if flying { target.as_ref() } else { None });
         if self.armed && self.mode == MavMode::Land && self.quad.on_ground() {
             let since = *self.landed_since.get_or_insert(now);
-            if now.duration_since(since) > Duration::from_secs(1) {
+            if now - since > 1.0 {
                 // PX4 disarms after landing (COM_DISARM_LAND; ours 1 s).
                 self.armed = false;
             }
@@ -476,7 +574,7 @@ impl Autopilot {
                 };
                 sh.report.setpoint_times_s.push(self.t());
                 sh.report.last_setpoint_m = Some(t.position_m);
-                self.setpoint = Some((t, Instant::now()));
+                self.setpoint = Some((t, self.t_s));
             }
             MavMessage::COMMAND_LONG(d) => {
                 let result = self.command(&d, &mut sh.report);
@@ -517,9 +615,7 @@ impl Autopilot {
                     (1..=3 | 5 | 7, _) => MavMode::Manual,
                     _ => return MavResult::MAV_RESULT_UNSUPPORTED,
                 };
-                let fresh = self
-                    .setpoint
-                    .is_some_and(|(_, t)| t.elapsed() < Duration::from_millis(500));
+                let fresh = self.setpoint.is_some_and(|(_, t)| self.t_s - t < 0.5);
                 if mode == MavMode::Offboard && !fresh {
                     // PX4: no offboard without a setpoint stream.
                     return MavResult::MAV_RESULT_DENIED;

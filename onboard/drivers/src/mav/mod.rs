@@ -1015,6 +1015,15 @@ impl Mav for MavLink {
         self.stream(now, false);
         Ok(())
     }
+
+    fn engage(&mut self, now: Nanos) -> Result<(), ErrorKind> {
+        MavLink::engage(self, now)
+    }
+
+    fn land(&mut self, now: Nanos) -> Result<(), ErrorKind> {
+        MavLink::land(self, now);
+        Ok(())
+    }
 }
 
 #[cfg(test)]

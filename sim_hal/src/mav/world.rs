@@ -1,0 +1,428 @@
+//! The aerial-picking world in lock-step: the stepped autopilot ([`SteppedAutopilot`]), the EPM
+//! pulse-driver board ([`SimEpmBoard`]) under the vehicle, the objects on the ground or on a
+//! moving platform, and the drop zone. The real drivers reach it as they reach hardware: MAVLink 2
+//! over UDP on loopback, the board's protocol over its simulated serial line.
+//!
+//! What joins them is the gripper's contact: when the board's magnet turns on (its true state,
+//! [`SimEpmBoard::truth`]) with the gripper's legs on an object, the autopilot's gripper holds it
+//! at that offset ([`gripper`](super::gripper), table III's limits); when the magnet turns off
+//! the object drops, into the drop zone or beside it. An object lost in flight falls to the
+//! ground under the vehicle, where it can be picked again. The controller never sees any of
+//! this: it has its camera, its autopilot's force estimate and the board's status.
+
+use hal::Nanos;
+use hal::clock::Clock;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use epm_firmware::MagnetState;
+
+use super::gripper::GripObject;
+use super::{SimAutopilotConfig, SteppedAutopilot};
+use crate::epm::{SimBoardConfig, SimEpmBoard, SimEpmLink};
+
+/// One object of the world.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldObject {
+    /// Its grip physics (mass, border, table III's offset limit).
+    pub grip: GripObject,
+    /// Where its top surface's centre of gravity starts, m ENU (z: the top's height).
+    pub position_m: [f64; 3],
+    /// Yaw, rad.
+    pub yaw_rad: f64,
+    /// Height of its top above what it lies on, m.
+    pub height_m: f64,
+    /// It starts on the platform.
+    pub on_platform: bool,
+}
+
+/// A platform moving at a constant velocity (a cart, or a UGV's top).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MovingPlatform {
+    /// Centre of its top at time 0, m ENU.
+    pub centre_m: [f64; 3],
+    /// Size of its top, m.
+    pub size_m: [f64; 2],
+    /// Velocity, m/s ENU (horizontal).
+    pub velocity_mps: [f64; 2],
+}
+
+impl MovingPlatform {
+    /// The centre of its top at `t_s`.
+    pub fn centre_at(&self, t_s: f64) -> [f64; 3] {
+        [
+            self.centre_m[0] + self.velocity_mps[0] * t_s,
+            self.centre_m[1] + self.velocity_mps[1] * t_s,
+            self.centre_m[2],
+        ]
+    }
+}
+
+/// Where deliveries count.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DropZone {
+    /// Centre, m ENU (ground).
+    pub centre_m: [f64; 2],
+    /// Radius of the container, m.
+    pub radius_m: f64,
+}
+
+/// The world's settings.
+#[derive(Debug, Clone)]
+pub struct MavWorldConfig {
+    /// The autopilot and vehicle.
+    pub autopilot: SimAutopilotConfig,
+    /// The EPM board.
+    pub epm: SimBoardConfig,
+    /// The objects.
+    pub objects: Vec<WorldObject>,
+    /// The moving platform, if any.
+    pub platform: Option<MovingPlatform>,
+    /// The drop zone.
+    pub drop_zone: DropZone,
+    /// From the vehicle's base down to the gripper's legs, m (ours: 0.15 m, the gripper
+    /// extended below the feet, §III-B).
+    pub gripper_reach_m: f64,
+    /// How far above an object's top the legs may be and still touch it when the magnet turns
+    /// on, m (ours: 2 cm, the passive compliance of the legs).
+    pub contact_above_m: f64,
+    /// How far below (the vehicle pressing down), m (ours: 8 cm).
+    pub contact_below_m: f64,
+}
+
+/// Where an object is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Place {
+    /// On the ground, top at this position.
+    Ground([f64; 3]),
+    /// On the platform, at this offset from its top's centre.
+    Platform([f64; 2]),
+    /// Held by the gripper, this far from its centre of gravity (m, horizontal, in the world).
+    Held([f64; 2]),
+    /// Dropped into the drop zone.
+    Delivered,
+}
+
+/// One object's truth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectTruth {
+    /// Where it is.
+    pub place: Place,
+    /// Its top's centre of gravity now, m ENU.
+    pub position_m: [f64; 3],
+}
+
+/// What happened, for the figures (the controller never sees it).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PickEvents {
+    /// Magnet switched on: (time s, the object gripped and the grip's offset, if any).
+    pub grips: Vec<(f64, Option<(usize, f64)>)>,
+    /// Objects released: (time s, object, into the drop zone).
+    pub releases: Vec<(f64, usize, bool)>,
+    /// Objects lost in flight: (time s, object).
+    pub losses: Vec<(f64, usize)>,
+}
+
+/// The picking world.
+pub struct MavWorld {
+    config: MavWorldConfig,
+    ap: SteppedAutopilot,
+    board: SimEpmBoard,
+    link: Option<SimEpmLink>,
+    objects: Vec<ObjectTruth>,
+    magnet: MagnetState,
+    held: Option<usize>,
+    losses_seen: usize,
+    events: PickEvents,
+}
+
+impl std::fmt::Debug for MavWorld {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MavWorld")
+            .field("t_s", &self.t_s())
+            .field("objects", &self.objects)
+            .finish()
+    }
+}
+
+fn hypot2(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+impl MavWorld {
+    /// The world at time 0: the vehicle on the ground, the board just powered up.
+    pub fn new(config: MavWorldConfig) -> std::io::Result<Self> {
+        let ap = SteppedAutopilot::bind(config.autopilot.clone())?;
+        let (board, link) = SimEpmBoard::new(config.epm);
+        let objects = config
+            .objects
+            .iter()
+            .map(|o| match (o.on_platform, config.platform) {
+                (true, Some(p)) => ObjectTruth {
+                    place: Place::Platform([
+                        o.position_m[0] - p.centre_m[0],
+                        o.position_m[1] - p.centre_m[1],
+                    ]),
+                    position_m: [o.position_m[0], o.position_m[1], p.centre_m[2] + o.height_m],
+                },
+                _ => ObjectTruth {
+                    place: Place::Ground([o.position_m[0], o.position_m[1], o.height_m]),
+                    position_m: [o.position_m[0], o.position_m[1], o.height_m],
+                },
+            })
+            .collect();
+        let magnet = board.truth().magnet;
+        Ok(Self {
+            config,
+            ap,
+            board,
+            link: Some(link),
+            objects,
+            magnet,
+            held: None,
+            losses_seen: 0,
+            events: PickEvents::default(),
+        })
+    }
+
+    /// The EPM board's serial line, for the driver (once).
+    pub fn take_epm_link(&mut self) -> Option<SimEpmLink> {
+        self.link.take()
+    }
+
+    /// Where the autopilot listens.
+    pub fn autopilot_addr(&self) -> std::net::SocketAddr {
+        self.ap.addr()
+    }
+
+    /// Simulated time, ns.
+    pub fn now(&self) -> Nanos {
+        self.ap.now()
+    }
+
+    /// Simulated time, s.
+    pub fn t_s(&self) -> f64 {
+        self.ap.now() as f64 * 1e-9
+    }
+
+    /// The autopilot (its report, controls and vehicle).
+    pub fn autopilot(&self) -> &SteppedAutopilot {
+        &self.ap
+    }
+
+    /// The autopilot, to change its controls (gusts, silence) between steps.
+    pub fn autopilot_mut(&mut self) -> &mut SteppedAutopilot {
+        &mut self.ap
+    }
+
+    /// The EPM board (its truth, fault injection).
+    pub fn board(&self) -> &SimEpmBoard {
+        &self.board
+    }
+
+    /// The objects' truth.
+    pub fn objects(&self) -> &[ObjectTruth] {
+        &self.objects
+    }
+
+    /// The objects as configured.
+    pub fn object_specs(&self) -> &[WorldObject] {
+        &self.config.objects
+    }
+
+    /// The platform's top centre now, if there is one.
+    pub fn platform_centre(&self) -> Option<[f64; 3]> {
+        self.config.platform.map(|p| p.centre_at(self.t_s()))
+    }
+
+    /// The world's settings.
+    pub fn config(&self) -> &MavWorldConfig {
+        &self.config
+    }
+
+    /// What happened so far.
+    pub fn events(&self) -> &PickEvents {
+        &self.events
+    }
+
+    /// The gripper's legs, m ENU.
+    pub fn gripper_tip(&self) -> [f64; 3] {
+        let p = self.ap.quad().p;
+        [p[0], p[1], p[2] - self.config.gripper_reach_m]
+    }
+
+    /// Runs the world up to `t` (ns), one physics step at a time.
+    pub fn advance_to(&mut self, t: Nanos) {
+        let step = self.ap.step_ns();
+        while self.ap.now() + step / 2 <= t {
+            let next = self.ap.now() + step;
+            self.board.advance_to(next);
+            self.on_magnet();
+            self.move_objects(next as f64 * 1e-9);
+            let supported = self.held.is_some_and(|i| {
+                let rest = self.rest_height(i);
+                self.gripper_tip()[2] <= rest + 0.01
+            });
+            self.ap.controls_mut().supported = supported;
+            self.ap.tick();
+            self.on_losses();
+        }
+    }
+
+    /// The height of the top of object `i` where it lies (or lay, when held).
+    fn rest_height(&self, i: usize) -> f64 {
+        let h = self.config.objects.get(i).map_or(0.0, |o| o.height_m);
+        let base = match (self.config.objects.get(i), self.config.platform) {
+            (Some(o), Some(p)) if o.on_platform => p.centre_m[2],
+            _ => 0.0,
+        };
+        base + h
+    }
+
+    fn on_magnet(&mut self) {
+        let m = self.board.truth().magnet;
+        if m == self.magnet {
+            return;
+        }
+        self.magnet = m;
+        let t = self.t_s();
+        match m {
+            MagnetState::On => {
+                let tip = self.gripper_tip();
+                let hit = self.touching(tip);
+                if let Some((i, offset)) = hit
+                    && let Some(o) = self.config.objects.get(i)
+                {
+                    let r = offset[0].hypot(offset[1]);
+                    self.ap.controls_mut().grip = Some((o.grip, r));
+                    self.held = Some(i);
+                    if let Some(obj) = self.objects.get_mut(i) {
+                        obj.place = Place::Held(offset);
+                    }
+                }
+                self.events
+                    .grips
+                    .push((t, hit.map(|(i, o)| (i, o[0].hypot(o[1])))));
+            }
+            MagnetState::Off | MagnetState::Unknown => {
+                if let Some(i) = self.held.take() {
+                    self.ap.controls_mut().release = true;
+                    let tip = self.gripper_tip();
+                    let z = &self.config.drop_zone;
+                    let into = hypot2([tip[0], tip[1]], z.centre_m) <= z.radius_m;
+                    self.drop(i, into);
+                    self.events.releases.push((t, i, into));
+                }
+            }
+        }
+    }
+
+    /// The object whose top the legs touch, and the grip's offset from its centre (object minus
+    /// tip, m). The nearest when several do.
+    fn touching(&self, tip: [f64; 3]) -> Option<(usize, [f64; 2])> {
+        let (above, below) = (self.config.contact_above_m, self.config.contact_below_m);
+        let mut best: Option<(usize, [f64; 2], f64)> = None;
+        for (i, o) in self.objects.iter().enumerate() {
+            if matches!(o.place, Place::Held(_) | Place::Delivered) {
+                continue;
+            }
+            let Some(spec) = self.config.objects.get(i) else {
+                continue;
+            };
+            let gap = tip[2] - o.position_m[2];
+            if gap > above || gap < -below {
+                continue;
+            }
+            let off = [o.position_m[0] - tip[0], o.position_m[1] - tip[1]];
+            let r = off[0].hypot(off[1]);
+            if r <= spec.grip.border_m && best.is_none_or(|b| r < b.2) {
+                best = Some((i, off, r));
+            }
+        }
+        best.map(|(i, off, _)| (i, off))
+    }
+
+    fn drop(&mut self, i: usize, into_zone: bool) {
+        let tip = self.gripper_tip();
+        let h = self.config.objects.get(i).map_or(0.0, |o| o.height_m);
+        if let Some(o) = self.objects.get_mut(i) {
+            if into_zone {
+                o.place = Place::Delivered;
+                o.position_m = [tip[0], tip[1], 0.0];
+            } else {
+                let Place::Held(off) = o.place else { return };
+                let p = [tip[0] + off[0], tip[1] + off[1], h];
+                o.place = Place::Ground(p);
+                o.position_m = p;
+            }
+        }
+    }
+
+    fn on_losses(&mut self) {
+        let n = self.ap.report().losses.len();
+        if n == self.losses_seen {
+            return;
+        }
+        self.losses_seen = n;
+        if let Some(i) = self.held.take() {
+            self.drop(i, false);
+            self.events.losses.push((self.t_s(), i));
+        }
+    }
+
+    fn move_objects(&mut self, t_s: f64) {
+        let tip = self.gripper_tip();
+        let platform = self.config.platform.map(|p| p.centre_at(t_s));
+        for (i, o) in self.objects.iter_mut().enumerate() {
+            let h = self.config.objects.get(i).map_or(0.0, |s| s.height_m);
+            match o.place {
+                Place::Platform(off) => {
+                    if let Some(c) = platform {
+                        o.position_m = [c[0] + off[0], c[1] + off[1], c[2] + h];
+                    }
+                }
+                Place::Held(off) => {
+                    o.position_m = [tip[0] + off[0], tip[1] + off[1], tip[2]];
+                }
+                Place::Ground(_) | Place::Delivered => {}
+            }
+        }
+    }
+}
+
+/// The world shared by the clock and the devices of one lock-step run (one thread).
+#[derive(Clone, Debug)]
+pub struct MavLockstep(Rc<RefCell<MavWorld>>);
+
+impl MavLockstep {
+    /// Shares `w`.
+    pub fn new(w: MavWorld) -> Self {
+        Self(Rc::new(RefCell::new(w)))
+    }
+
+    /// Runs `f` on the world; `fallback` if it is borrowed (never, on one thread).
+    pub fn with<R>(&self, fallback: R, f: impl FnOnce(&mut MavWorld) -> R) -> R {
+        match self.0.try_borrow_mut() {
+            Ok(mut w) => f(&mut w),
+            Err(_) => fallback,
+        }
+    }
+
+    /// The controller's clock.
+    pub fn clock(&self) -> MavClock {
+        MavClock(self.clone())
+    }
+}
+
+/// Simulated time: `sleep_until` steps the world to the deadline.
+pub struct MavClock(MavLockstep);
+
+impl Clock for MavClock {
+    fn now(&self) -> Nanos {
+        self.0.with(0, |w| w.now())
+    }
+
+    fn sleep_until(&mut self, deadline: Nanos) {
+        self.0.with((), |w| w.advance_to(deadline));
+    }
+}
