@@ -8,6 +8,7 @@
 
 pub mod arm;
 pub mod can;
+pub mod down_camera;
 pub mod epm;
 pub mod geometry;
 pub mod hil;
