@@ -7,7 +7,7 @@ use settings::mission::MissionKind;
 
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, kind_name};
-use crate::kinds::{arm_touch, doa_eval, formation_carry, navigation, rcamp};
+use crate::kinds::{arm_touch, doa_eval, formation_carry, mav_pick, navigation, rcamp};
 
 /// What `onboard sim` was asked for besides the mission.
 #[derive(Debug, Clone, Default)]
@@ -65,10 +65,11 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
             kind_name(kind)
         )));
     }
-    if o.svg.is_some() && kind == MissionKind::ArmTouch {
+    if o.svg.is_some() && matches!(kind, MissionKind::ArmTouch | MissionKind::MavPick) {
         return Err(MissionError::Usage(format!(
-            "--svg: {} is of kind arm_touch, which draws no picture",
-            mission_path.display()
+            "--svg: {} is of kind {}, which draws no picture",
+            mission_path.display(),
+            kind_name(kind)
         )));
     }
     let picture = PictureTarget::open(o.svg.as_deref())?;
@@ -89,5 +90,6 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
         MissionKind::Rcamp => rcamp::run(&files, o, picture.as_ref()),
         MissionKind::FormationCarry => formation_carry::run(&files, o, picture.as_ref()),
         MissionKind::ArmTouch => arm_touch::run(&files, o),
+        MissionKind::MavPick => mav_pick::run(&files, o),
     }
 }

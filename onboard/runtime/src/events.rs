@@ -51,6 +51,13 @@ pub enum EventKind {
         /// Goal index.
         index: u32,
     },
+    /// A task's own news (a state change, a retry): a fixed text and a number.
+    Note {
+        /// What happened.
+        text: &'static str,
+        /// A value that goes with it (NaN: none).
+        value: f64,
+    },
 }
 
 /// An event, when and where.
@@ -117,5 +124,7 @@ pub fn log_event(e: &Event, names: &[String], origin_ns: u64) {
             log::info!("t={t:.3}s {who}: plan {plan_seq} accepted ({len} waypoints)")
         }
         EventKind::GoalReached { index } => log::info!("t={t:.3}s {who}: goal {index} reached"),
+        EventKind::Note { text, value } if value.is_nan() => log::info!("t={t:.3}s {who}: {text}"),
+        EventKind::Note { text, value } => log::info!("t={t:.3}s {who}: {text} {value}"),
     }
 }

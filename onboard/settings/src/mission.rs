@@ -55,6 +55,9 @@ pub struct MissionConfig {
     /// its own start and goals once.
     #[serde(default)]
     pub doa_matrix: Option<crate::doa_matrix::DoaMatrix>,
+    /// Aerial picking trials, for the `mav_pick` task set.
+    #[serde(default)]
+    pub mav_pick: Option<crate::mav_pick::MavPickMission>,
 }
 
 /// The kinds of mission (`kind = "..."`); the robot file's task graph must fit the kind.
@@ -73,6 +76,9 @@ pub enum MissionKind {
     FormationCarry,
     /// The arm approaches a surface and holds a normal force; needs `[arm_touch]`.
     ArmTouch,
+    /// A MAV picks an object and delivers it to the first goal, trial after trial; needs
+    /// `[mav_pick]`.
+    MavPick,
 }
 
 /// A planar pose.
@@ -386,6 +392,15 @@ impl MissionConfig {
         }
         if let Some(a) = &self.arm_touch {
             a.validate(&mut v);
+        }
+        if let Some(m) = &self.mav_pick {
+            m.validate(&mut v);
+        }
+        if self.kind == MissionKind::MavPick && self.mav_pick.is_none() {
+            v.check(
+                "mav_pick",
+                Err("a mission of kind mav_pick needs a [mav_pick] section".into()),
+            );
         }
         if self.kind == MissionKind::ArmTouch && self.arm_touch.is_none() {
             v.check(

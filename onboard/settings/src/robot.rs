@@ -57,6 +57,9 @@ pub struct RobotConfig {
     /// The WiFi adapters' geometry and antennas; without it the annex C defaults.
     #[serde(default)]
     pub radio: Option<RobotRadio>,
+    /// The down camera, when the robot has one (a MAV's picking camera).
+    #[serde(default)]
+    pub camera: Option<CameraSettings>,
     /// The arm, when the robot has one ([`arm`]).
     #[serde(default)]
     pub arm: Option<arm::ArmSettings>,
@@ -139,6 +142,22 @@ fn default_priority() -> i32 {
     // Below the kernel's threaded IRQ handlers (50) would starve us of nothing but the network;
     // 80 is the usual choice for a robot's control loop.
     80
+}
+
+/// A down-facing camera and its detector (`[camera]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSettings {
+    /// The calibrated intrinsics (OpenCV's fisheye model).
+    pub intrinsics: hal::camera::FisheyeIntrinsics,
+    /// The calibrated mount on the body.
+    pub mount: hal::camera::CameraMount,
+    /// Frame rate, Hz.
+    pub rate_hz: f64,
+    /// The detector's settings (`vision::detect::DetectorConfig`; checked where the detector is
+    /// built: this crate knows no algorithm).
+    #[serde(default)]
+    pub detector: toml::Table,
 }
 
 /// Real devices of the robot, by role; `None` means the robot does not have that device.

@@ -4,6 +4,8 @@
 //! - [`ugv`]: UGV navigation (state estimation, plan client, path following, safety, the robot
 //!   state);
 //! - [`radio`]: WiFi samples and the direction of arrival (annex C);
+//! - [`mav`]: aerial picking (the picking paper's fig. 4): the down camera's detector endpoint and
+//!   the pick task;
 //! - [`formation`]: formation carrying (annex A): setpoints, guard, one slot tracker per robot,
 //!   goal; and the trajectory thread's setpoint feed.
 //!
@@ -19,6 +21,7 @@
 pub mod arm;
 mod check;
 pub mod formation;
+pub mod mav;
 pub mod radio;
 pub mod ugv;
 
@@ -37,5 +40,6 @@ runtime::task_set! {
         FormationGoal(formation::goal::FormationGoal),
         ArmGuard(arm::guard::ArmGuard),
         ArmTouch(arm::touch::ArmTouch),
+        MavPick(mav::pick::MavPick),
     }
 }

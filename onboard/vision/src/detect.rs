@@ -16,7 +16,7 @@ use crate::error::VisionError;
 pub const MAX_DETECTIONS: usize = 8;
 
 /// A box in HSV space: hue in degrees [0, 360], saturation and value in [0, 1].
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HsvRange {
     /// Hue interval, degrees; `[lo, hi]` with lo > hi wraps through 0° (red).
@@ -64,7 +64,7 @@ impl HsvRange {
 }
 
 /// Settings of the detector; the defaults are the reference's (§IV-C) where it gives a number.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DetectorConfig {
     /// Down-sampling factor of the undistorted image (area average), §IV-C: 8.

@@ -9,7 +9,7 @@ use nalgebra::{Matrix2, Matrix2x4, Matrix4, Vector2, Vector4};
 use serde::Deserialize;
 
 /// Settings of the tracker.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackerConfig {
     /// Power spectral density of the white-noise acceleration, m²/s³ per axis. Ours: 0.002 (about

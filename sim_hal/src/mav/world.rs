@@ -19,21 +19,39 @@ use epm_firmware::MagnetState;
 
 use super::gripper::GripObject;
 use super::{SimAutopilotConfig, SteppedAutopilot};
+use crate::down_camera::{DownCamera, DownCameraConfig, Platform, Scene, SceneObject};
 use crate::epm::{SimBoardConfig, SimEpmBoard, SimEpmLink};
+use hal::camera::{Camera, FrameInfo};
+use hal::{ErrorKind, Reading};
 
 /// One object of the world.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorldObject {
     /// Its grip physics (mass, border, table III's offset limit).
     pub grip: GripObject,
-    /// Where its top surface's centre of gravity starts, m ENU (z: the top's height).
-    pub position_m: [f64; 3],
-    /// Yaw, rad.
-    pub yaw_rad: f64,
-    /// Height of its top above what it lies on, m.
-    pub height_m: f64,
+    /// What the camera sees: colour, shape, yaw, and where it starts (x, y; z is replaced by
+    /// the surface it lies on).
+    pub look: SceneObject,
     /// It starts on the platform.
     pub on_platform: bool,
+}
+
+impl WorldObject {
+    /// Height of its top above what it lies on, m.
+    pub fn height_m(&self) -> f64 {
+        self.look.top_height_m() - self.look.centre_m[2]
+    }
+}
+
+/// The down camera of the world: what it renders and how often.
+#[derive(Debug, Clone)]
+pub struct WorldCamera {
+    /// The renderer's settings (intrinsics, mount, noise).
+    pub config: DownCameraConfig,
+    /// Frame rate, Hz (§V-D: 20 Hz).
+    pub rate_hz: f64,
+    /// The renderer's noise seed.
+    pub seed: u64,
 }
 
 /// A platform moving at a constant velocity (a cart, or a UGV's top).
@@ -88,6 +106,8 @@ pub struct MavWorldConfig {
     pub contact_above_m: f64,
     /// How far below (the vehicle pressing down), m (ours: 8 cm).
     pub contact_below_m: f64,
+    /// The down camera.
+    pub camera: WorldCamera,
 }
 
 /// Where an object is.
@@ -134,6 +154,12 @@ pub struct MavWorld {
     held: Option<usize>,
     losses_seen: usize,
     events: PickEvents,
+    camera: DownCamera,
+    scene: Scene,
+    frame_period_ns: Nanos,
+    next_frame_ns: Nanos,
+    sequence: u32,
+    last_frame: Option<(FrameInfo, Nanos)>,
 }
 
 impl std::fmt::Debug for MavWorld {
@@ -157,21 +183,27 @@ impl MavWorld {
         let objects = config
             .objects
             .iter()
-            .map(|o| match (o.on_platform, config.platform) {
-                (true, Some(p)) => ObjectTruth {
-                    place: Place::Platform([
-                        o.position_m[0] - p.centre_m[0],
-                        o.position_m[1] - p.centre_m[1],
-                    ]),
-                    position_m: [o.position_m[0], o.position_m[1], p.centre_m[2] + o.height_m],
-                },
-                _ => ObjectTruth {
-                    place: Place::Ground([o.position_m[0], o.position_m[1], o.height_m]),
-                    position_m: [o.position_m[0], o.position_m[1], o.height_m],
-                },
+            .map(|o| {
+                let (x, y, h) = (o.look.centre_m[0], o.look.centre_m[1], o.height_m());
+                match (o.on_platform, config.platform) {
+                    (true, Some(p)) => ObjectTruth {
+                        place: Place::Platform([x - p.centre_m[0], y - p.centre_m[1]]),
+                        position_m: [x, y, p.centre_m[2] + h],
+                    },
+                    _ => ObjectTruth {
+                        place: Place::Ground([x, y, h]),
+                        position_m: [x, y, h],
+                    },
+                }
             })
             .collect();
         let magnet = board.truth().magnet;
+        let camera = DownCamera::new(config.camera.config.clone(), config.camera.seed);
+        let scene = Scene {
+            objects: config.objects.iter().map(|o| o.look).collect(),
+            platform: None,
+        };
+        let frame_period_ns = (1e9 / config.camera.rate_hz.max(1.0)).round() as Nanos;
         Ok(Self {
             config,
             ap,
@@ -182,7 +214,71 @@ impl MavWorld {
             held: None,
             losses_seen: 0,
             events: PickEvents::default(),
+            camera,
+            scene,
+            frame_period_ns,
+            next_frame_ns: 0,
+            sequence: 0,
+            last_frame: None,
         })
+    }
+
+    /// The camera's frame size, bytes.
+    pub fn frame_len(&self) -> usize {
+        self.camera.frame_len()
+    }
+
+    /// The newest frame at `now` into `buf`: rendered from the vehicle's true pose when one is
+    /// due (every 1/rate), otherwise the last one's info as stale.
+    pub fn capture_into(&mut self, now: Nanos, buf: &mut [u8]) -> Reading<FrameInfo> {
+        if buf.len() < self.camera.frame_len() {
+            return Reading::failed(FrameInfo::default(), ErrorKind::InvalidData, now);
+        }
+        if now < self.next_frame_ns {
+            return match self.last_frame {
+                Some((info, at)) => Reading {
+                    value: info,
+                    status: hal::Status::Stale,
+                    stamp_ns: at,
+                },
+                None => Reading::failed(FrameInfo::default(), ErrorKind::Timeout, now),
+            };
+        }
+        self.next_frame_ns = now + self.frame_period_ns;
+        self.update_scene();
+        let q = self.ap.quad();
+        let (p, att) = (q.p, q.attitude());
+        let mut info = self.camera.render(p, att, &self.scene, buf);
+        self.sequence += 1;
+        info.sequence = self.sequence;
+        self.last_frame = Some((info, now));
+        Reading::fresh(info, now)
+    }
+
+    /// The scene the camera renders: every object where it is now (a held one under the legs,
+    /// a delivered one gone), the platform where it is.
+    fn update_scene(&mut self) {
+        let t = self.t_s();
+        self.scene.platform = self.config.platform.map(|p| {
+            let c = p.centre_at(t);
+            Platform {
+                centre_m: [c[0], c[1], 0.0],
+                size_m: p.size_m,
+                height_m: c[2],
+            }
+        });
+        for (i, (look, truth)) in self.scene.objects.iter_mut().zip(&self.objects).enumerate() {
+            let h = self.config.objects.get(i).map_or(0.0, WorldObject::height_m);
+            look.centre_m = match truth.place {
+                // Far below the ground: out of every view.
+                Place::Delivered => [truth.position_m[0], truth.position_m[1], -100.0],
+                _ => [
+                    truth.position_m[0],
+                    truth.position_m[1],
+                    truth.position_m[2] - h,
+                ],
+            };
+        }
     }
 
     /// The EPM board's serial line, for the driver (once).
@@ -271,7 +367,7 @@ impl MavWorld {
 
     /// The height of the top of object `i` where it lies (or lay, when held).
     fn rest_height(&self, i: usize) -> f64 {
-        let h = self.config.objects.get(i).map_or(0.0, |o| o.height_m);
+        let h = self.config.objects.get(i).map_or(0.0, WorldObject::height_m);
         let base = match (self.config.objects.get(i), self.config.platform) {
             (Some(o), Some(p)) if o.on_platform => p.centre_m[2],
             _ => 0.0,
@@ -290,6 +386,10 @@ impl MavWorld {
             MagnetState::On => {
                 let tip = self.gripper_tip();
                 let hit = self.touching(tip);
+                log::debug!(
+                    "magnet on at {t:.2} s: legs at {tip:?}, objects {:?}, hit {hit:?}",
+                    self.objects.iter().map(|o| o.position_m).collect::<Vec<_>>()
+                );
                 if let Some((i, offset)) = hit
                     && let Some(o) = self.config.objects.get(i)
                 {
@@ -344,7 +444,7 @@ impl MavWorld {
 
     fn drop(&mut self, i: usize, into_zone: bool) {
         let tip = self.gripper_tip();
-        let h = self.config.objects.get(i).map_or(0.0, |o| o.height_m);
+        let h = self.config.objects.get(i).map_or(0.0, WorldObject::height_m);
         if let Some(o) = self.objects.get_mut(i) {
             if into_zone {
                 o.place = Place::Delivered;
@@ -374,7 +474,7 @@ impl MavWorld {
         let tip = self.gripper_tip();
         let platform = self.config.platform.map(|p| p.centre_at(t_s));
         for (i, o) in self.objects.iter_mut().enumerate() {
-            let h = self.config.objects.get(i).map_or(0.0, |s| s.height_m);
+            let h = self.config.objects.get(i).map_or(0.0, WorldObject::height_m);
             match o.place {
                 Place::Platform(off) => {
                     if let Some(c) = platform {
@@ -424,5 +524,26 @@ impl Clock for MavClock {
 
     fn sleep_until(&mut self, deadline: Nanos) {
         self.0.with((), |w| w.advance_to(deadline));
+    }
+}
+
+/// The world's down camera as a `hal` camera.
+#[derive(Debug, Clone)]
+pub struct SimDownCamera(pub MavLockstep);
+
+impl hal::Device for SimDownCamera {
+    type Error = ErrorKind;
+
+    fn safe_state(&mut self, _now: Nanos) -> Result<(), ErrorKind> {
+        Ok(())
+    }
+}
+
+impl Camera for SimDownCamera {
+    fn capture_into(&mut self, now: Nanos, buf: &mut [u8]) -> Reading<FrameInfo> {
+        self.0.with(
+            Reading::failed(FrameInfo::default(), ErrorKind::Busy, now),
+            |w| w.capture_into(now, buf),
+        )
     }
 }

@@ -281,6 +281,7 @@ pub fn kind_name(k: settings::mission::MissionKind) -> &'static str {
         DoaEvaluation => "doa_evaluation",
         FormationCarry => "formation_carry",
         ArmTouch => "arm_touch",
+        MavPick => "mav_pick",
     }
 }
 
