@@ -192,8 +192,8 @@ impl Default for DownCameraConfig {
             exposure_range: [0.85, 1.15],
             vignetting: 0.25,
             specular_probability: 0.5,
-            specular_strength: 0.8,
-            specular_shininess: 60.0,
+            specular_strength: 0.5,
+            specular_shininess: 1500.0,
             light_position_m: [0.8, 0.5, 3.5],
             ambient: 0.45,
             ground: GroundTexture::default(),
@@ -296,9 +296,23 @@ impl DownCamera {
         }
     }
 
+    /// Restarts the camera's randomness (noise, exposure, which objects are glossy) from `seed`
+    /// as if newly built, without recomputing the rays: a new episode with the same camera.
+    pub fn reseed(&mut self, seed: u64) {
+        self.seed = seed;
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.sequence = 0;
+    }
+
     /// The configuration in use.
     pub fn config(&self) -> &DownCameraConfig {
         &self.config
+    }
+
+    /// True when the scene's object number `index` shows specular highlights (drawn per object
+    /// from the seed with `specular_probability`).
+    pub fn is_glossy(&self, index: usize) -> bool {
+        unit_hash(self.seed, index as u64) < self.config.specular_probability
     }
 
     /// Bytes of one frame (stride 3·width).
@@ -516,7 +530,7 @@ impl DownCamera {
             cos_sin: [c, s],
             half_y: b,
             albedo: albedo(o.colour),
-            glossy: unit_hash(self.seed, index as u64) < self.config.specular_probability,
+            glossy: self.is_glossy(index),
             ..Prepared::default()
         };
         // Surface height along local x: z(lx) for the two halves.

@@ -81,9 +81,10 @@ pub struct DetectorConfig {
     pub black: HsvRange,
     /// Side of the square structuring element of opening and closing, cells (odd).
     pub structuring_element: u32,
-    /// Focal length of the undistorted pinhole image, full-resolution pixels. Ours: equal to the
-    /// simulated fisheye's 300 px, so the pinhole image stays inside the fisheye's field of view
-    /// and a 15 cm plate at 1.2 m covers about 5×5 cells, above the area filter's 19 cells.
+    /// Focal length of the undistorted pinhole image, full-resolution pixels. Ours: 360 px on
+    /// the simulated 300 px fisheye, so the pinhole image (±42° × ±34°) stays inside the
+    /// fisheye's field of view and a 15 cm plate 1.2 m below covers about 6×6 cells, 1.8 times
+    /// the area filter's 19 cells (at 300 px it sat at 1.2 times and was lost near 1.2 m).
     pub pinhole_focal_px: f64,
     /// Undistort the fisheye (true, the reference's pipeline). False: the frames are taken as
     /// already rectified pinhole images with focal length `pinhole_focal_px` and the principal
@@ -115,7 +116,7 @@ impl Default for DetectorConfig {
                 value: [0.0, 0.14],
             },
             structuring_element: 3,
-            pinhole_focal_px: 300.0,
+            pinhole_focal_px: 360.0,
             undistort: true,
         }
     }
