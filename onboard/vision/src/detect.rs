@@ -206,7 +206,7 @@ impl Detector {
         c.red.validate("red")?;
         c.blue.validate("blue")?;
         c.black.validate("black")?;
-        if c.structuring_element % 2 == 0 || c.structuring_element > 7 {
+        if c.structuring_element.is_multiple_of(2) || c.structuring_element > 7 {
             return Err(config_error("structuring_element", "must be odd, 1..=7"));
         }
         if !(c.pinhole_focal_px > 0.0 && c.pinhole_focal_px.is_finite()) {
@@ -535,8 +535,8 @@ fn morph(src: &[u8], dst: &mut [u8], tmp: &mut [u8], w: usize, h: usize, r: usiz
         let row = &src[y * w..(y + 1) * w];
         for x in 0..w {
             let mut acc = start;
-            for xx in x.saturating_sub(r)..=(x + r).min(w - 1) {
-                acc = combine(acc, row[xx]);
+            for &cell in &row[x.saturating_sub(r)..=(x + r).min(w - 1)] {
+                acc = combine(acc, cell);
             }
             tmp[y * w + x] = acc;
         }

@@ -27,7 +27,10 @@ pub fn relative_position(
 ) -> Option<[f64; 3]> {
     let [w, x, y, z] = attitude_wxyz;
     let q = Quaternion::new(w, x, y, z);
-    if !(q.norm() > 0.0) || !height_m.is_finite() || !normalized.iter().all(|v| v.is_finite()) {
+    if q.norm().partial_cmp(&0.0) != Some(core::cmp::Ordering::Greater)
+        || !height_m.is_finite()
+        || !normalized.iter().all(|v| v.is_finite())
+    {
         return None;
     }
     let w_r_m = UnitQuaternion::from_quaternion(q)

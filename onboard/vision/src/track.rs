@@ -81,7 +81,7 @@ impl ObjectTracker {
     /// Advances the track by `dt_s` under constant velocity. Non-positive or non-finite steps are
     /// ignored.
     pub fn predict(&mut self, dt_s: f64) {
-        if !(dt_s > 0.0 && dt_s.is_finite()) || !self.initialised {
+        if !(dt_s > 0.0 && dt_s.is_finite() && self.initialised) {
             return;
         }
         let f = Matrix4::new(
@@ -108,9 +108,10 @@ impl ObjectTracker {
     /// track is unchanged; the caller decides when repeated rejections mean a new object and
     /// calls [`reset`](Self::reset)). The first update of an uninitialised tracker starts it.
     pub fn update(&mut self, position_xy: [f64; 2], measurement_sigma_m: f64) -> bool {
-        if !(measurement_sigma_m > 0.0 && measurement_sigma_m.is_finite())
-            || !position_xy.iter().all(|v| v.is_finite())
-        {
+        let valid = measurement_sigma_m > 0.0
+            && measurement_sigma_m.is_finite()
+            && position_xy.iter().all(|v| v.is_finite());
+        if !valid {
             return false;
         }
         if !self.initialised {
