@@ -215,6 +215,8 @@ const PLATFORM_RGB: [f32; 3] = [150.0, 150.0, 150.0];
 /// Noise table size; a per-frame random offset decorrelates frames.
 const NOISE_LEN: usize = 1 << 18;
 const LATTICE: usize = 64;
+/// Texels along a side of the ground tile (a power of two: wrapping is a mask).
+const TEXTURE: usize = 2048;
 
 /// A planar facet of a plate, in the world frame for one frame.
 #[derive(Debug, Clone, Copy, Default)]
@@ -249,12 +251,15 @@ pub struct DownCamera {
     rays: Vec<[f64; 3]>,
     vignette: Vec<f32>,
     noise: Vec<i8>,
-    lattice: Vec<f32>,
+    /// The ground texture, one tile of TEXTURE² texels repeated over the plane.
+    ground: Vec<[u8; 3]>,
+    texel_per_m: f64,
     sequence: u32,
 }
 
 impl DownCamera {
-    /// Precomputes the per-pixel rays and vignetting, the noise table and the ground lattice.
+    /// Precomputes the per-pixel rays and vignetting, the noise table and the ground texture
+    /// (about 13 MB; a fraction of a second).
     pub fn new(config: DownCameraConfig, seed: u64) -> Self {
         let k = config.intrinsics;
         let (w, h) = (k.width as usize, k.height as usize);
@@ -281,9 +286,25 @@ impl DownCamera {
             })
             .collect();
         let mut lrng = ChaCha8Rng::seed_from_u64(seed ^ 0x6772_6f75_6e64);
-        let lattice = (0..LATTICE * LATTICE)
+        let lattice: Vec<f32> = (0..LATTICE * LATTICE)
             .map(|_| lrng.random::<f32>())
             .collect();
+        // The texture spans one period of the low octave's lattice, so it tiles seamlessly in
+        // that octave (the rotated second octave has a faint seam every tile, 38 m at the
+        // defaults, far outside any scene).
+        let texel = config.ground.wavelength_m * LATTICE as f32 / TEXTURE as f32;
+        let mut ground = Vec::with_capacity(TEXTURE * TEXTURE);
+        for ty in 0..TEXTURE {
+            for tx in 0..TEXTURE {
+                let rgb = ground_rgb(
+                    &config.ground,
+                    &lattice,
+                    (tx as f32 + 0.5) * texel,
+                    (ty as f32 + 0.5) * texel,
+                );
+                ground.push(rgb.map(|c| c.round().clamp(0.0, 255.0) as u8));
+            }
+        }
         Self {
             config,
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -291,13 +312,15 @@ impl DownCamera {
             rays,
             vignette,
             noise,
-            lattice,
+            ground,
+            texel_per_m: 1.0 / f64::from(texel),
             sequence: 0,
         }
     }
 
-    /// Restarts the camera's randomness (noise, exposure, which objects are glossy) from `seed`
-    /// as if newly built, without recomputing the rays: a new episode with the same camera.
+    /// Restarts the camera's per-frame randomness (noise offset, exposure) and the objects' gloss
+    /// from `seed`, keeping the rays, the noise table and the ground of the construction seed: a
+    /// new episode with the same camera without the set-up's cost.
     pub fn reseed(&mut self, seed: u64) {
         self.seed = seed;
         self.rng = ChaCha8Rng::seed_from_u64(seed);
@@ -320,38 +343,15 @@ impl DownCamera {
         3 * self.rays.len()
     }
 
-    /// Tileable value noise in [0, 1], bilinear with a smoothstep.
-    fn value_noise(&self, x: f32, y: f32) -> f32 {
-        let (fx, fy) = (x.floor(), y.floor());
-        let (tx, ty) = (x - fx, y - fy);
-        let (tx, ty) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
-        let (ix, iy) = (
-            (fx as i64).rem_euclid(LATTICE as i64) as usize,
-            (fy as i64).rem_euclid(LATTICE as i64) as usize,
-        );
-        let (jx, jy) = ((ix + 1) % LATTICE, (iy + 1) % LATTICE);
-        let l = &self.lattice;
-        let a = l[iy * LATTICE + ix] + (l[iy * LATTICE + jx] - l[iy * LATTICE + ix]) * tx;
-        let b = l[jy * LATTICE + ix] + (l[jy * LATTICE + jx] - l[jy * LATTICE + ix]) * tx;
-        a + (b - a) * ty
-    }
-
+    /// The ground's colour at (x, y): nearest texel of the tile.
     fn ground_rgb(&self, x: f64, y: f64) -> [f32; 3] {
-        let gt = &self.config.ground;
-        let (x, y) = ((x as f32) / gt.wavelength_m, (y as f32) / gt.wavelength_m);
-        let low = self.value_noise(x, y);
-        // A second octave, rotated and offset so it does not align with the first.
-        let mid = self.value_noise(3.7 * x + 1.9 * y + 17.0, -1.9 * x + 3.7 * y + 5.0);
-        let patch_n = self.value_noise(0.6 * y + 31.0, 0.6 * x + 11.0);
-        let patch = ((patch_n - 0.6) * 10.0).clamp(0.0, 1.0);
-        let gain = (1.0 + gt.variation * (1.2 * (low - 0.5) + 0.8 * (mid - 0.5)))
-            * (1.0 - gt.patch_darkening * patch);
-        // Patches are slightly greener (moss, wet concrete) without becoming saturated.
-        [
-            gt.base_rgb[0] * gain * (1.0 - 0.04 * patch),
-            gt.base_rgb[1] * gain,
-            gt.base_rgb[2] * gain * (1.0 - 0.06 * patch),
-        ]
+        // A whole number of tiles added keeps the coordinate positive for |x| < 40 km, so the
+        // truncating cast is a floor (f64::floor is a library call without SSE4.1), and the
+        // mask wraps into the tile.
+        const SHIFT: f64 = (TEXTURE * 1024) as f64;
+        let ix = ((x * self.texel_per_m + SHIFT) as usize) & (TEXTURE - 1);
+        let iy = ((y * self.texel_per_m + SHIFT) as usize) & (TEXTURE - 1);
+        self.ground[iy * TEXTURE + ix].map(f32::from)
     }
 
     /// Renders one RGB8 frame (stride 3·width) seen from the MAV's base at `body_position_m`
@@ -406,6 +406,8 @@ impl DownCamera {
         for (i, (o, p)) in scene.objects.iter().zip(prepared.iter_mut()).enumerate() {
             *p = self.prepare(o, i, &to_camera, w, h);
         }
+        let light = self.config.light_position_m;
+        let ambient = self.config.ambient as f32;
         let platform_box = scene.platform.map(|pl| {
             let (hx, hy) = (pl.size_m[0] / 2.0, pl.size_m[1] / 2.0);
             let lo = [pl.centre_m[0] - hx, pl.centre_m[1] - hy, pl.centre_m[2]];
@@ -417,11 +419,16 @@ impl DownCamera {
                 );
                 [ax, ay, if s[2] > 0.5 { hi[2] } else { lo[2] }]
             });
-            (lo, hi, bbox)
+            // The lamp is metres away: one diffuse term for the whole top.
+            let top_shade = diffuse(
+                [0.0, 0.0, 1.0],
+                [pl.centre_m[0], pl.centre_m[1], hi[2]],
+                light,
+                ambient,
+            );
+            (lo, hi, bbox, top_shade)
         });
 
-        let light = self.config.light_position_m;
-        let ambient = self.config.ambient as f32;
         for v in 0..h {
             for u in 0..w {
                 let i = v * w + u;
@@ -437,15 +444,30 @@ impl DownCamera {
                     best = -cam[2] / d[2];
                     rgb = self.ground_rgb(cam[0] + best * d[0], cam[1] + best * d[1]);
                 }
-                if let Some((lo, hi, bbox)) = platform_box
+                if let Some((lo, hi, bbox, top_shade)) = platform_box
                     && inside(bbox, u, v)
-                    && let Some((t, normal)) = ray_box(cam, d, lo, hi)
-                    && t < best
                 {
-                    best = t;
-                    let hit = [cam[0] + t * d[0], cam[1] + t * d[1], cam[2] + t * d[2]];
-                    let s = diffuse(normal, hit, light, ambient);
-                    rgb = PLATFORM_RGB.map(|x| x * s);
+                    // The top first: from above it is what a ray meets unless it enters a side.
+                    let t_top = (hi[2] - cam[2]) / d[2];
+                    let (x, y) = (cam[0] + t_top * d[0], cam[1] + t_top * d[1]);
+                    if cam[2] > hi[2]
+                        && t_top > 0.0
+                        && t_top < best
+                        && x >= lo[0]
+                        && x <= hi[0]
+                        && y >= lo[1]
+                        && y <= hi[1]
+                    {
+                        best = t_top;
+                        rgb = PLATFORM_RGB.map(|c| c * top_shade);
+                    } else if let Some((t, normal)) = ray_box(cam, d, lo, hi)
+                        && t < best
+                    {
+                        best = t;
+                        let hit = [cam[0] + t * d[0], cam[1] + t * d[1], cam[2] + t * d[2]];
+                        let s = diffuse(normal, hit, light, ambient);
+                        rgb = PLATFORM_RGB.map(|x| x * s);
+                    }
                 }
                 for p in &prepared[..n_obj] {
                     if !inside(p.bbox, u, v) {
@@ -491,7 +513,8 @@ impl DownCamera {
                 let o = 3 * i;
                 for ch in 0..3 {
                     let n = f32::from(self.noise[(noise_offset + o + ch) & (NOISE_LEN - 1)]);
-                    out[o + ch] = (rgb[ch] * gain + n).clamp(0.0, 255.0) as u8;
+                    // Float-to-int casts saturate: no clamp needed.
+                    out[o + ch] = (rgb[ch] * gain + n) as u8;
                 }
             }
         }
@@ -613,6 +636,38 @@ fn screen_box(
         clamp(v0 - pad, h - 1),
         clamp(u1 + pad, w - 1),
         clamp(v1 + pad, h - 1),
+    ]
+}
+
+/// Tileable value noise in [0, 1], bilinear with a smoothstep.
+fn value_noise(l: &[f32], x: f32, y: f32) -> f32 {
+    let (fx, fy) = (x.floor(), y.floor());
+    let (tx, ty) = (x - fx, y - fy);
+    let (tx, ty) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+    let (ix, iy) = (
+        (fx as i64).rem_euclid(LATTICE as i64) as usize,
+        (fy as i64).rem_euclid(LATTICE as i64) as usize,
+    );
+    let (jx, jy) = ((ix + 1) % LATTICE, (iy + 1) % LATTICE);
+    let a = l[iy * LATTICE + ix] + (l[iy * LATTICE + jx] - l[iy * LATTICE + ix]) * tx;
+    let b = l[jy * LATTICE + ix] + (l[jy * LATTICE + jx] - l[jy * LATTICE + ix]) * tx;
+    a + (b - a) * ty
+}
+
+fn ground_rgb(gt: &GroundTexture, l: &[f32], x: f32, y: f32) -> [f32; 3] {
+    let (x, y) = (x / gt.wavelength_m, y / gt.wavelength_m);
+    let low = value_noise(l, x, y);
+    // A second octave, rotated and offset so it does not align with the first.
+    let mid = value_noise(l, 3.7 * x + 1.9 * y + 17.0, -1.9 * x + 3.7 * y + 5.0);
+    let patch_n = value_noise(l, 0.6 * y + 31.0, 0.6 * x + 11.0);
+    let patch = ((patch_n - 0.6) * 10.0).clamp(0.0, 1.0);
+    let gain = (1.0 + gt.variation * (1.2 * (low - 0.5) + 0.8 * (mid - 0.5)))
+        * (1.0 - gt.patch_darkening * patch);
+    // Patches are slightly greener (moss, wet concrete) without becoming saturated.
+    [
+        gt.base_rgb[0] * gain * (1.0 - 0.04 * patch),
+        gt.base_rgb[1] * gain,
+        gt.base_rgb[2] * gain * (1.0 - 0.06 * patch),
     ]
 }
 

@@ -555,6 +555,7 @@ fn morph(src: &[u8], dst: &mut [u8], tmp: &mut [u8], w: usize, h: usize, r: usiz
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::TrackerConfig;
 
     #[test]
     fn hsv_of_primaries_and_greys() {
@@ -657,6 +658,27 @@ mod tests {
                 Ok(_) => panic!("{key}: accepted a bad config"),
             }
         }
+    }
+
+    #[test]
+    fn config_reads_from_toml_with_defaults_and_refuses_unknown_keys() {
+        let c: DetectorConfig = toml::from_str(
+            "downsample = 4\n[black]\nhue_deg = [0.0, 360.0]\nsaturation = [0.0, 1.0]\nvalue = [0.0, 0.1]\n",
+        )
+        .expect("a partial config");
+        assert_eq!(c.downsample, 4);
+        assert_eq!(c.black.value, [0.0, 0.1]);
+        assert_eq!(
+            c.red,
+            DetectorConfig::default().red,
+            "unset keys keep their defaults"
+        );
+        let unknown = toml::from_str::<DetectorConfig>("down_sample = 4\n");
+        assert!(unknown.is_err(), "a misspelt key must be refused");
+        let t: TrackerConfig =
+            toml::from_str("gate_chi2 = 9.21\n").expect("a partial tracker config");
+        assert_eq!(t.gate_chi2, 9.21);
+        assert!(toml::from_str::<TrackerConfig>("gate = 9.21\n").is_err());
     }
 
     #[test]
