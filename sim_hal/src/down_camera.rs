@@ -248,7 +248,7 @@ pub struct DownCamera {
     config: DownCameraConfig,
     rng: ChaCha8Rng,
     seed: u64,
-    rays: Vec<[f64; 3]>,
+    rays: Vec<[f32; 3]>,
     vignette: Vec<f32>,
     noise: Vec<i8>,
     /// The ground texture, one tile of TEXTURE² texels repeated over the plane.
@@ -266,14 +266,14 @@ impl DownCamera {
         let mut rays = Vec::with_capacity(w * h);
         for v in 0..h {
             for u in 0..w {
-                rays.push(k.unproject([u as f64, v as f64]));
+                rays.push(k.unproject([u as f64, v as f64]).map(|x| x as f32));
             }
         }
         let corner = k.unproject([0.0, 0.0])[2].clamp(-1.0, 1.0).acos().max(1e-6);
         let vignette = rays
             .iter()
             .map(|r| {
-                let t = r[2].clamp(-1.0, 1.0).acos() / corner;
+                let t = f64::from(r[2]).clamp(-1.0, 1.0).acos() / corner;
                 (1.0 - config.vignetting * t * t).max(0.0) as f32
             })
             .collect();
@@ -341,17 +341,6 @@ impl DownCamera {
     /// Bytes of one frame (stride 3·width).
     pub fn frame_len(&self) -> usize {
         3 * self.rays.len()
-    }
-
-    /// The ground's colour at (x, y): nearest texel of the tile.
-    fn ground_rgb(&self, x: f64, y: f64) -> [f32; 3] {
-        // A whole number of tiles added keeps the coordinate positive for |x| < 40 km, so the
-        // truncating cast is a floor (f64::floor is a library call without SSE4.1), and the
-        // mask wraps into the tile.
-        const SHIFT: f64 = (TEXTURE * 1024) as f64;
-        let ix = ((x * self.texel_per_m + SHIFT) as usize) & (TEXTURE - 1);
-        let iy = ((y * self.texel_per_m + SHIFT) as usize) & (TEXTURE - 1);
-        self.ground[iy * TEXTURE + ix].map(f32::from)
     }
 
     /// Renders one RGB8 frame (stride 3·width) seen from the MAV's base at `body_position_m`
@@ -429,93 +418,123 @@ impl DownCamera {
             (lo, hi, bbox, top_shade)
         });
 
-        for v in 0..h {
-            for u in 0..w {
-                let i = v * w + u;
-                let c = self.rays[i];
-                let d = [
-                    r[(0, 0)] * c[0] + r[(0, 1)] * c[1] + r[(0, 2)] * c[2],
-                    r[(1, 0)] * c[0] + r[(1, 1)] * c[1] + r[(1, 2)] * c[2],
-                    r[(2, 0)] * c[0] + r[(2, 1)] * c[1] + r[(2, 2)] * c[2],
-                ];
-                let mut best = f64::INFINITY;
-                let mut rgb = SKY_RGB;
-                if d[2] < 0.0 {
-                    best = -cam[2] / d[2];
-                    rgb = self.ground_rgb(cam[0] + best * d[0], cam[1] + best * d[1]);
-                }
-                if let Some((lo, hi, bbox, top_shade)) = platform_box
-                    && inside(bbox, u, v)
+        // Plain arrays and zipped iterators in the pixel loop: nalgebra's indexing and slice
+        // bounds checks are not optimised away at the dev profile's opt-level 1.
+        // The ground path in f32 (a ray to 1e-7 rad, the hit to 1e-4 texel); platform and
+        // plates, in a few pixels each, in f64.
+        let r = [
+            [r[(0, 0)] as f32, r[(0, 1)] as f32, r[(0, 2)] as f32],
+            [r[(1, 0)] as f32, r[(1, 1)] as f32, r[(1, 2)] as f32],
+            [r[(2, 0)] as f32, r[(2, 1)] as f32, r[(2, 2)] as f32],
+        ];
+        // The camera's position in texels, reduced into the tile and shifted by 16 tiles so the
+        // truncating cast below is a floor for any hit within 600 m.
+        let tpm = self.texel_per_m as f32;
+        let tile = TEXTURE as f64;
+        let cam_tx = ((cam[0] * self.texel_per_m).rem_euclid(tile) + 16.0 * tile) as f32;
+        let cam_ty = ((cam[1] * self.texel_per_m).rem_euclid(tile) + 16.0 * tile) as f32;
+        let cam_z = cam[2] as f32;
+        let any_solid = platform_box.is_some() || n_obj > 0;
+        let mut noise_at = noise_offset;
+        let (mut u, mut v) = (0usize, 0usize);
+        let pixels = self
+            .rays
+            .iter()
+            .zip(&self.vignette)
+            .zip(out.chunks_exact_mut(3));
+        for ((c, &vignette), px) in pixels {
+            let df = [
+                r[0][0] * c[0] + r[0][1] * c[1] + r[0][2] * c[2],
+                r[1][0] * c[0] + r[1][1] * c[1] + r[1][2] * c[2],
+                r[2][0] * c[0] + r[2][1] * c[1] + r[2][2] * c[2],
+            ];
+            let mut best = f64::INFINITY;
+            let mut rgb = SKY_RGB;
+            if df[2] < 0.0 && cam_z > 0.0 {
+                let t = -cam_z / df[2];
+                best = f64::from(t);
+                let ix = ((cam_tx + t * df[0] * tpm) as usize) & (TEXTURE - 1);
+                let iy = ((cam_ty + t * df[1] * tpm) as usize) & (TEXTURE - 1);
+                rgb = self.ground[iy * TEXTURE + ix].map(f32::from);
+            }
+            let d = df.map(f64::from);
+            if any_solid
+                && let Some((lo, hi, bbox, top_shade)) = platform_box
+                && inside(bbox, u, v)
+            {
+                // The top first: from above it is what a ray meets unless it enters a side.
+                let t_top = (hi[2] - cam[2]) / d[2];
+                let (x, y) = (cam[0] + t_top * d[0], cam[1] + t_top * d[1]);
+                if cam[2] > hi[2]
+                    && t_top > 0.0
+                    && t_top < best
+                    && x >= lo[0]
+                    && x <= hi[0]
+                    && y >= lo[1]
+                    && y <= hi[1]
                 {
-                    // The top first: from above it is what a ray meets unless it enters a side.
-                    let t_top = (hi[2] - cam[2]) / d[2];
-                    let (x, y) = (cam[0] + t_top * d[0], cam[1] + t_top * d[1]);
-                    if cam[2] > hi[2]
-                        && t_top > 0.0
-                        && t_top < best
-                        && x >= lo[0]
-                        && x <= hi[0]
-                        && y >= lo[1]
-                        && y <= hi[1]
-                    {
-                        best = t_top;
-                        rgb = PLATFORM_RGB.map(|c| c * top_shade);
-                    } else if let Some((t, normal)) = ray_box(cam, d, lo, hi)
-                        && t < best
-                    {
-                        best = t;
-                        let hit = [cam[0] + t * d[0], cam[1] + t * d[1], cam[2] + t * d[2]];
-                        let s = diffuse(normal, hit, light, ambient);
-                        rgb = PLATFORM_RGB.map(|x| x * s);
-                    }
+                    best = t_top;
+                    rgb = PLATFORM_RGB.map(|c| c * top_shade);
+                } else if let Some((t, normal)) = ray_box(cam, d, lo, hi)
+                    && t < best
+                {
+                    best = t;
+                    let hit = [cam[0] + t * d[0], cam[1] + t * d[1], cam[2] + t * d[2]];
+                    let s = diffuse(normal, hit, light, ambient);
+                    rgb = PLATFORM_RGB.map(|x| x * s);
                 }
-                for p in &prepared[..n_obj] {
-                    if !inside(p.bbox, u, v) {
+            }
+            for p in &prepared[..n_obj] {
+                if !inside(p.bbox, u, v) {
+                    continue;
+                }
+                for f in &p.facets[..p.count] {
+                    let denom = dot(f.normal, d);
+                    if denom.abs() < 1e-9 {
                         continue;
                     }
-                    for f in &p.facets[..p.count] {
-                        let denom = dot(f.normal, d);
-                        if denom.abs() < 1e-9 {
-                            continue;
-                        }
-                        let t = dot(f.normal, sub(f.point, cam)) / denom;
-                        if !(t > 0.0 && t < best) {
-                            continue;
-                        }
-                        let hit = [cam[0] + t * d[0], cam[1] + t * d[1], cam[2] + t * d[2]];
-                        let (ex, ey) = (hit[0] - p.centre[0], hit[1] - p.centre[1]);
-                        let lx = p.cos_sin[0] * ex + p.cos_sin[1] * ey;
-                        let ly = -p.cos_sin[1] * ex + p.cos_sin[0] * ey;
-                        if lx < f.lx[0] || lx > f.lx[1] || ly.abs() > p.half_y {
-                            continue;
-                        }
-                        best = t;
-                        // The side the camera sees (a thin plate looks alike from both).
-                        let n = if denom > 0.0 {
-                            f.normal.map(|x| -x)
-                        } else {
-                            f.normal
-                        };
-                        let s = diffuse(n, hit, light, ambient);
-                        let mut spec = 0.0f32;
-                        if p.glossy {
-                            let l = normalise(sub(light, hit));
-                            let half = normalise([l[0] - d[0], l[1] - d[1], l[2] - d[2]]);
-                            let nh = dot(n, half).max(0.0);
-                            spec = (self.config.specular_strength
-                                * nh.powf(self.config.specular_shininess)
-                                * 255.0) as f32;
-                        }
-                        rgb = p.albedo.map(|x| x * s + spec);
+                    let t = dot(f.normal, sub(f.point, cam)) / denom;
+                    if !(t > 0.0 && t < best) {
+                        continue;
                     }
+                    let hit = [cam[0] + t * d[0], cam[1] + t * d[1], cam[2] + t * d[2]];
+                    let (ex, ey) = (hit[0] - p.centre[0], hit[1] - p.centre[1]);
+                    let lx = p.cos_sin[0] * ex + p.cos_sin[1] * ey;
+                    let ly = -p.cos_sin[1] * ex + p.cos_sin[0] * ey;
+                    if lx < f.lx[0] || lx > f.lx[1] || ly.abs() > p.half_y {
+                        continue;
+                    }
+                    best = t;
+                    // The side the camera sees (a thin plate looks alike from both).
+                    let n = if denom > 0.0 {
+                        f.normal.map(|x| -x)
+                    } else {
+                        f.normal
+                    };
+                    let s = diffuse(n, hit, light, ambient);
+                    let mut spec = 0.0f32;
+                    if p.glossy {
+                        let l = normalise(sub(light, hit));
+                        let half = normalise([l[0] - d[0], l[1] - d[1], l[2] - d[2]]);
+                        let nh = dot(n, half).max(0.0);
+                        spec = (self.config.specular_strength
+                            * nh.powf(self.config.specular_shininess)
+                            * 255.0) as f32;
+                    }
+                    rgb = p.albedo.map(|x| x * s + spec);
                 }
-                let gain = exposure * self.vignette[i];
-                let o = 3 * i;
-                for ch in 0..3 {
-                    let n = f32::from(self.noise[(noise_offset + o + ch) & (NOISE_LEN - 1)]);
-                    // Float-to-int casts saturate: no clamp needed.
-                    out[o + ch] = (rgb[ch] * gain + n) as u8;
-                }
+            }
+            let gain = exposure * vignette;
+            for (ch, out) in px.iter_mut().enumerate() {
+                let n = f32::from(self.noise[(noise_at + ch) & (NOISE_LEN - 1)]);
+                // Float-to-int casts saturate: no clamp needed.
+                *out = (rgb[ch] * gain + n) as u8;
+            }
+            noise_at += 3;
+            u += 1;
+            if u == w {
+                u = 0;
+                v += 1;
             }
         }
         self.sequence = self.sequence.wrapping_add(1);
