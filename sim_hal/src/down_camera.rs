@@ -289,9 +289,7 @@ impl DownCamera {
         let lattice: Vec<f32> = (0..LATTICE * LATTICE)
             .map(|_| lrng.random::<f32>())
             .collect();
-        // The texture spans one period of the low octave's lattice, so it tiles seamlessly in
-        // that octave (the rotated second octave has a faint seam every tile, 38 m at the
-        // defaults, far outside any scene).
+        // The texture spans one period of the lattice (38.4 m at the defaults).
         let texel = config.ground.wavelength_m * LATTICE as f32 / TEXTURE as f32;
         let mut ground = Vec::with_capacity(TEXTURE * TEXTURE);
         for ty in 0..TEXTURE {
@@ -676,9 +674,11 @@ fn value_noise(l: &[f32], x: f32, y: f32) -> f32 {
 fn ground_rgb(gt: &GroundTexture, l: &[f32], x: f32, y: f32) -> [f32; 3] {
     let (x, y) = (x / gt.wavelength_m, y / gt.wavelength_m);
     let low = value_noise(l, x, y);
-    // A second octave, rotated and offset so it does not align with the first.
-    let mid = value_noise(l, 3.7 * x + 1.9 * y + 17.0, -1.9 * x + 3.7 * y + 5.0);
-    let patch_n = value_noise(l, 0.6 * y + 31.0, 0.6 * x + 11.0);
+    // Every octave has a whole number of periods in the lattice, so the tile repeats without a
+    // seam: a second octave at four times the frequency, and the patches on the transposed,
+    // offset lattice (uncorrelated with the first).
+    let mid = value_noise(l, 4.0 * x + 17.0, 4.0 * y + 5.0);
+    let patch_n = value_noise(l, y + 31.0, x + 11.0);
     let patch = ((patch_n - 0.6) * 10.0).clamp(0.0, 1.0);
     let gain = (1.0 + gt.variation * (1.2 * (low - 0.5) + 0.8 * (mid - 0.5)))
         * (1.0 - gt.patch_darkening * patch);

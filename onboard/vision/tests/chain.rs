@@ -259,6 +259,7 @@ fn no_false_positives_on_empty_scenes() {
     let mut frame = vec![0u8; 3 * (k.width * k.height) as usize];
     let mut out = heapless::Vec::new();
     let mut false_positives = Vec::new();
+    let mut darkest = f64::INFINITY;
     let mut camera = DownCamera::new(cam_cfg, 1000);
     for seed in 0..120u64 {
         let mut rng = ChaCha8Rng::seed_from_u64(1000 + seed);
@@ -290,12 +291,42 @@ fn no_false_positives_on_empty_scenes() {
         detector
             .detect(&frame, &info, &mut out)
             .expect("valid frame");
+        darkest = darkest.min(darkest_block_value(
+            &frame,
+            k.width as usize,
+            k.height as usize,
+        ));
         if !out.is_empty() {
             false_positives.push((seed, out.len(), out[0].colour, out[0].area_fraction));
         }
     }
+    println!(
+        "empty scenes: darkest 8x8 block of the central 75 % has value {darkest:.3} (black threshold {})",
+        DetectorConfig::default().black.value[1]
+    );
     assert!(
         false_positives.is_empty(),
         "false positives on empty scenes: {false_positives:?}"
     );
+}
+
+/// The lowest HSV value of any 8×8 block average in the central 75 % of a frame (where the
+/// pinhole image lies): the ground's margin above the black threshold.
+fn darkest_block_value(frame: &[u8], w: usize, h: usize) -> f64 {
+    let mut darkest = f64::INFINITY;
+    for by in (h / 8..h * 7 / 8 - 8).step_by(8) {
+        for bx in (w / 8..w * 7 / 8 - 8).step_by(8) {
+            let mut sum = [0u32; 3];
+            for y in by..by + 8 {
+                for x in bx..bx + 8 {
+                    for (c, s) in sum.iter_mut().enumerate() {
+                        *s += u32::from(frame[3 * (y * w + x) + c]);
+                    }
+                }
+            }
+            let v = f64::from(*sum.iter().max().expect("three channels")) / (64.0 * 255.0);
+            darkest = darkest.min(v);
+        }
+    }
+    darkest
 }
