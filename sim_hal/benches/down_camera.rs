@@ -24,8 +24,11 @@ fn bench(name: &str, scene: &Scene) {
             &mut frame,
         );
     }
-    let start = Instant::now();
+    // Per-frame times, median and minimum: the machine is shared; the minimum is the frame that
+    // ran undisturbed.
+    let mut times = Vec::with_capacity(MEASURED);
     for i in 0..MEASURED {
+        let start = Instant::now();
         let info = cam.render(
             black_box([0.0, 0.0, 1.0 + i as f64 * 1e-3]),
             attitude,
@@ -33,12 +36,14 @@ fn bench(name: &str, scene: &Scene) {
             &mut frame,
         );
         black_box((info, &frame));
+        times.push(start.elapsed().as_nanos() as f64);
     }
-    let ns = start.elapsed().as_nanos() as f64 / MEASURED as f64;
+    times.sort_by(f64::total_cmp);
+    let (median, min) = (times[times.len() / 2], times[0]);
     println!(
-        "down_camera {name:<26} {:>10.0} ns/frame ({:.2} ms)",
-        ns,
-        ns / 1e6
+        "down_camera {name:<26} median {median:>10.0} ns/frame ({:.2} ms), min {:.2} ms over {MEASURED} frames",
+        median / 1e6,
+        min / 1e6
     );
 }
 

@@ -21,21 +21,26 @@ fn bench(name: &str, detector: &mut Detector, frame: &[u8], info: &hal::camera::
     for _ in 0..WARM_UP {
         detector.detect(frame, info, &mut out).expect("valid frame");
     }
-    let start = Instant::now();
+    // Per-call times; the median is the figure (the machine is shared), the minimum the call
+    // that ran undisturbed.
+    let mut times = Vec::with_capacity(MEASURED);
     for _ in 0..MEASURED {
+        let start = Instant::now();
         detector
             .detect(black_box(frame), info, &mut out)
             .expect("valid frame");
         black_box(&out);
+        times.push(start.elapsed().as_nanos() as f64);
     }
-    let ns = start.elapsed().as_nanos() as f64 / MEASURED as f64;
+    times.sort_by(f64::total_cmp);
+    let (median, min) = (times[times.len() / 2], times[0]);
     println!(
-        "detect {name:<34} {:>10.0} ns/frame ({:.3} ms), {} detections",
-        ns,
-        ns / 1e6,
+        "detect {name:<34} median {median:>10.0} ns/frame ({:.3} ms), min {:.3} ms, {} detections",
+        median / 1e6,
+        min / 1e6,
         out.len()
     );
-    ns
+    median
 }
 
 fn main() {
@@ -96,5 +101,5 @@ fn main() {
     };
     let mut baseline = Detector::new(&no_remap, &intrinsics).expect("no-remap config");
     let base = bench("baseline (no undistortion)", &mut baseline, &frame, &info);
-    println!("detect ratio full / baseline: {:.2}", full / base);
+    println!("detect ratio full / baseline (medians): {:.2}", full / base);
 }
