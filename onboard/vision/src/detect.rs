@@ -2,12 +2,18 @@
 //! 1/8, HSV, threshold on all three axes per colour, opening then closing, connected regions
 //! filtered by area, the CoG from the 0th and 1st moments.
 //!
-//! Every step runs on buffers allocated in [`Detector::new`]. `image` and `imageproc` were not
-//! used: `imageproc`'s morphology works through a distance transform on `GrayImage`s it allocates
-//! per call (and its contour finder returns `Vec`s of points), `image`'s resize allocates its
-//! output, and neither has HSV; the steps here are a few dozen lines each on 80×60 cells.
+//! Every step runs on buffers allocated in [`Detector::new`]. Opening and closing are
+//! `imageproc`'s in-place `open_mut`/`close_mut` on a `GrayImage` owned by the detector (a
+//! chessboard distance transform, i.e. a square structuring element, computed in place: no
+//! allocation, which `tests/no_alloc.rs` counts). The other steps are ours: `imageproc`'s
+//! `find_contours` returns freshly allocated `Vec`s of points each call, `image`'s resize and
+//! `imageproc`'s warps return new images, and neither crate has HSV; the fused remap and 8×8
+//! average here also reads 1/64 of what a full-size undistorted image would need.
 
 use hal::camera::{FisheyeIntrinsics, FrameInfo, ObjectColour, PixelFormat};
+use image::GrayImage;
+use imageproc::distance_transform::Norm;
+use imageproc::morphology::{close_mut, open_mut};
 use serde::Deserialize;
 
 use crate::error::VisionError;
@@ -135,6 +141,11 @@ pub struct Detection {
     pub area_fraction: f64,
 }
 
+/// Mask value of a foreground cell not yet assigned to a region.
+const FOREGROUND: u8 = 255;
+/// Mask value of a foreground cell already in a region.
+const VISITED: u8 = 1;
+
 /// A sample the remap table points at no fisheye pixel.
 const NO_PIXEL: [u16; 2] = [u16::MAX, u16::MAX];
 
@@ -150,9 +161,9 @@ pub struct Detector {
     remap: Vec<[u16; 2]>,
     /// HSV per cell; NaN value for cells mostly outside the fisheye image.
     hsv: Vec<[f32; 3]>,
-    mask: Vec<u8>,
-    scratch: Vec<u8>,
-    scratch2: Vec<u8>,
+    /// The binary mask of one colour: 255 foreground, 0 background (imageproc's convention);
+    /// the region search marks visited cells 1.
+    mask: GrayImage,
     stack: Vec<u32>,
 }
 
@@ -256,9 +267,7 @@ impl Detector {
             cells_h,
             remap,
             hsv: vec![[0.0; 3]; cells],
-            mask: vec![0; cells],
-            scratch: vec![0; cells],
-            scratch2: vec![0; cells],
+            mask: GrayImage::new(cells_w as u32, cells_h as u32),
             stack: Vec::with_capacity(cells),
         })
     }
@@ -317,47 +326,18 @@ impl Detector {
                 ObjectColour::Black => self.config.black,
             };
             for (m, p) in self.mask.iter_mut().zip(&self.hsv) {
-                *m = u8::from(!p[2].is_nan() && range.contains(p[0], p[1], p[2]));
+                *m = if !p[2].is_nan() && range.contains(p[0], p[1], p[2]) {
+                    FOREGROUND
+                } else {
+                    0
+                };
             }
-            let r = (self.config.structuring_element / 2) as usize;
-            let (w, h) = (self.cells_w, self.cells_h);
             // Opening (erode, dilate) removes specks; closing (dilate, erode) fills small holes.
-            morph(
-                &self.mask,
-                &mut self.scratch,
-                &mut self.scratch2,
-                w,
-                h,
-                r,
-                Op::Erode,
-            );
-            morph(
-                &self.scratch,
-                &mut self.mask,
-                &mut self.scratch2,
-                w,
-                h,
-                r,
-                Op::Dilate,
-            );
-            morph(
-                &self.mask,
-                &mut self.scratch,
-                &mut self.scratch2,
-                w,
-                h,
-                r,
-                Op::Dilate,
-            );
-            morph(
-                &self.scratch,
-                &mut self.mask,
-                &mut self.scratch2,
-                w,
-                h,
-                r,
-                Op::Erode,
-            );
+            // The L∞ norm within k is the (2k+1)² square; outside the image is neither
+            // foreground nor background, as OpenCV's default border.
+            let k = (self.config.structuring_element / 2) as u8;
+            open_mut(&mut self.mask, Norm::LInf, k);
+            close_mut(&mut self.mask, Norm::LInf, k);
             self.regions(colour, out);
         }
         Ok(())
@@ -428,13 +408,14 @@ impl Detector {
             (f64::from(self.height) - 1.0) / 2.0,
         );
         for start in 0..w * h {
-            if self.mask[start] != 1 {
+            if self.mask.as_raw()[start] != FOREGROUND {
                 continue;
             }
-            // Flood fill; a cell is marked 2 when pushed, so the stack never exceeds the cells
+            // Flood fill; a cell is marked VISITED when pushed, so the stack never exceeds the cells
             // (its capacity) and never reallocates.
             self.stack.clear();
-            self.mask[start] = 2;
+            let mask: &mut [u8] = &mut self.mask;
+            mask[start] = VISITED;
             self.stack.push(start as u32);
             let (mut m00, mut m10, mut m01) = (0.0f64, 0.0f64, 0.0f64);
             while let Some(i) = self.stack.pop() {
@@ -445,8 +426,8 @@ impl Detector {
                 for ny in y.saturating_sub(1)..=(y + 1).min(h - 1) {
                     for nx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
                         let j = ny * w + nx;
-                        if self.mask[j] == 1 {
-                            self.mask[j] = 2;
+                        if mask[j] == FOREGROUND {
+                            mask[j] = VISITED;
                             self.stack.push(j as u32);
                         }
                     }
@@ -513,45 +494,6 @@ pub fn rgb_to_hsv(r: f32, g: f32, b: f32) -> [f32; 3] {
     [if h < 0.0 { h + 360.0 } else { h }, s, max]
 }
 
-#[derive(Clone, Copy)]
-enum Op {
-    Erode,
-    Dilate,
-}
-
-/// Binary erosion or dilation with a (2r+1)² square, separable (rows into `tmp`, then columns
-/// into `dst`). Outside the image counts as foreground for erosion and background for dilation,
-/// as OpenCV's default border, so objects at the edge are not eaten away.
-fn morph(src: &[u8], dst: &mut [u8], tmp: &mut [u8], w: usize, h: usize, r: usize, op: Op) {
-    let combine = |a: u8, b: u8| match op {
-        Op::Erode => a & b,
-        Op::Dilate => a | b,
-    };
-    let start = match op {
-        Op::Erode => 1u8,
-        Op::Dilate => 0u8,
-    };
-    for y in 0..h {
-        let row = &src[y * w..(y + 1) * w];
-        for x in 0..w {
-            let mut acc = start;
-            for &cell in &row[x.saturating_sub(r)..=(x + r).min(w - 1)] {
-                acc = combine(acc, cell);
-            }
-            tmp[y * w + x] = acc;
-        }
-    }
-    for y in 0..h {
-        for x in 0..w {
-            let mut acc = start;
-            for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
-                acc = combine(acc, tmp[yy * w + x]);
-            }
-            dst[y * w + x] = acc;
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -580,31 +522,41 @@ mod tests {
 
     #[test]
     fn opening_removes_a_speck_and_closing_fills_a_hole() {
-        // A 10×10 square with a one-cell hole far enough from its edges that the opening's
-        // erosion leaves cells around it (a hole near an edge would also cut the edge away).
-        // Two cells from the border: a closing next to the border grows into it (the erosion
-        // takes outside as foreground, as OpenCV's default).
-        let (w, h) = (16, 16);
-        let mut img = vec![0u8; w * h];
+        // What the detector relies on in imageproc: L∞ within 1 is the 3×3 square, and an
+        // object at the image border is not eaten from outside. A 10×10 square with a one-cell
+        // hole (far enough inside that the opening keeps cells around it), a speck, and a 2×2
+        // block in the corner.
+        let (w, h) = (16u32, 16u32);
+        let mut img = GrayImage::new(w, h);
         for y in 3..13 {
             for x in 3..13 {
-                img[y * w + x] = 1;
+                img.put_pixel(x, y, image::Luma([FOREGROUND]));
             }
         }
-        img[7 * w + 7] = 0; // hole
-        img[w + 14] = 1; // speck
-        let (mut a, mut b, mut t) = (vec![0u8; w * h], vec![0u8; w * h], vec![0u8; w * h]);
-        morph(&img, &mut a, &mut t, w, h, 1, Op::Erode);
-        morph(&a, &mut b, &mut t, w, h, 1, Op::Dilate);
-        morph(&b, &mut a, &mut t, w, h, 1, Op::Dilate);
-        morph(&a, &mut b, &mut t, w, h, 1, Op::Erode);
-        assert_eq!(b[w + 14], 0, "speck removed");
-        assert_eq!(b[7 * w + 7], 1, "hole filled");
-        assert_eq!(
-            b.iter().map(|&v| usize::from(v)).sum::<usize>(),
-            100,
+        img.put_pixel(7, 7, image::Luma([0]));
+        img.put_pixel(14, 1, image::Luma([FOREGROUND]));
+        for y in 14..16 {
+            for x in 0..2 {
+                img.put_pixel(x, y, image::Luma([FOREGROUND]));
+            }
+        }
+        open_mut(&mut img, Norm::LInf, 1);
+        close_mut(&mut img, Norm::LInf, 1);
+        assert_eq!(img.get_pixel(14, 1)[0], 0, "speck removed");
+        assert_eq!(img.get_pixel(7, 7)[0], FOREGROUND, "hole filled");
+        let square = (3..13).flat_map(|y| (3..13).map(move |x| (x, y)));
+        assert!(
+            square
+                .clone()
+                .all(|(x, y)| img.get_pixel(x, y)[0] == FOREGROUND),
             "square kept"
         );
+        assert!(
+            (14..16).all(|y| (0..2).all(|x| img.get_pixel(x, y)[0] == FOREGROUND)),
+            "the 2×2 block in the corner survives the opening"
+        );
+        let on = img.pixels().filter(|p| p[0] == FOREGROUND).count();
+        assert_eq!(on, 100 + 4, "nothing else set");
     }
 
     #[test]
