@@ -330,3 +330,83 @@ fn darkest_block_value(frame: &[u8], w: usize, h: usize) -> f64 {
     }
     darkest
 }
+
+/// The object on a platform moving at 0.1 m/s (§V-D's dynamic experiment), seen at 20 Hz from a
+/// MAV hovering 1 m above it with a small attitude wobble: detections localised by eqs. 1-3 and
+/// fed to the tracker give the platform's velocity, which the reference lacked (§V-E).
+#[test]
+fn the_tracker_finds_a_moving_platforms_velocity() {
+    let cam_cfg = DownCameraConfig::default();
+    let k = cam_cfg.intrinsics;
+    let mut detector = Detector::new(&DetectorConfig::default(), &k).expect("default config");
+    let mut frame = vec![0u8; 3 * (k.width * k.height) as usize];
+    let mut out = heapless::Vec::new();
+    let mut camera = DownCamera::new(cam_cfg, 77);
+    let dt = 0.05;
+    for seed in 0..3u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(500 + seed);
+        camera.reseed(500 + seed);
+        let heading: f64 = rng.random_range(0.0..6.3);
+        let velocity = [0.1 * heading.cos(), 0.1 * heading.sin()];
+        let mut platform = Platform {
+            centre_m: [0.0, 0.0, 0.0],
+            size_m: [0.6, 0.6],
+            height_m: 0.3,
+        };
+        let object = SceneObject {
+            colour: ObjectColour::Red,
+            shape: Shape::BentPlate {
+                side_m: 0.165,
+                thickness_m: 0.002,
+                bend_deg: 30.0,
+                convex: seed % 2 == 0,
+            },
+            centre_m: [0.0, 0.0, platform.top_m()],
+            yaw_rad: rng.random_range(0.0..6.3),
+        };
+        let mut scene = Scene {
+            objects: vec![object],
+            platform: Some(platform),
+        };
+        let mut tracker = vision::ObjectTracker::new(vision::TrackerConfig::default());
+        let mav = [0.05, -0.05, object.top_height_m() + 1.0];
+        let mut updates = 0;
+        for i in 0..100 {
+            let t = i as f64 * dt;
+            platform.centre_m = [velocity[0] * t, velocity[1] * t, 0.0];
+            scene.platform = Some(platform);
+            scene.objects[0].centre_m = [velocity[0] * t, velocity[1] * t, platform.top_m()];
+            let wobble = 0.03 * (t * 2.0).sin();
+            let q = UnitQuaternion::from_euler_angles(wobble, -0.5 * wobble, 0.3);
+            let attitude = [q.w, q.i, q.j, q.k];
+            let info = camera.render(mav, attitude, &scene, &mut frame);
+            detector
+                .detect(&frame, &info, &mut out)
+                .expect("valid frame");
+            if i > 0 {
+                tracker.predict(dt);
+            }
+            if let Some(d) = out.iter().find(|d| d.colour == ObjectColour::Red)
+                && let Some(p) = relative_position(d.normalized, 1.0, attitude, &cam_cfg.mount)
+            {
+                updates += usize::from(tracker.update([mav[0] + p[0], mav[1] + p[1]], 0.01));
+            }
+        }
+        let v = tracker.velocity();
+        let ev = ((v[0] - velocity[0]).powi(2) + (v[1] - velocity[1]).powi(2)).sqrt();
+        let truth = scene.objects[0].centre_m;
+        let p = tracker.position();
+        let ep = ((p[0] - truth[0]).powi(2) + (p[1] - truth[1]).powi(2)).sqrt();
+        println!(
+            "moving platform seed {seed}: {updates}/100 updates, velocity {v:.3?} vs {velocity:.3?} (error {:.1} mm/s), position error {:.1} mm",
+            1e3 * ev,
+            1e3 * ep
+        );
+        assert!(
+            updates >= 95,
+            "seed {seed}: only {updates} accepted detections"
+        );
+        assert!(ev < 0.02, "seed {seed}: velocity error {ev} m/s");
+        assert!(ep < 0.02, "seed {seed}: position error {ep} m");
+    }
+}
