@@ -6,7 +6,9 @@
 //! into the world and intersects the ground plane, the platform box and the plates' facets (only
 //! for pixels inside each one's projected bounding box). `render` does not allocate.
 
-use hal::camera::{CameraMount, FisheyeIntrinsics, FrameInfo, ObjectColour, PixelFormat};
+/// The objects' colour classes, shared with the detector.
+pub use hal::camera::ObjectColour;
+use hal::camera::{CameraMount, FisheyeIntrinsics, FrameInfo, PixelFormat};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
