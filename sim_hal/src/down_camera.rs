@@ -6,7 +6,9 @@
 //! into the world and intersects the ground plane, the platform box and the plates' facets (only
 //! for pixels inside each one's projected bounding box). `render` does not allocate.
 
-use hal::camera::{CameraMount, FisheyeIntrinsics, FrameInfo, ObjectColour, PixelFormat};
+/// The objects' colour classes, shared with the detector.
+pub use hal::camera::ObjectColour;
+use hal::camera::{CameraMount, FisheyeIntrinsics, FrameInfo, PixelFormat};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -192,8 +194,8 @@ impl Default for DownCameraConfig {
             exposure_range: [0.85, 1.15],
             vignetting: 0.25,
             specular_probability: 0.5,
-            specular_strength: 0.8,
-            specular_shininess: 60.0,
+            specular_strength: 0.5,
+            specular_shininess: 1500.0,
             light_position_m: [0.8, 0.5, 3.5],
             ambient: 0.45,
             ground: GroundTexture::default(),
@@ -215,6 +217,8 @@ const PLATFORM_RGB: [f32; 3] = [150.0, 150.0, 150.0];
 /// Noise table size; a per-frame random offset decorrelates frames.
 const NOISE_LEN: usize = 1 << 18;
 const LATTICE: usize = 64;
+/// Texels along a side of the ground tile (a power of two: wrapping is a mask).
+const TEXTURE: usize = 2048;
 
 /// A planar facet of a plate, in the world frame for one frame.
 #[derive(Debug, Clone, Copy, Default)]
@@ -246,29 +250,32 @@ pub struct DownCamera {
     config: DownCameraConfig,
     rng: ChaCha8Rng,
     seed: u64,
-    rays: Vec<[f64; 3]>,
+    rays: Vec<[f32; 3]>,
     vignette: Vec<f32>,
     noise: Vec<i8>,
-    lattice: Vec<f32>,
+    /// The ground texture, one tile of TEXTURE² texels repeated over the plane.
+    ground: Vec<[u8; 3]>,
+    texel_per_m: f64,
     sequence: u32,
 }
 
 impl DownCamera {
-    /// Precomputes the per-pixel rays and vignetting, the noise table and the ground lattice.
+    /// Precomputes the per-pixel rays and vignetting, the noise table and the ground texture
+    /// (about 13 MB; a fraction of a second).
     pub fn new(config: DownCameraConfig, seed: u64) -> Self {
         let k = config.intrinsics;
         let (w, h) = (k.width as usize, k.height as usize);
         let mut rays = Vec::with_capacity(w * h);
         for v in 0..h {
             for u in 0..w {
-                rays.push(k.unproject([u as f64, v as f64]));
+                rays.push(k.unproject([u as f64, v as f64]).map(|x| x as f32));
             }
         }
         let corner = k.unproject([0.0, 0.0])[2].clamp(-1.0, 1.0).acos().max(1e-6);
         let vignette = rays
             .iter()
             .map(|r| {
-                let t = r[2].clamp(-1.0, 1.0).acos() / corner;
+                let t = f64::from(r[2]).clamp(-1.0, 1.0).acos() / corner;
                 (1.0 - config.vignetting * t * t).max(0.0) as f32
             })
             .collect();
@@ -281,9 +288,23 @@ impl DownCamera {
             })
             .collect();
         let mut lrng = ChaCha8Rng::seed_from_u64(seed ^ 0x6772_6f75_6e64);
-        let lattice = (0..LATTICE * LATTICE)
+        let lattice: Vec<f32> = (0..LATTICE * LATTICE)
             .map(|_| lrng.random::<f32>())
             .collect();
+        // The texture spans one period of the lattice (38.4 m at the defaults).
+        let texel = config.ground.wavelength_m * LATTICE as f32 / TEXTURE as f32;
+        let mut ground = Vec::with_capacity(TEXTURE * TEXTURE);
+        for ty in 0..TEXTURE {
+            for tx in 0..TEXTURE {
+                let rgb = ground_rgb(
+                    &config.ground,
+                    &lattice,
+                    (tx as f32 + 0.5) * texel,
+                    (ty as f32 + 0.5) * texel,
+                );
+                ground.push(rgb.map(|c| c.round().clamp(0.0, 255.0) as u8));
+            }
+        }
         Self {
             config,
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -291,9 +312,19 @@ impl DownCamera {
             rays,
             vignette,
             noise,
-            lattice,
+            ground,
+            texel_per_m: 1.0 / f64::from(texel),
             sequence: 0,
         }
+    }
+
+    /// Restarts the camera's per-frame randomness (noise offset, exposure) and the objects' gloss
+    /// from `seed`, keeping the rays, the noise table and the ground of the construction seed: a
+    /// new episode with the same camera without the set-up's cost.
+    pub fn reseed(&mut self, seed: u64) {
+        self.seed = seed;
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.sequence = 0;
     }
 
     /// The configuration in use.
@@ -301,43 +332,15 @@ impl DownCamera {
         &self.config
     }
 
+    /// True when the scene's object number `index` shows specular highlights (drawn per object
+    /// from the seed with `specular_probability`).
+    pub fn is_glossy(&self, index: usize) -> bool {
+        unit_hash(self.seed, index as u64) < self.config.specular_probability
+    }
+
     /// Bytes of one frame (stride 3·width).
     pub fn frame_len(&self) -> usize {
         3 * self.rays.len()
-    }
-
-    /// Tileable value noise in [0, 1], bilinear with a smoothstep.
-    fn value_noise(&self, x: f32, y: f32) -> f32 {
-        let (fx, fy) = (x.floor(), y.floor());
-        let (tx, ty) = (x - fx, y - fy);
-        let (tx, ty) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
-        let (ix, iy) = (
-            (fx as i64).rem_euclid(LATTICE as i64) as usize,
-            (fy as i64).rem_euclid(LATTICE as i64) as usize,
-        );
-        let (jx, jy) = ((ix + 1) % LATTICE, (iy + 1) % LATTICE);
-        let l = &self.lattice;
-        let a = l[iy * LATTICE + ix] + (l[iy * LATTICE + jx] - l[iy * LATTICE + ix]) * tx;
-        let b = l[jy * LATTICE + ix] + (l[jy * LATTICE + jx] - l[jy * LATTICE + ix]) * tx;
-        a + (b - a) * ty
-    }
-
-    fn ground_rgb(&self, x: f64, y: f64) -> [f32; 3] {
-        let gt = &self.config.ground;
-        let (x, y) = ((x as f32) / gt.wavelength_m, (y as f32) / gt.wavelength_m);
-        let low = self.value_noise(x, y);
-        // A second octave, rotated and offset so it does not align with the first.
-        let mid = self.value_noise(3.7 * x + 1.9 * y + 17.0, -1.9 * x + 3.7 * y + 5.0);
-        let patch_n = self.value_noise(0.6 * y + 31.0, 0.6 * x + 11.0);
-        let patch = ((patch_n - 0.6) * 10.0).clamp(0.0, 1.0);
-        let gain = (1.0 + gt.variation * (1.2 * (low - 0.5) + 0.8 * (mid - 0.5)))
-            * (1.0 - gt.patch_darkening * patch);
-        // Patches are slightly greener (moss, wet concrete) without becoming saturated.
-        [
-            gt.base_rgb[0] * gain * (1.0 - 0.04 * patch),
-            gt.base_rgb[1] * gain,
-            gt.base_rgb[2] * gain * (1.0 - 0.06 * patch),
-        ]
     }
 
     /// Renders one RGB8 frame (stride 3·width) seen from the MAV's base at `body_position_m`
@@ -392,6 +395,8 @@ impl DownCamera {
         for (i, (o, p)) in scene.objects.iter().zip(prepared.iter_mut()).enumerate() {
             *p = self.prepare(o, i, &to_camera, w, h);
         }
+        let light = self.config.light_position_m;
+        let ambient = self.config.ambient as f32;
         let platform_box = scene.platform.map(|pl| {
             let (hx, hy) = (pl.size_m[0] / 2.0, pl.size_m[1] / 2.0);
             let lo = [pl.centre_m[0] - hx, pl.centre_m[1] - hy, pl.centre_m[2]];
@@ -403,29 +408,74 @@ impl DownCamera {
                 );
                 [ax, ay, if s[2] > 0.5 { hi[2] } else { lo[2] }]
             });
-            (lo, hi, bbox)
+            // The lamp is metres away: one diffuse term for the whole top.
+            let top_shade = diffuse(
+                [0.0, 0.0, 1.0],
+                [pl.centre_m[0], pl.centre_m[1], hi[2]],
+                light,
+                ambient,
+            );
+            (lo, hi, bbox, top_shade)
         });
 
-        let light = self.config.light_position_m;
-        let ambient = self.config.ambient as f32;
-        for v in 0..h {
-            for u in 0..w {
-                let i = v * w + u;
-                let c = self.rays[i];
-                let d = [
-                    r[(0, 0)] * c[0] + r[(0, 1)] * c[1] + r[(0, 2)] * c[2],
-                    r[(1, 0)] * c[0] + r[(1, 1)] * c[1] + r[(1, 2)] * c[2],
-                    r[(2, 0)] * c[0] + r[(2, 1)] * c[1] + r[(2, 2)] * c[2],
-                ];
-                let mut best = f64::INFINITY;
-                let mut rgb = SKY_RGB;
-                if d[2] < 0.0 {
-                    best = -cam[2] / d[2];
-                    rgb = self.ground_rgb(cam[0] + best * d[0], cam[1] + best * d[1]);
-                }
-                if let Some((lo, hi, bbox)) = platform_box
-                    && inside(bbox, u, v)
-                    && let Some((t, normal)) = ray_box(cam, d, lo, hi)
+        // Plain arrays and zipped iterators in the pixel loop: nalgebra's indexing and slice
+        // bounds checks are not optimised away at the dev profile's opt-level 1.
+        // The ground path in f32 (a ray to 1e-7 rad, the hit to 1e-4 texel); platform and
+        // plates, in a few pixels each, in f64.
+        let r = [
+            [r[(0, 0)] as f32, r[(0, 1)] as f32, r[(0, 2)] as f32],
+            [r[(1, 0)] as f32, r[(1, 1)] as f32, r[(1, 2)] as f32],
+            [r[(2, 0)] as f32, r[(2, 1)] as f32, r[(2, 2)] as f32],
+        ];
+        // The camera's position in texels, reduced into the tile and shifted by 16 tiles so the
+        // truncating cast below is a floor for any hit within 600 m.
+        let tpm = self.texel_per_m as f32;
+        let tile = TEXTURE as f64;
+        let cam_tx = ((cam[0] * self.texel_per_m).rem_euclid(tile) + 16.0 * tile) as f32;
+        let cam_ty = ((cam[1] * self.texel_per_m).rem_euclid(tile) + 16.0 * tile) as f32;
+        let cam_z = cam[2] as f32;
+        let any_solid = platform_box.is_some() || n_obj > 0;
+        let mut noise_at = noise_offset;
+        let (mut u, mut v) = (0usize, 0usize);
+        let pixels = self
+            .rays
+            .iter()
+            .zip(&self.vignette)
+            .zip(out.chunks_exact_mut(3));
+        for ((c, &vignette), px) in pixels {
+            let df = [
+                r[0][0] * c[0] + r[0][1] * c[1] + r[0][2] * c[2],
+                r[1][0] * c[0] + r[1][1] * c[1] + r[1][2] * c[2],
+                r[2][0] * c[0] + r[2][1] * c[1] + r[2][2] * c[2],
+            ];
+            let mut best = f64::INFINITY;
+            let mut rgb = SKY_RGB;
+            if df[2] < 0.0 && cam_z > 0.0 {
+                let t = -cam_z / df[2];
+                best = f64::from(t);
+                let ix = ((cam_tx + t * df[0] * tpm) as usize) & (TEXTURE - 1);
+                let iy = ((cam_ty + t * df[1] * tpm) as usize) & (TEXTURE - 1);
+                rgb = self.ground[iy * TEXTURE + ix].map(f32::from);
+            }
+            let d = df.map(f64::from);
+            if any_solid
+                && let Some((lo, hi, bbox, top_shade)) = platform_box
+                && inside(bbox, u, v)
+            {
+                // The top first: from above it is what a ray meets unless it enters a side.
+                let t_top = (hi[2] - cam[2]) / d[2];
+                let (x, y) = (cam[0] + t_top * d[0], cam[1] + t_top * d[1]);
+                if cam[2] > hi[2]
+                    && t_top > 0.0
+                    && t_top < best
+                    && x >= lo[0]
+                    && x <= hi[0]
+                    && y >= lo[1]
+                    && y <= hi[1]
+                {
+                    best = t_top;
+                    rgb = PLATFORM_RGB.map(|c| c * top_shade);
+                } else if let Some((t, normal)) = ray_box(cam, d, lo, hi)
                     && t < best
                 {
                     best = t;
@@ -433,52 +483,58 @@ impl DownCamera {
                     let s = diffuse(normal, hit, light, ambient);
                     rgb = PLATFORM_RGB.map(|x| x * s);
                 }
-                for p in &prepared[..n_obj] {
-                    if !inside(p.bbox, u, v) {
+            }
+            for p in &prepared[..n_obj] {
+                if !inside(p.bbox, u, v) {
+                    continue;
+                }
+                for f in &p.facets[..p.count] {
+                    let denom = dot(f.normal, d);
+                    if denom.abs() < 1e-9 {
                         continue;
                     }
-                    for f in &p.facets[..p.count] {
-                        let denom = dot(f.normal, d);
-                        if denom.abs() < 1e-9 {
-                            continue;
-                        }
-                        let t = dot(f.normal, sub(f.point, cam)) / denom;
-                        if !(t > 0.0 && t < best) {
-                            continue;
-                        }
-                        let hit = [cam[0] + t * d[0], cam[1] + t * d[1], cam[2] + t * d[2]];
-                        let (ex, ey) = (hit[0] - p.centre[0], hit[1] - p.centre[1]);
-                        let lx = p.cos_sin[0] * ex + p.cos_sin[1] * ey;
-                        let ly = -p.cos_sin[1] * ex + p.cos_sin[0] * ey;
-                        if lx < f.lx[0] || lx > f.lx[1] || ly.abs() > p.half_y {
-                            continue;
-                        }
-                        best = t;
-                        // The side the camera sees (a thin plate looks alike from both).
-                        let n = if denom > 0.0 {
-                            f.normal.map(|x| -x)
-                        } else {
-                            f.normal
-                        };
-                        let s = diffuse(n, hit, light, ambient);
-                        let mut spec = 0.0f32;
-                        if p.glossy {
-                            let l = normalise(sub(light, hit));
-                            let half = normalise([l[0] - d[0], l[1] - d[1], l[2] - d[2]]);
-                            let nh = dot(n, half).max(0.0);
-                            spec = (self.config.specular_strength
-                                * nh.powf(self.config.specular_shininess)
-                                * 255.0) as f32;
-                        }
-                        rgb = p.albedo.map(|x| x * s + spec);
+                    let t = dot(f.normal, sub(f.point, cam)) / denom;
+                    if !(t > 0.0 && t < best) {
+                        continue;
                     }
+                    let hit = [cam[0] + t * d[0], cam[1] + t * d[1], cam[2] + t * d[2]];
+                    let (ex, ey) = (hit[0] - p.centre[0], hit[1] - p.centre[1]);
+                    let lx = p.cos_sin[0] * ex + p.cos_sin[1] * ey;
+                    let ly = -p.cos_sin[1] * ex + p.cos_sin[0] * ey;
+                    if lx < f.lx[0] || lx > f.lx[1] || ly.abs() > p.half_y {
+                        continue;
+                    }
+                    best = t;
+                    // The side the camera sees (a thin plate looks alike from both).
+                    let n = if denom > 0.0 {
+                        f.normal.map(|x| -x)
+                    } else {
+                        f.normal
+                    };
+                    let s = diffuse(n, hit, light, ambient);
+                    let mut spec = 0.0f32;
+                    if p.glossy {
+                        let l = normalise(sub(light, hit));
+                        let half = normalise([l[0] - d[0], l[1] - d[1], l[2] - d[2]]);
+                        let nh = dot(n, half).max(0.0);
+                        spec = (self.config.specular_strength
+                            * nh.powf(self.config.specular_shininess)
+                            * 255.0) as f32;
+                    }
+                    rgb = p.albedo.map(|x| x * s + spec);
                 }
-                let gain = exposure * self.vignette[i];
-                let o = 3 * i;
-                for ch in 0..3 {
-                    let n = f32::from(self.noise[(noise_offset + o + ch) & (NOISE_LEN - 1)]);
-                    out[o + ch] = (rgb[ch] * gain + n).clamp(0.0, 255.0) as u8;
-                }
+            }
+            let gain = exposure * vignette;
+            for (ch, out) in px.iter_mut().enumerate() {
+                let n = f32::from(self.noise[(noise_at + ch) & (NOISE_LEN - 1)]);
+                // Float-to-int casts saturate: no clamp needed.
+                *out = (rgb[ch] * gain + n) as u8;
+            }
+            noise_at += 3;
+            u += 1;
+            if u == w {
+                u = 0;
+                v += 1;
             }
         }
         self.sequence = self.sequence.wrapping_add(1);
@@ -516,7 +572,7 @@ impl DownCamera {
             cos_sin: [c, s],
             half_y: b,
             albedo: albedo(o.colour),
-            glossy: unit_hash(self.seed, index as u64) < self.config.specular_probability,
+            glossy: self.is_glossy(index),
             ..Prepared::default()
         };
         // Surface height along local x: z(lx) for the two halves.
@@ -599,6 +655,40 @@ fn screen_box(
         clamp(v0 - pad, h - 1),
         clamp(u1 + pad, w - 1),
         clamp(v1 + pad, h - 1),
+    ]
+}
+
+/// Tileable value noise in [0, 1], bilinear with a smoothstep.
+fn value_noise(l: &[f32], x: f32, y: f32) -> f32 {
+    let (fx, fy) = (x.floor(), y.floor());
+    let (tx, ty) = (x - fx, y - fy);
+    let (tx, ty) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+    let (ix, iy) = (
+        (fx as i64).rem_euclid(LATTICE as i64) as usize,
+        (fy as i64).rem_euclid(LATTICE as i64) as usize,
+    );
+    let (jx, jy) = ((ix + 1) % LATTICE, (iy + 1) % LATTICE);
+    let a = l[iy * LATTICE + ix] + (l[iy * LATTICE + jx] - l[iy * LATTICE + ix]) * tx;
+    let b = l[jy * LATTICE + ix] + (l[jy * LATTICE + jx] - l[jy * LATTICE + ix]) * tx;
+    a + (b - a) * ty
+}
+
+fn ground_rgb(gt: &GroundTexture, l: &[f32], x: f32, y: f32) -> [f32; 3] {
+    let (x, y) = (x / gt.wavelength_m, y / gt.wavelength_m);
+    let low = value_noise(l, x, y);
+    // Every octave has a whole number of periods in the lattice, so the tile repeats without a
+    // seam: a second octave at four times the frequency, and the patches on the transposed,
+    // offset lattice (uncorrelated with the first).
+    let mid = value_noise(l, 4.0 * x + 17.0, 4.0 * y + 5.0);
+    let patch_n = value_noise(l, y + 31.0, x + 11.0);
+    let patch = ((patch_n - 0.6) * 10.0).clamp(0.0, 1.0);
+    let gain = (1.0 + gt.variation * (1.2 * (low - 0.5) + 0.8 * (mid - 0.5)))
+        * (1.0 - gt.patch_darkening * patch);
+    // Patches are slightly greener (moss, wet concrete) without becoming saturated.
+    [
+        gt.base_rgb[0] * gain * (1.0 - 0.04 * patch),
+        gt.base_rgb[1] * gain,
+        gt.base_rgb[2] * gain * (1.0 - 0.06 * patch),
     ]
 }
 
