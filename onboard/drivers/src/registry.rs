@@ -53,6 +53,12 @@ pub const ROLES: &[Role] = &[
         // `devices.mavlink.connection`'s schemes (`crate::mav`).
         drivers: &["udpin", "udpout", "serial"],
     },
+    Role {
+        key: "camera",
+        what: "down camera",
+        // Simulated only (`sim_hal::mav::world::SimDownCamera`); a V4L2 driver is future work.
+        drivers: &[],
+    },
 ];
 
 /// The role of `key`, if it is one.

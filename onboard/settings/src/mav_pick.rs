@@ -174,16 +174,10 @@ impl MavPickMission {
             }
         }
         if let Some(p) = &self.platform {
-            v.check(
-                "mav_pick.platform.speed_mps",
-                within(p.speed_mps, 0.0, 2.0),
-            );
+            v.check("mav_pick.platform.speed_mps", within(p.speed_mps, 0.0, 2.0));
             v.check("mav_pick.platform.size_m[0]", positive(p.size_m[0]));
             v.check("mav_pick.platform.size_m[1]", positive(p.size_m[1]));
-            v.check(
-                "mav_pick.platform.height_m",
-                within(p.height_m, 0.05, 3.0),
-            );
+            v.check("mav_pick.platform.height_m", within(p.height_m, 0.05, 3.0));
         }
     }
 }

@@ -198,7 +198,7 @@ impl MavWorld {
             })
             .collect();
         let magnet = board.truth().magnet;
-        let camera = DownCamera::new(config.camera.config.clone(), config.camera.seed);
+        let camera = DownCamera::new(config.camera.config, config.camera.seed);
         let scene = Scene {
             objects: config.objects.iter().map(|o| o.look).collect(),
             platform: None,
@@ -268,7 +268,11 @@ impl MavWorld {
             }
         });
         for (i, (look, truth)) in self.scene.objects.iter_mut().zip(&self.objects).enumerate() {
-            let h = self.config.objects.get(i).map_or(0.0, WorldObject::height_m);
+            let h = self
+                .config
+                .objects
+                .get(i)
+                .map_or(0.0, WorldObject::height_m);
             look.centre_m = match truth.place {
                 // Far below the ground: out of every view.
                 Place::Delivered => [truth.position_m[0], truth.position_m[1], -100.0],
@@ -367,7 +371,11 @@ impl MavWorld {
 
     /// The height of the top of object `i` where it lies (or lay, when held).
     fn rest_height(&self, i: usize) -> f64 {
-        let h = self.config.objects.get(i).map_or(0.0, WorldObject::height_m);
+        let h = self
+            .config
+            .objects
+            .get(i)
+            .map_or(0.0, WorldObject::height_m);
         let base = match (self.config.objects.get(i), self.config.platform) {
             (Some(o), Some(p)) if o.on_platform => p.centre_m[2],
             _ => 0.0,
@@ -388,7 +396,10 @@ impl MavWorld {
                 let hit = self.touching(tip);
                 log::debug!(
                     "magnet on at {t:.2} s: legs at {tip:?}, objects {:?}, hit {hit:?}",
-                    self.objects.iter().map(|o| o.position_m).collect::<Vec<_>>()
+                    self.objects
+                        .iter()
+                        .map(|o| o.position_m)
+                        .collect::<Vec<_>>()
                 );
                 if let Some((i, offset)) = hit
                     && let Some(o) = self.config.objects.get(i)
@@ -444,7 +455,11 @@ impl MavWorld {
 
     fn drop(&mut self, i: usize, into_zone: bool) {
         let tip = self.gripper_tip();
-        let h = self.config.objects.get(i).map_or(0.0, WorldObject::height_m);
+        let h = self
+            .config
+            .objects
+            .get(i)
+            .map_or(0.0, WorldObject::height_m);
         if let Some(o) = self.objects.get_mut(i) {
             if into_zone {
                 o.place = Place::Delivered;
@@ -474,7 +489,11 @@ impl MavWorld {
         let tip = self.gripper_tip();
         let platform = self.config.platform.map(|p| p.centre_at(t_s));
         for (i, o) in self.objects.iter_mut().enumerate() {
-            let h = self.config.objects.get(i).map_or(0.0, WorldObject::height_m);
+            let h = self
+                .config
+                .objects
+                .get(i)
+                .map_or(0.0, WorldObject::height_m);
             match o.place {
                 Place::Platform(off) => {
                     if let Some(c) = platform {

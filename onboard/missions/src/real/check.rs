@@ -31,6 +31,15 @@ pub fn missing_drivers(robot: &settings::RobotConfig) -> Vec<String> {
     if robot.kind == RobotKind::Ugv {
         need("drive_base", d.drive_base.as_ref(), &mut out);
     }
+    if robot.kind == RobotKind::Mav {
+        if d.mavlink.is_none() {
+            out.push("devices.mavlink: the MAV task set needs its autopilot link".into());
+        }
+        if robot.graph.devices.iter().any(|g| g.kind == "down_camera") {
+            let source = "v4l2".to_string();
+            need("camera", Some(&source), &mut out);
+        }
+    }
     if !d.wifi.is_empty() {
         let source = d.wifi_reader.source.as_str().to_string();
         need("wifi", Some(&source), &mut out);

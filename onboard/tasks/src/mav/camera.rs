@@ -120,7 +120,11 @@ impl<C: Camera + 'static> Endpoint for DownCameraEndpoint<C> {
 
     fn safe_state(&mut self, now: Nanos) {
         if let Err(e) = self.camera.safe_state(now) {
-            log::error!("{}: could not enter its safe state: {}", self.name, e.kind());
+            log::error!(
+                "{}: could not enter its safe state: {}",
+                self.name,
+                e.kind()
+            );
         }
     }
 

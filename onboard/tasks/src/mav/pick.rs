@@ -250,9 +250,9 @@ impl Task for MavPick {
 
     fn process(&mut self, cx: &mut Context<'_>, io: &Io<'_>) -> Result<(), Fault> {
         let now = cx.now_ns;
-        let dt = self
-            .last_tick_ns
-            .map_or(cx.period_ns as f64 * S, |t| now.saturating_sub(t) as f64 * S);
+        let dt = self.last_tick_ns.map_or(cx.period_ns as f64 * S, |t| {
+            now.saturating_sub(t) as f64 * S
+        });
         self.last_tick_ns = Some(now);
         let mav = *io.read(self.mav)?;
         let epm = *io.read(self.epm)?;
@@ -329,8 +329,7 @@ impl MavPick {
             tip
         };
         for sight in s.as_slice() {
-            let Some(rel) =
-                relative_position(sight.normalized, height, m.attitude, &self.c.mount)
+            let Some(rel) = relative_position(sight.normalized, height, m.attitude, &self.c.mount)
             else {
                 continue;
             };
@@ -352,13 +351,13 @@ impl MavPick {
             }
         }
         let sigma = self.c.measurement_sigma_per_m * height.max(0.2);
-        if self.c.tracking {
-            if !self.tracker.is_initialised() || !self.tracker.update(p, sigma) {
-                if !self.tracker.is_initialised() || self.fix_age_s(now) > self.c.lost_sight_s {
-                    self.tracker.reset(p);
-                } else {
-                    return false;
-                }
+        // The first update starts the track; a gated one is another object, or the target
+        // seen again after sight was lost (then the track starts over).
+        if self.c.tracking && !self.tracker.update(p, sigma) {
+            if self.fix_age_s(now) > self.c.lost_sight_s {
+                self.tracker.reset(p);
+            } else {
+                return false;
             }
         }
         self.prev_fix = self.last_fix;
@@ -513,8 +512,7 @@ impl MavPick {
                     self.pid.reset();
                     self.enter(PickPhase::Align, now);
                 } else if self.in_phase_s(now) > self.c.search_s {
-                    if self.search_height_m + self.c.search_climb_m <= self.c.search_max_height_m
-                    {
+                    if self.search_height_m + self.c.search_climb_m <= self.c.search_max_height_m {
                         // Wider field of view (§IV-B: re-localize in a wider field of view).
                         self.search_height_m += self.c.search_climb_m;
                         self.phase_since_ns = now;
@@ -566,10 +564,7 @@ impl MavPick {
                     // The reference: the previous velocity carries the descent.
                     let v = self.descent_velocity;
                     (
-                        [
-                            self.descent_xy[0] + v[0] * t,
-                            self.descent_xy[1] + v[1] * t,
-                        ],
+                        [self.descent_xy[0] + v[0] * t, self.descent_xy[1] + v[1] * t],
                         v,
                     )
                 };
@@ -660,7 +655,8 @@ impl MavPick {
                 let z = self.c.transport_height_m + self.c.gripper_reach_m;
                 self.hold_at(self.c.drop_zone_m, z);
                 let t = self.in_phase_s(now);
-                if t >= self.c.drop_hover_s && self.epm_request.command != Some(EpmCommand::Demagnetize)
+                if t >= self.c.drop_hover_s
+                    && self.epm_request.command != Some(EpmCommand::Demagnetize)
                 {
                     self.pulse(EpmCommand::Demagnetize);
                 }
@@ -693,7 +689,10 @@ impl MavPick {
     /// After a missed pick or a loss: search again, or give up.
     fn after_miss(&mut self, now: u64) {
         if self.status.pick_attempts >= self.c.max_attempts {
-            self.note("attempts exhausted: giving up", f64::from(self.status.pick_attempts));
+            self.note(
+                "attempts exhausted: giving up",
+                f64::from(self.status.pick_attempts),
+            );
             self.enter(PickPhase::Failed, now);
             return;
         }

@@ -33,6 +33,8 @@ pub struct TrialFigures {
     pub time_to_delivery_s: Option<f64>,
     /// Pulse energy the board accounted, J.
     pub pulse_energy_j: f64,
+    /// The strongest horizontal wind of the trial, m/s (truth, sampled every cycle).
+    pub wind_peak_mps: f64,
     /// Frames the detector processed.
     pub frames: u32,
     /// Of those, frames with at least one detection.
@@ -99,8 +101,7 @@ impl TrialSet {
             mean_time_to_delivery_s: (!times.is_empty())
                 .then(|| times.iter().sum::<f64>() / times.len() as f64),
             pulse_energy_j: energy,
-            energy_per_switch_mwh: (switches > 0)
-                .then(|| energy / f64::from(switches) / 3.6),
+            energy_per_switch_mwh: (switches > 0).then(|| energy / f64::from(switches) / 3.6),
             setpoint_rate_min_hz: runs
                 .iter()
                 .map(|r| r.setpoint_rate_hz)
@@ -158,7 +159,11 @@ impl MavPickReport {
                 s.losses_in_flight
             )
         };
-        println!("mission {}: tracking: {}", self.mission, line(&self.tracked));
+        println!(
+            "mission {}: tracking: {}",
+            self.mission,
+            line(&self.tracked)
+        );
         if let Some(b) = &self.without_tracking {
             println!("mission {}: without tracking: {}", self.mission, line(b));
         }

@@ -30,6 +30,7 @@ struct PickHooks {
     last_frame: u32,
     frames: u32,
     frames_seen: u32,
+    wind_peak_mps: f64,
 }
 
 impl Hooks<MavClock> for PickHooks {
@@ -45,9 +46,14 @@ impl Hooks<MavClock> for PickHooks {
         if let Some(e) = lp.read(self.epm) {
             self.energy_j = f64::from(e.value.energy_used_j);
         }
-        let delivered = self.world.with(false, |w| {
-            w.objects().iter().any(|o| o.place == Place::Delivered)
+        let (delivered, wind) = self.world.with((false, 0.0), |w| {
+            let v = w.autopilot().quad().wind;
+            (
+                w.objects().iter().any(|o| o.place == Place::Delivered),
+                v[0].hypot(v[1]),
+            )
         });
+        self.wind_peak_mps = self.wind_peak_mps.max(wind);
         if matches!(self.last.phase, PickPhase::Done | PickPhase::Failed) || delivered {
             // Done: let the release's status come back first (a cycle or two); the world's
             // truth decides success either way.
@@ -145,10 +151,16 @@ pub fn run_trial(
         epm: need_slot(&lp, files, "gripper.status", "an epm device named gripper")?,
         last: PickStatus::default(),
         energy_j: 0.0,
-        sightings: need_slot(&lp, files, "camera.sightings", "a down_camera device named camera")?,
+        sightings: need_slot(
+            &lp,
+            files,
+            "camera.sightings",
+            "a down_camera device named camera",
+        )?,
         last_frame: 0,
         frames: 0,
         frames_seen: 0,
+        wind_peak_mps: 0.0,
     };
     let mut waiter = Waiter::new(Pacing::Lockstep {
         reply_wait: std::time::Duration::from_millis(mission.sim.planner_reply_wait_ms),
@@ -170,11 +182,7 @@ pub fn run_trial(
         let delivered = w.objects().iter().any(|o| o.place == Place::Delivered);
         let ev = w.events();
         let report = w.autopilot().report();
-        let delivered_s = ev
-            .releases
-            .iter()
-            .find(|r| r.2)
-            .map(|r| r.0);
+        let delivered_s = ev.releases.iter().find(|r| r.2).map(|r| r.0);
         let grip_offsets_m = ev.grips.iter().filter_map(|g| g.1.map(|x| x.1)).collect();
         Some(TrialFigures {
             draw: draw.clone(),
@@ -189,6 +197,7 @@ pub fn run_trial(
             time_to_delivery_s: delivered_s,
             pulse_energy_j: hooks.energy_j,
             frames: hooks.frames,
+            wind_peak_mps: hooks.wind_peak_mps,
             frames_with_object: hooks.frames_seen,
             setpoint_rate_hz: report.setpoint_rate_hz(2.0),
             bad_datagrams: report.bad_datagrams,
