@@ -16,6 +16,7 @@ pub mod driver;
 pub mod error;
 pub mod hil;
 pub mod kinds;
+pub mod lockstep_run;
 pub mod paths;
 pub mod real;
 pub mod recording;

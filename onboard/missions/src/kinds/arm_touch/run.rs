@@ -13,9 +13,8 @@
 
 use hal::clock::{nanos_to_secs, secs_to_nanos};
 use ipc::SafeReasons;
-use runtime::assemble::build_graph;
+use runtime::SlotRef;
 use runtime::stats::StatsSummary;
-use runtime::{BuildContext, ControlLoop, SlotRef};
 use settings::arm_touch::{ArmTouchMission, TouchSim};
 use sim_hal::arm::{ArmClock, ArmLockstep, ArmTruth};
 use tasks::arm::{TouchPhase, TouchStatus};
@@ -23,9 +22,10 @@ use tasks::arm::{TouchPhase, TouchStatus};
 use super::faults::{FaultScript, FaultTracker};
 use super::report::RunFigures;
 use super::setup::{ArmDevices, arm_config, sensor_config, world};
-use crate::driver::{Flow, Hooks, Loop, Pacing, Waiter, drive};
+use crate::driver::{Flow, Hooks, Loop, Waiter};
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, need_slot};
+use crate::lockstep_run;
 use crate::recording::Recording;
 use crate::report::SafeStateLog;
 
@@ -111,7 +111,7 @@ pub fn run_once(
     m: &ArmTouchMission,
     sim: &TouchSim,
     seed: u64,
-    record: Option<&mut Recording>,
+    mut record: Option<&mut Recording>,
     run_name: &str,
 ) -> Result<RunResult, MissionError> {
     let (mission, robot) = (&files.mission, &files.robot);
@@ -133,23 +133,14 @@ pub fn run_once(
         arm: arm_config(arm).map_err(|k| bad(&k))?,
         sensor: sensor_config(fs),
     };
-    let ctx = BuildContext {
+    let mut lp = lockstep_run::start(
+        files,
         robot,
-        mission: Some(mission),
-        goals: &mission.goals,
-        period_ns,
-    };
-    let setup = files.ipc(crate::paths::run_namespace());
-    let graph = build_graph::<tasks::AnyTask>(&robot.graph, &ctx, &mut devices, &setup)
-        .map_err(|e| MissionError::graph(&files.robot_path, e))?;
-    let mut lp = ControlLoop::new(world.clock(), graph, false)
-        .map_err(|e| MissionError::Runtime(e.to_string()))?;
-    lp.activate()
-        .map_err(|e| MissionError::Runtime(e.to_string()))?;
-    let mut record = record;
-    if let Some(r) = record.as_deref_mut() {
-        r.attach(&mut lp, run_name, &robot.name)?;
-    }
+        &mut devices,
+        world.clock(),
+        record.as_deref_mut(),
+        run_name,
+    )?;
     let a = unit(m.approach);
     let ta = m.target[0] * a[0] + m.target[1] * a[1] + m.target[2] * a[2];
     let mut hooks = TouchHooks {
@@ -169,17 +160,7 @@ pub fn run_once(
         cycle: 0,
         last_status: TouchStatus::default(),
     };
-    let mut waiter = Waiter::new(Pacing::Lockstep {
-        reply_wait: std::time::Duration::from_millis(mission.sim.planner_reply_wait_ms),
-    });
-    let outcome = drive(
-        &mut lp,
-        &mut hooks,
-        &mut waiter,
-        0,
-        secs_to_nanos(mission.duration_s),
-        crate::signals::stop_flag(),
-    )?;
+    let outcome = lockstep_run::run(files, &mut lp, &mut hooks, mission.duration_s)?;
     let stats = lp.summary();
     let sink = lp.shut_down();
     if let Some(r) = record {

@@ -2,12 +2,11 @@
 //! world, run until the pick task reports done or failed or the trial's time is up, and scored
 //! from the world's truth (the object in the drop zone), which the controller never sees.
 
-use hal::clock::{nanos_to_secs, secs_to_nanos};
+use hal::clock::nanos_to_secs;
 use hal::epm::EpmStatus;
 use hal::{Nanos, Reading};
-use runtime::assemble::build_graph;
+use runtime::SlotRef;
 use runtime::stats::StatsSummary;
-use runtime::{BuildContext, ControlLoop, SlotRef};
 use settings::RobotConfig;
 use settings::mav_pick::MavPickMission;
 use sim_hal::mav::world::{MavClock, MavLockstep, Place};
@@ -15,9 +14,10 @@ use tasks::mav::{PickPhase, PickStatus, Sightings};
 
 use super::report::TrialFigures;
 use super::setup::{MavDevices, world};
-use crate::driver::{Flow, Hooks, Loop, Pacing, Waiter, drive};
+use crate::driver::{Flow, Hooks, Loop, Waiter};
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, need_slot};
+use crate::lockstep_run;
 use crate::recording::Recording;
 
 struct PickHooks {
@@ -98,7 +98,7 @@ pub fn run_trial(
     robot: &RobotConfig,
     m: &MavPickMission,
     seed: u64,
-    record: Option<&mut Recording>,
+    mut record: Option<&mut Recording>,
     run_name: &str,
 ) -> Result<TrialResult, MissionError> {
     let mission = &files.mission;
@@ -122,29 +122,19 @@ pub fn run_trial(
     })?;
     let (w, draw) = world(m, goal, &camera, seed).map_err(MissionError::Runtime)?;
     let world = MavLockstep::new(w);
-    let period_ns = robot.period_ns();
     let mut devices = MavDevices {
         world: world.clone(),
         mavlink,
         camera,
     };
-    let ctx = BuildContext {
+    let mut lp = lockstep_run::start(
+        files,
         robot,
-        mission: Some(mission),
-        goals: &mission.goals,
-        period_ns,
-    };
-    let setup = files.ipc(crate::paths::run_namespace());
-    let graph = build_graph::<tasks::AnyTask>(&robot.graph, &ctx, &mut devices, &setup)
-        .map_err(|e| MissionError::graph(&files.robot_path, e))?;
-    let mut lp = ControlLoop::new(world.clock(), graph, false)
-        .map_err(|e| MissionError::Runtime(e.to_string()))?;
-    lp.activate()
-        .map_err(|e| MissionError::Runtime(e.to_string()))?;
-    let mut record = record;
-    if let Some(r) = record.as_deref_mut() {
-        r.attach(&mut lp, run_name, &robot.name)?;
-    }
+        &mut devices,
+        world.clock(),
+        record.as_deref_mut(),
+        run_name,
+    )?;
     let mut hooks = PickHooks {
         world: world.clone(),
         status: need_slot(&lp, files, "pick.status", "a mav_pick task named pick")?,
@@ -162,17 +152,7 @@ pub fn run_trial(
         frames_seen: 0,
         wind_peak_mps: 0.0,
     };
-    let mut waiter = Waiter::new(Pacing::Lockstep {
-        reply_wait: std::time::Duration::from_millis(mission.sim.planner_reply_wait_ms),
-    });
-    let outcome = drive(
-        &mut lp,
-        &mut hooks,
-        &mut waiter,
-        0,
-        secs_to_nanos(m.trial_timeout_s),
-        crate::signals::stop_flag(),
-    )?;
+    let outcome = lockstep_run::run(files, &mut lp, &mut hooks, m.trial_timeout_s)?;
     let stats = lp.summary();
     let sink = lp.shut_down();
     if let Some(r) = record {
