@@ -159,7 +159,8 @@ impl Quad {
             p,
             v: [0.0; 3],
             yaw: 0.0,
-            a_thrust: [0.0; 3],
+            // On the ground with the motors off: no thrust.
+            a_thrust: [0.0, 0.0, -G],
             integral: [0.0; 3],
             f_ext: [0.0; 3],
             f_load: [0.0; 3],
@@ -219,8 +220,11 @@ impl Quad {
         let a_cmd = match target {
             Some(t) if airborne || t.descend_mps.is_none() => self.control(dt, t),
             _ => {
+                // Motors off (or idling down onto the ground): no thrust at all, so nothing
+                // but gravity and the ground acts vertically (an earlier version held hover
+                // thrust here, and a vertical gust lifted the disarmed vehicle off the ground).
                 self.integral = [0.0; 3];
-                [0.0; 3]
+                [0.0, 0.0, -G]
             }
         };
         // Thrust lag.
@@ -239,6 +243,7 @@ impl Quad {
             self.f_ext[i] = 0.5 * RHO * q.cda_m2 * speed * rel[i] + self.f_load[i];
         }
         let v_prev = self.v;
+        let p_prev = self.p;
         for i in 0..3 {
             let a = self.a_thrust[i] + self.f_ext[i] / q.mass_kg;
             self.v[i] += a * dt;
@@ -249,6 +254,8 @@ impl Quad {
             self.p[2] = 0.0;
             if self.v[2] < 0.0 || self.a_thrust[2] + self.f_ext[2] / q.mass_kg <= 0.0 {
                 self.v = [0.0; 3];
+                self.p[0] = p_prev[0];
+                self.p[1] = p_prev[1];
             }
         }
         // The estimate: what the vehicle did minus what its thrust asked for, low-passed

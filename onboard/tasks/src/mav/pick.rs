@@ -500,7 +500,13 @@ impl MavPick {
                 if self.descent_xy == [0.0; 2] {
                     self.descent_xy = xy;
                 }
-                if (m.position_m[2] - z).abs() < 0.1 {
+                let clear = self.legs_z(&m) > self.c.surface_height_m + self.c.hover_height_m;
+                if clear && self.confirmed >= self.c.confirm_frames && self.fix_age_s(now) < 0.5 {
+                    // Seen while climbing: servo at once (a carrier that drives on would be out
+                    // of view by the time the MAV reached h).
+                    self.pid.reset();
+                    self.enter(PickPhase::Align, now);
+                } else if (m.position_m[2] - z).abs() < 0.1 {
                     self.restart_search(now);
                 }
             }
@@ -558,21 +564,23 @@ impl MavPick {
                 let contact = self.base_z_at(-self.c.press_m);
                 self.descent_z = (self.descent_z - self.c.descent_speed_mps * dt).max(contact);
                 let t = self.in_phase_s(now);
-                let (target, v) = if self.c.tracking && self.fix_age_s(now) < 0.3 {
-                    (self.target_xy(), self.target_velocity())
+                if self.c.tracking && self.fix_age_s(now) < 0.3 {
+                    // Still servoing on the tracked object, now at the descending height.
+                    self.servo(&m, self.descent_z, dt);
                 } else {
                     // The reference: the previous velocity carries the descent.
                     let v = self.descent_velocity;
-                    (
-                        [self.descent_xy[0] + v[0] * t, self.descent_xy[1] + v[1] * t],
-                        v,
-                    )
-                };
-                self.setpoint = MavSetpoint {
-                    position_m: [target[0], target[1], self.descent_z],
-                    velocity_mps: [v[0], v[1], 0.0],
-                    yaw_rad: 0.0,
-                };
+                    self.setpoint = MavSetpoint {
+                        position_m: [
+                            self.descent_xy[0] + v[0] * t,
+                            self.descent_xy[1] + v[1] * t,
+                            self.descent_z,
+                        ],
+                        velocity_mps: [v[0], v[1], 0.0],
+                        yaw_rad: 0.0,
+                    };
+                }
+                let target = [self.setpoint.position_m[0], self.setpoint.position_m[1]];
                 let legs = self.legs_z(&m);
                 let top = self.c.surface_height_m + self.c.object_height_m;
                 let bottom = self.descent_z <= contact + 1e-9;

@@ -22,14 +22,14 @@ pub struct PidConfig {
 }
 
 impl Default for PidConfig {
-    /// Ours: the autopilot's position loop follows the shifted setpoint at about 1 1/s, so kp
-    /// below 1 keeps the cascade from overshooting; a small integral removes a steady offset
-    /// (wind, the camera mount's calibration).
+    /// Ours: the autopilot's position loop follows the shifted setpoint at about 1 1/s; an
+    /// outer gain of 2 doubles the stiffness against gusts without oscillating on 20 Hz
+    /// detections, and the integral removes a steady offset (wind, the mount's calibration).
     fn default() -> Self {
         Self {
-            kp: 0.9,
-            ki: 0.4,
-            kd: 0.05,
+            kp: 2.0,
+            ki: 1.0,
+            kd: 0.1,
             max_step_m: 0.6,
             max_integral_m: 0.15,
         }
