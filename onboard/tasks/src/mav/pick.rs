@@ -47,6 +47,9 @@ pub struct PickConfig {
     pub confirm_frames: u32,
     /// Final descent's speed, m/s (ours).
     pub descent_speed_mps: f64,
+    /// Ascent's speed with the object, m/s (ours: slow enough that the lift's acceleration
+    /// stays far below table III's 0.8 g).
+    pub ascent_speed_mps: f64,
     /// How far below the object's top the descent aims, m (ours: the legs' compliance).
     pub press_m: f64,
     /// Height of the objects' top above the plane they lie on, m (ours: a thin plate).
@@ -99,6 +102,7 @@ impl Default for PickConfig {
             t_thresh_s: 1.0,
             confirm_frames: 3,
             descent_speed_mps: 0.4,
+            ascent_speed_mps: 0.5,
             press_m: 0.03,
             object_height_m: 0.01,
             surface_height_m: 0.0,
@@ -155,6 +159,8 @@ pub struct MavPick {
     descent_xy: [f64; 2],
     loss_xy: [f64; 2],
     last_tick_ns: Option<u64>,
+    /// The servo's error, low-passed, m.
+    error_lp_m: f64,
     /// News of this step, logged as events after it (a log call would allocate).
     notes: heapless::Vec<(&'static str, f64), 4>,
 }
@@ -188,6 +194,7 @@ impl Task for MavPick {
             ("hover_height_m", c.hover_height_m),
             ("epsilon_m", c.epsilon_m),
             ("descent_speed_mps", c.descent_speed_mps),
+            ("ascent_speed_mps", c.ascent_speed_mps),
             ("gripper_reach_m", c.gripper_reach_m),
             ("lost_sight_s", c.lost_sight_s),
             ("search_s", c.search_s),
@@ -245,6 +252,7 @@ impl Task for MavPick {
             loss_xy: [0.0; 2],
             last_tick_ns: None,
             notes: heapless::Vec::new(),
+            error_lp_m: f64::INFINITY,
         })
     }
 
@@ -389,6 +397,7 @@ impl MavPick {
             self.status.phase = phase;
             self.phase_since_ns = now;
             self.within_since_ns = None;
+            self.error_lp_m = f64::INFINITY;
         }
     }
 
@@ -433,7 +442,16 @@ impl MavPick {
             velocity_mps: [v[0], v[1], 0.0],
             yaw_rad: 0.0,
         };
-        e[0].hypot(e[1]) <= self.c.epsilon_m
+        // ε is tested on the error low-passed over a quarter second (ours): a gust's swing
+        // through ε is not a position the MAV holds, nor a reason to start the dwell again.
+        let k = dt / (0.25 + dt);
+        let err = e[0].hypot(e[1]);
+        if self.error_lp_m.is_finite() {
+            self.error_lp_m += k * (err - self.error_lp_m);
+        } else {
+            self.error_lp_m = err;
+        }
+        self.error_lp_m <= self.c.epsilon_m
     }
 
     fn restart_search(&mut self, now: u64) {
@@ -564,8 +582,9 @@ impl MavPick {
                 let contact = self.base_z_at(-self.c.press_m);
                 self.descent_z = (self.descent_z - self.c.descent_speed_mps * dt).max(contact);
                 let t = self.in_phase_s(now);
-                if self.c.tracking && self.fix_age_s(now) < 0.3 {
-                    // Still servoing on the tracked object, now at the descending height.
+                if self.c.tracking {
+                    // Still servoing on the tracked object (its prediction once it is too close
+                    // to see whole), now at the descending height.
                     self.servo(&m, self.descent_z, dt);
                 } else {
                     // The reference: the previous velocity carries the descent.
@@ -580,19 +599,30 @@ impl MavPick {
                         yaw_rad: 0.0,
                     };
                 }
-                let target = [self.setpoint.position_m[0], self.setpoint.position_m[1]];
+                let target = if self.c.tracking {
+                    self.target_xy()
+                } else {
+                    [self.setpoint.position_m[0], self.setpoint.position_m[1]]
+                };
+                let e = (target[0] - xy[0]).hypot(target[1] - xy[1]);
                 let legs = self.legs_z(&m);
                 let top = self.c.surface_height_m + self.c.object_height_m;
                 let bottom = self.descent_z <= contact + 1e-9;
                 // Down when the legs reach the top, or when the MAV has settled at the bottom of
                 // the descent (the autopilot lags the descending setpoint by v / k_p).
                 let settled = bottom && m.velocity_mps[2].abs() < 0.05;
+                let down = legs <= top + 0.01 || settled;
                 let timeout = t > 3.0 * (self.c.hover_height_m / self.c.descent_speed_mps) + 2.0;
-                if legs <= top + 0.01 || settled || timeout {
+                if down && e <= self.c.epsilon_m {
                     self.status.pick_attempts += 1;
                     self.loss_xy = target;
                     self.pulse(EpmCommand::Magnetize);
                     self.enter(PickPhase::Grip, now);
+                } else if timeout {
+                    // Down but off the object (a gust): no pulse; approach again from h_hover.
+                    self.note("off the object at the bottom: approaching again", e);
+                    self.pid.reset();
+                    self.enter(PickPhase::Hover, now);
                 }
             }
             PickPhase::Grip => {
@@ -619,7 +649,9 @@ impl MavPick {
             PickPhase::Ascend => {
                 let z = self.base_z_at(self.c.height_m);
                 let p = self.setpoint.position_m;
-                self.hold_at([p[0], p[1]], z);
+                // A gentle lift: table III's offset limits shrink with the lift's acceleration.
+                let z_cmd = (p[2] + self.c.ascent_speed_mps * dt).min(z);
+                self.hold_at([p[0], p[1]], z_cmd);
                 let up = (m.position_m[2] - z).abs() < 0.1;
                 if grip == Grip::Holding && up {
                     self.enter(PickPhase::Transport, now);
