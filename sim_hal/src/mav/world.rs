@@ -566,3 +566,109 @@ impl Camera for SimDownCamera {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::down_camera::Shape;
+    use crate::mav::gripper::FLAT_PLATE;
+    use hal::camera::ObjectColour;
+
+    fn world(on_platform: bool) -> MavWorld {
+        let look = SceneObject {
+            colour: ObjectColour::Red,
+            shape: Shape::FlatPlate {
+                side_m: 0.15,
+                thickness_m: 0.004,
+            },
+            centre_m: [1.0, 2.0, 0.0],
+            yaw_rad: 0.3,
+        };
+        let platform = on_platform.then_some(MovingPlatform {
+            centre_m: [1.0, 2.0, 0.3],
+            size_m: [0.8, 0.6],
+            velocity_mps: [0.1, 0.0],
+        });
+        MavWorld::new(MavWorldConfig {
+            autopilot: SimAutopilotConfig::default(),
+            epm: SimBoardConfig::default(),
+            objects: vec![WorldObject {
+                grip: FLAT_PLATE,
+                look,
+                on_platform,
+            }],
+            platform,
+            drop_zone: DropZone {
+                centre_m: [4.0, 0.0],
+                radius_m: 0.25,
+            },
+            gripper_reach_m: 0.15,
+            contact_above_m: 0.02,
+            contact_below_m: 0.08,
+            camera: WorldCamera {
+                config: DownCameraConfig::default(),
+                rate_hz: 20.0,
+                seed: 1,
+            },
+        })
+        .expect("loopback socket")
+    }
+
+    #[test]
+    fn the_legs_touch_an_object_within_its_border_and_the_contact_window() {
+        let w = world(false);
+        let top = w.objects()[0].position_m[2];
+        assert!((top - 0.004).abs() < 1e-9, "{top}");
+        let hit = w.touching([1.01, 2.0, top + 0.01]).expect("on it");
+        assert_eq!(hit.0, 0);
+        assert!((hit.1[0] + 0.01).abs() < 1e-9 && hit.1[1].abs() < 1e-9);
+        assert!(
+            w.touching([1.0, 2.0, top - 0.05]).is_some(),
+            "pressing down"
+        );
+        assert!(w.touching([1.0, 2.0, top + 0.05]).is_none(), "above it");
+        assert!(
+            w.touching([1.0, 2.0, top - 0.1]).is_none(),
+            "far below: not on it"
+        );
+        assert!(
+            w.touching([1.0 + FLAT_PLATE.border_m + 0.005, 2.0, top])
+                .is_none(),
+            "beyond the border"
+        );
+    }
+
+    #[test]
+    fn a_release_over_the_zone_delivers_and_elsewhere_drops_it_under_the_legs() {
+        let mut w = world(false);
+        w.objects[0].place = Place::Held([0.02, 0.0]);
+        w.drop(0, false);
+        let tip = w.gripper_tip();
+        let o = w.objects()[0];
+        assert_eq!(o.place, Place::Ground(o.position_m));
+        assert!((o.position_m[0] - (tip[0] + 0.02)).abs() < 1e-9);
+        assert!((o.position_m[2] - 0.004).abs() < 1e-9, "back on the ground");
+        w.objects[0].place = Place::Held([0.0, 0.0]);
+        w.drop(0, true);
+        assert_eq!(w.objects()[0].place, Place::Delivered);
+        let d = w.objects()[0].position_m;
+        // Legs right on it, in the contact window: still not picked again.
+        assert!(w.touching([d[0], d[1], d[2] + 0.01]).is_none());
+    }
+
+    #[test]
+    fn an_object_on_the_platform_rides_with_it() {
+        let mut w = world(true);
+        let p0 = w.objects()[0].position_m;
+        assert!(
+            (p0[2] - 0.304).abs() < 1e-9,
+            "on the platform's top: {p0:?}"
+        );
+        w.move_objects(10.0);
+        let p1 = w.objects()[0].position_m;
+        assert!((p1[0] - p0[0] - 1.0).abs() < 1e-9 && (p1[1] - p0[1]).abs() < 1e-9);
+        let c = w.config().platform.expect("platform").centre_at(10.0);
+        assert!((c[0] - 2.0).abs() < 1e-9);
+        assert!((w.rest_height(0) - 0.304).abs() < 1e-9);
+    }
+}
