@@ -363,6 +363,10 @@ struct Autopilot {
     /// Simulated time since start, s: one physics step a tick (real time paces the ticks in
     /// [`SimAutopilot`]; [`SteppedAutopilot`] steps them from the lock-step clock).
     t_s: f64,
+    /// Real time: the thread's start; `t_s` is then the wall time since it, so what the report
+    /// says matches what a driver on the monotonic clock measures even when a busy machine
+    /// makes the thread skip steps. `None`: lock-step, one step of simulated time a tick.
+    wall_start: Option<Instant>,
     tick: u64,
 }
 
@@ -387,6 +391,7 @@ impl Autopilot {
             landed_since: None,
             seq: 0,
             t_s: 0.0,
+            wall_start: None,
             tick: 0,
         }
     }
@@ -398,6 +403,7 @@ impl Autopilot {
     fn run(&mut self, shared: &Mutex<Shared>, stop: &AtomicBool) {
         let period = Duration::from_secs_f64(1.0 / self.config.physics_hz);
         let mut next = Instant::now();
+        self.wall_start = Some(next);
         while !stop.load(Ordering::Relaxed) {
             let Ok(mut sh) = shared.lock() else { return };
             self.tick(&mut sh);
@@ -415,6 +421,9 @@ impl Autopilot {
 
     /// One physics step: the controls, what arrived, the vehicle, what is due to be sent.
     fn tick(&mut self, sh: &mut Shared) {
+        if let Some(start) = self.wall_start {
+            self.t_s = start.elapsed().as_secs_f64();
+        }
         let dt = 1.0 / self.config.physics_hz;
         let per_s = self.config.physics_hz.round() as u64;
         if let Some(m) = sh.controls.pilot_mode.take() {
@@ -451,7 +460,9 @@ impl Autopilot {
             self.on_datagram(&buf[..n], sh);
         }
         self.step(dt, &mut sh.report);
-        self.t_s += dt;
+        if self.wall_start.is_none() {
+            self.t_s += dt;
+        }
         let tick = self.tick;
         if !sh.controls.silent {
             if tick.is_multiple_of(per_s) {
