@@ -31,15 +31,17 @@ pub const WIFI: &str = "wifi";
 /// A point robot of a team: `state`, `fault` out; `accel` in.
 pub const POINT_ROBOT: &str = "point_robot";
 
-/// What a bound device makes of its device's lifecycle errors.
-fn lifecycle<E: Error>(name: &str, what: &str, r: Result<(), E>) -> Result<(), EndpointError> {
+/// What a bound device makes of its device's lifecycle errors (for endpoints defined elsewhere
+/// too, such as the down camera's in `tasks`).
+pub fn lifecycle<E: Error>(name: &str, what: &str, r: Result<(), E>) -> Result<(), EndpointError> {
     r.map_err(|e| EndpointError {
         endpoint: name.to_string(),
         reason: format!("{what} failed: {}", e.kind()),
     })
 }
 
-fn log_safe<E: Error>(name: &str, r: Result<(), E>) {
+/// Logs a device that could not enter its safe state (outside the cycle's measured work).
+pub fn log_safe<E: Error>(name: &str, r: Result<(), E>) {
     if let Err(e) = r {
         log::error!("{name}: could not enter its safe state: {}", e.kind());
     }

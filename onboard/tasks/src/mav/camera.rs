@@ -9,6 +9,7 @@ use std::any::Any;
 
 use hal::camera::Camera;
 use hal::{Error, Nanos};
+use runtime::hardware::{lifecycle, log_safe};
 use runtime::{Context, Endpoint, EndpointError, GraphError, Io, Output, PortBinder};
 use vision::detect::{Detection, Detector, MAX_DETECTIONS};
 
@@ -62,17 +63,11 @@ impl<C: Camera + 'static> Endpoint for DownCameraEndpoint<C> {
     }
 
     fn configure(&mut self) -> Result<(), EndpointError> {
-        self.camera.configure().map_err(|e| EndpointError {
-            endpoint: self.name.clone(),
-            reason: format!("configure failed: {}", e.kind()),
-        })
+        lifecycle(&self.name, "configure", self.camera.configure())
     }
 
     fn activate(&mut self, now: Nanos) -> Result<(), EndpointError> {
-        self.camera.activate(now).map_err(|e| EndpointError {
-            endpoint: self.name.clone(),
-            reason: format!("activate failed: {}", e.kind()),
-        })
+        lifecycle(&self.name, "activate", self.camera.activate(now))
     }
 
     fn read(&mut self, cx: &mut Context<'_>, io: &Io<'_>) {
@@ -129,9 +124,7 @@ impl<C: Camera + 'static> Endpoint for DownCameraEndpoint<C> {
     }
 
     fn deactivate(&mut self, now: Nanos) {
-        if let Err(e) = self.camera.deactivate(now) {
-            log::error!("{}: could not deactivate: {}", self.name, e.kind());
-        }
+        log_safe(&self.name, self.camera.deactivate(now));
     }
 
     fn as_any_mut(&mut self) -> &mut dyn Any {
