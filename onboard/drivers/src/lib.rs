@@ -6,10 +6,12 @@
 //! stack (nl80211, or `/proc/net/wireless`) by a reader thread ([`wifi`]). The EPM gripper's
 //! pulse-driver board is reached over its serial protocol ([`epm`]). The tracked drive base is two
 //! CiA 402 drives over CANopen on any of those buses ([`tracks`]). The MAV is its autopilot
-//! (PX4, ArduPilot) over MAVLink 2 ([`mav`]). Each device of a
+//! (PX4, ArduPilot) over MAVLink 2 ([`mav`]); its down camera is a V4L2 device read by a capture
+//! thread ([`camera`]). Each device of a
 //! robot file names its driver; the [`registry`] says which exist, so `onboard run` can refuse
 //! clearly when one is missing.
 
+pub mod camera;
 pub mod can;
 pub mod clock;
 pub mod epm;
