@@ -56,8 +56,8 @@ pub const ROLES: &[Role] = &[
     Role {
         key: "camera",
         what: "down camera",
-        // Simulated only (`sim_hal::mav::world::SimDownCamera`); a V4L2 driver is future work.
-        drivers: &[],
+        // `devices.camera.driver`: Video4Linux2 through a capture thread (`crate::camera`).
+        drivers: &["v4l2"],
     },
 ];
 

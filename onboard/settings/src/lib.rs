@@ -10,6 +10,7 @@ mod error;
 pub mod formation;
 pub mod graph;
 mod load;
+pub mod mav_devices;
 pub mod mav_pick;
 pub mod mavlink;
 pub mod mission;

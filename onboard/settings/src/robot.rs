@@ -189,6 +189,12 @@ pub struct Devices {
     /// The MAV's autopilot over MAVLink 2 ([`crate::mavlink`]).
     #[serde(default)]
     pub mavlink: Option<crate::mavlink::MavlinkSettings>,
+    /// The MAV's EPM gripper board ([`crate::mav_devices::EpmDevice`]).
+    #[serde(default)]
+    pub epm: Option<crate::mav_devices::EpmDevice>,
+    /// The MAV's down camera ([`crate::mav_devices::CameraDevice`]).
+    #[serde(default)]
+    pub camera: Option<crate::mav_devices::CameraDevice>,
 }
 
 /// The longest robot name: service names are `<namespace>/<robot>/<topic>` within iceoryx2's
@@ -273,6 +279,12 @@ impl RobotConfig {
         }
         if let Some(m) = &d.mavlink {
             m.validate(self.control.rate_hz, &mut v);
+        }
+        if let Some(e) = &d.epm {
+            e.validate(&mut v);
+        }
+        if let Some(c) = &d.camera {
+            c.validate(&mut v);
         }
         if self.control.rate_hz.is_finite() && self.control.rate_hz > 0.0 {
             self.graph.validate(1e6 / self.control.rate_hz, &mut v);

@@ -49,6 +49,17 @@ pub trait FrameSource: Send + 'static {
     fn next_frame(&mut self, out: &mut [u8], timeout: Duration) -> Result<bool, SourceError>;
 }
 
+/// A boxed source, so the real camera and a bench's stand-in are one type.
+impl FrameSource for Box<dyn FrameSource> {
+    fn info(&self) -> FrameInfo {
+        (**self).info()
+    }
+
+    fn next_frame(&mut self, out: &mut [u8], timeout: Duration) -> Result<bool, SourceError> {
+        (**self).next_frame(out, timeout)
+    }
+}
+
 /// What the thread and the camera share.
 #[derive(Debug, Default)]
 struct Shared {

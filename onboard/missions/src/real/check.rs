@@ -35,9 +35,18 @@ pub fn missing_drivers(robot: &settings::RobotConfig) -> Vec<String> {
         if d.mavlink.is_none() {
             out.push("devices.mavlink: the MAV task set needs its autopilot link".into());
         }
-        if robot.graph.devices.iter().any(|g| g.kind == "down_camera") {
-            let source = "v4l2".to_string();
-            need("camera", Some(&source), &mut out);
+        let has = |kind: &str| robot.graph.devices.iter().any(|g| g.kind == kind);
+        if has("epm") && d.epm.is_none() {
+            out.push(
+                "devices.epm: the graph has an EPM gripper; name its serial port (port = \"/dev/ttyUSB0\")"
+                    .into(),
+            );
+        }
+        if has("down_camera") && d.camera.is_none() {
+            out.push(
+                "devices.camera: the graph has a down camera; name its V4L2 device (device = \"/dev/video0\")"
+                    .into(),
+            );
         }
     }
     if !d.wifi.is_empty() {

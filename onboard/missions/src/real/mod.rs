@@ -7,6 +7,7 @@
 
 pub mod bus;
 pub mod check;
+pub mod mav;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -204,6 +205,9 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
             "{}: {first}",
             robot_path.display()
         )));
+    }
+    if robot.kind == settings::robot::RobotKind::Mav {
+        return mav::run(robot_path, &robot, opts);
     }
     if !robot.devices.wifi.is_empty() {
         return Err(refuse(
