@@ -2,7 +2,8 @@
 //! through the real MAVLink 2 driver (setpoints at the robot file's rate) and the real EPM
 //! driver (the board accounts its pulses); the moving case runs with and without the tracker on
 //! the same seeds; a record of a trial replays bit for bit; a mission without its section, or a
-//! robot without a camera, is refused naming the key.
+//! robot without a camera, is refused naming the key; `onboard run` refuses a MAV without its
+//! devices or mission (exit 2) and names the device it cannot open (exit 1).
 
 use mission_tests::{last_json, root, run, scratch, stderr};
 
@@ -98,16 +99,110 @@ fn a_robot_without_a_camera_is_refused_naming_the_key() {
     assert!(stderr(&out).contains("camera"), "{}", stderr(&out));
 }
 
+/// A scratch robot file on the real backend: mav.toml's graph, these devices.
+fn real_mav(name: &str, devices: &str) -> std::path::PathBuf {
+    let base = root().join("config/robots/mav.toml");
+    let text = format!(
+        "base = {:?}\nbackend = \"real\"\n\n[realtime]\nsched_fifo = false\nmlockall = false\n\n{devices}",
+        base.to_str().expect("utf-8")
+    );
+    let p = scratch(name);
+    std::fs::write(&p, text).expect("write");
+    p
+}
+
+fn run_real(robot: &std::path::Path) -> std::process::Output {
+    let mission = root().join("tests/missions/pick_short.toml");
+    run(&[
+        "run",
+        robot.to_str().expect("utf-8"),
+        "--mission",
+        mission.to_str().expect("utf-8"),
+    ])
+}
+
 #[test]
-fn onboard_run_refuses_the_mav_until_its_camera_has_a_real_driver() {
-    let robot = std::fs::read_to_string(root().join("config/robots/mav.toml")).expect("robot");
-    let real = robot.replace("backend = \"sim\"", "backend = \"real\"");
-    let p = scratch("mav_real.toml");
-    std::fs::write(&p, real).expect("write");
+fn onboard_run_refuses_a_mav_without_its_devices_or_its_mission() {
+    // mav.toml's graph has an EPM gripper and a down camera: each needs its device.
+    let p = real_mav("mav_no_devices.toml", "");
+    let out = run_real(&p);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("devices.epm"), "{}", stderr(&out));
+    let p = real_mav(
+        "mav_no_camera.toml",
+        "[devices.epm]\nport = \"/dev/ttyUSB0\"\n",
+    );
+    let out = run_real(&p);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("devices.camera"), "{}", stderr(&out));
+    // The devices are there; the mission is not.
+    let p = root().join("config/robots/mav_real.toml");
     let out = run(&["run", p.to_str().expect("utf-8")]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("--mission"), "{}", stderr(&out));
+    // A driver that does not exist is refused at load.
+    let p = real_mav(
+        "mav_bad_driver.toml",
+        "[devices.epm]\nport = \"/dev/ttyUSB0\"\n[devices.camera]\ndriver = \"gstreamer\"\ndevice = \"/dev/video0\"\n",
+    );
+    let out = run_real(&p);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("gstreamer"), "{}", stderr(&out));
+}
+
+/// A pseudo-terminal's slave path (the master kept open by the caller).
+fn pty() -> (libc::c_int, String) {
+    let (mut master, mut slave) = (-1, -1);
+    // SAFETY: two valid out-pointers; no name, termios or window size.
+    let rc = unsafe {
+        libc::openpty(
+            &mut master,
+            &mut slave,
+            std::ptr::null_mut(),
+            std::ptr::null(),
+            std::ptr::null(),
+        )
+    };
+    assert_eq!(rc, 0, "openpty");
+    let mut name = [0 as libc::c_char; 128];
+    // SAFETY: `name` is writable for its length.
+    let rc = unsafe { libc::ttyname_r(slave, name.as_mut_ptr(), name.len()) };
+    assert_eq!(rc, 0, "ttyname_r");
+    // SAFETY: ttyname_r wrote a NUL-terminated string.
+    let path = unsafe { std::ffi::CStr::from_ptr(name.as_ptr()) }
+        .to_string_lossy()
+        .into_owned();
+    (master, path)
+}
+
+#[test]
+fn onboard_run_names_the_mav_device_that_cannot_be_opened() {
+    // The EPM board's port does not exist.
+    let p = real_mav(
+        "mav_no_port.toml",
+        "[devices.mavlink]\nconnection = \"udpout:127.0.0.1:9\"\n[devices.epm]\nport = \"/dev/ttyNOPE\"\n[devices.camera]\ndevice = \"/dev/video-nope\"\n",
+    );
+    let out = run_real(&p);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(
-        stderr(&out).contains("devices.camera") && stderr(&out).contains("no real driver"),
+        stderr(&out).contains("devices.epm") && stderr(&out).contains("/dev/ttyNOPE"),
+        "{}",
+        stderr(&out)
+    );
+    // The port opens (a pty); the camera node is not a camera.
+    let (master, port) = pty();
+    let p = real_mav(
+        "mav_not_a_camera.toml",
+        &format!(
+            "[devices.mavlink]\nconnection = \"udpout:127.0.0.1:9\"\n[devices.epm]\nport = {port:?}\n[devices.camera]\ndevice = \"/dev/null\"\n"
+        ),
+    );
+    let out = run_real(&p);
+    // SAFETY: our own descriptor, closed once.
+    unsafe { libc::close(master) };
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("devices.camera: camera /dev/null: not a V4L2 device"),
         "{}",
         stderr(&out)
     );

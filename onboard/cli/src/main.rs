@@ -97,12 +97,14 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run on the real hardware backends named by a robot file.
+    /// Run on the real hardware backends named by a robot file (a UGV on its CANopen tracks; a
+    /// MAV on its autopilot, EPM board and camera, flying one pick of a `mav_pick` mission).
     #[command(after_help = EXIT_CODES)]
     Run {
         /// The robot file (TOML).
         robot: PathBuf,
-        /// A mission file: its goals for the plan client and its map for the planner process.
+        /// A mission file. A UGV: its goals for the plan client and its map for the planner
+        /// process. A MAV (required): its `[mav_pick]` section and its first goal, the drop zone.
         #[arg(long, value_name = "MISSION.toml")]
         mission: Option<PathBuf>,
         /// iceoryx2 namespace (default `onboard`).
@@ -505,19 +507,27 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
 }
 
 fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(
+    let logger = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(
         "warn,onboard=info,missions=info,runtime=info,tasks=info,planners::formation_service=info",
     ))
     .format_timestamp_millis()
-    .init();
+    .build();
+    // In front of env_logger: the control loop's thread queues its records instead of
+    // formatting them on the heap (`runtime::rt_log`).
+    let max_level = logger.filter();
+    if let Err(e) = runtime::rt_log::install(Box::new(logger), max_level) {
+        eprintln!("warning: {e}");
+    }
     ipc::quiet_iceoryx2_log();
-    match run(Cli::parse().command) {
+    let code = match run(Cli::parse().command) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code())
         }
-    }
+    };
+    runtime::rt_log::flush();
+    code
 }
 
 #[cfg(test)]

@@ -185,6 +185,8 @@ impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
 
     /// Activates every endpoint (just before the first cycle).
     pub fn activate(&mut self) -> Result<(), EndpointError> {
+        // The loop runs on this thread from now on: its log records must not allocate.
+        crate::rt_log::mark_realtime_thread();
         let now = self.clock.now();
         for e in &mut self.endpoints {
             e.activate(now)?;

@@ -31,6 +31,7 @@ pub mod ipc_ports;
 pub mod ports;
 pub mod record;
 pub mod rt;
+pub mod rt_log;
 pub mod slots;
 pub mod stats;
 pub mod task;

@@ -217,6 +217,8 @@ pub struct MavRunReport {
     pub robot: String,
     /// Cycles run.
     pub cycles: u64,
+    /// How long the loop ran, s (wall time; the landing after it not included).
+    pub duration_s: f64,
     /// Ended by SIGINT or SIGTERM.
     pub interrupted: bool,
     /// The pick's last phase.
@@ -242,6 +244,8 @@ pub struct MavRunReport {
     /// The end was as asked: landed and disarmed after a delivery, holding (or landing)
     /// otherwise.
     pub safe_state_confirmed: bool,
+    /// The run was stopped by `--seconds`.
+    pub timed_out: bool,
     /// The MAVLink driver's counts.
     pub mavlink: MavStatsReport,
     /// Real-time options applied.
@@ -250,6 +254,14 @@ pub struct MavRunReport {
     pub realtime_refused: Vec<String>,
     /// Most allocations in one cycle.
     pub alloc_per_cycle_max: u64,
+}
+
+impl MavRunReport {
+    /// Delivered, or stopped by a signal or `--seconds`, with the MAV confirmed safe. A failed
+    /// pick is not as asked.
+    pub fn ended_as_asked(&self) -> bool {
+        self.safe_state_confirmed && (self.delivered || self.interrupted || self.timed_out)
+    }
 }
 
 /// [`MavStats`] for the report.
@@ -329,13 +341,14 @@ fn pick_mission(
     Ok(mission)
 }
 
-/// Flies the mission with `hw`; true when it ended as asked with every device safe.
+/// Flies the mission with `hw` and reports; [`MavRunReport::ended_as_asked`] says whether it
+/// ended as asked with every device safe.
 pub fn fly(
     robot_path: &Path,
     robot: &RobotConfig,
     opts: &RunOptions,
     hw: MavHardware,
-) -> Result<bool, MissionError> {
+) -> Result<MavRunReport, MissionError> {
     crate::signals::install();
     let mission = pick_mission(robot_path, opts)?;
     let setup = IpcSetup {
@@ -385,6 +398,7 @@ pub fn fly(
         until,
         crate::signals::stop_flag(),
     )?;
+    let duration_s = hal::clock::nanos_to_secs(lp.clock().now().saturating_sub(t0));
     let stats = lp.summary();
     let delivered = hooks.last.phase == PickPhase::Done;
     let mav_name = robot
@@ -420,6 +434,7 @@ pub fn fly(
     let report = MavRunReport {
         robot: robot.name.clone(),
         cycles: outcome.cycles,
+        duration_s,
         interrupted: outcome.interrupted,
         phase: hooks.last.phase,
         delivered,
@@ -432,6 +447,7 @@ pub fn fly(
         final_mode: final_state.map_or(MavMode::default(), |s| s.mode),
         armed_at_end: final_state.is_some_and(|s| s.armed),
         safe_state_confirmed: confirmed,
+        timed_out: !delivered && !outcome.interrupted && hooks.last.phase != PickPhase::Failed,
         mavlink: mav_stats.unwrap_or_default().into(),
         realtime_applied: rt_report.applied.clone(),
         realtime_refused: rt_report.refused.clone(),
@@ -462,7 +478,7 @@ pub fn fly(
             Err(e) => eprintln!("error: report not serialisable: {e}"),
         }
     }
-    Ok(confirmed && (delivered || outcome.interrupted || opts.seconds.is_some()))
+    Ok(report)
 }
 
 /// `onboard run` for a MAV: opens the robot file's devices and flies.
@@ -474,5 +490,5 @@ pub fn run(
     // A bad mission is refused before any device is opened.
     pick_mission(robot_path, opts)?;
     let hw = MavHardware::open(robot_path, robot)?;
-    fly(robot_path, robot, opts, hw)
+    Ok(fly(robot_path, robot, opts, hw)?.ended_as_asked())
 }

@@ -74,6 +74,10 @@ pub struct PickConfig {
     pub search_max_height_m: f64,
     /// Pick-ups tried before giving up.
     pub max_attempts: u32,
+    /// The MAV's state may be stale this long before the pick gives up, s (ours: 1 s, the
+    /// driver's heartbeat timeout; a telemetry gap of a few hundred ms on a serial link or a
+    /// busy computer is not a lost MAV). Meanwhile the last setpoint stands.
+    pub mav_stale_s: f64,
     /// A sighting farther than this from the target is another object, m.
     pub association_m: f64,
     /// The detections' standard deviation for the tracker, m per metre of height.
@@ -115,6 +119,7 @@ impl Default for PickConfig {
             search_climb_m: 0.5,
             search_max_height_m: 2.0,
             max_attempts: 6,
+            mav_stale_s: 1.0,
             association_m: 0.3,
             measurement_sigma_per_m: 0.01,
             tracking: true,
@@ -143,6 +148,8 @@ pub struct MavPick {
     epm_request: EpmRequest,
     phase_since_ns: u64,
     engaged_at_ns: Option<u64>,
+    /// Since when the MAV's state has not been fresh.
+    mav_stale_since_ns: Option<u64>,
     pid: Pid,
     tracker: ObjectTracker,
     grip: GripDetector,
@@ -197,6 +204,7 @@ impl Task for MavPick {
             ("ascent_speed_mps", c.ascent_speed_mps),
             ("gripper_reach_m", c.gripper_reach_m),
             ("lost_sight_s", c.lost_sight_s),
+            ("mav_stale_s", c.mav_stale_s),
             ("search_s", c.search_s),
             ("association_m", c.association_m),
             ("measurement_sigma_per_m", c.measurement_sigma_per_m),
@@ -237,6 +245,7 @@ impl Task for MavPick {
             epm_request: EpmRequest::default(),
             phase_since_ns: 0,
             engaged_at_ns: None,
+            mav_stale_since_ns: None,
             pid: Pid::new(c.pid),
             tracker: ObjectTracker::new(c.tracker),
             grip: GripDetector::new(c.grip),
@@ -476,7 +485,18 @@ impl MavPick {
             self.status.phase,
             PickPhase::Prepare | PickPhase::TakeOff | PickPhase::Done | PickPhase::Failed
         );
-        if active && (!mav.is_fresh() || !engaged) {
+        if mav.is_fresh() {
+            self.mav_stale_since_ns = None;
+        }
+        if active && !mav.is_fresh() {
+            let since = *self.mav_stale_since_ns.get_or_insert(now);
+            if now.saturating_sub(since) as f64 * S <= self.c.mav_stale_s {
+                // A gap in the telemetry: the last setpoint stands until it ends.
+                return;
+            }
+            self.note("the MAV's state is lost; giving up", f64::NAN);
+            self.enter(PickPhase::Failed, now);
+        } else if active && !engaged {
             // The autopilot failsafed or a pilot took over: the driver holds; so do we.
             self.note("the MAV is not following setpoints; giving up", f64::NAN);
             self.enter(PickPhase::Failed, now);
