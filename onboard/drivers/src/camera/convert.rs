@@ -93,7 +93,7 @@ pub fn yuyv_to_rgb8(
     stride: usize,
     out: &mut [u8],
 ) -> Result<usize, ConvertError> {
-    if width % 2 != 0 {
+    if !width.is_multiple_of(2) {
         return Err(ConvertError::OddWidth(width));
     }
     let w = width as usize;

@@ -415,7 +415,7 @@ pub fn fly(
             let now = MonotonicClock.now();
             let confirmed = if delivered {
                 log::info!("delivered: landing");
-                let _ = m.land(now);
+                m.land(now);
                 settle(m, period, LAND_TIMEOUT, |s| !s.armed)
             } else {
                 log::info!("stopping: the MAV holds position");
