@@ -17,6 +17,7 @@ pub mod mav;
 mod noise;
 pub mod paced;
 pub mod points;
+pub mod semantic;
 pub mod tracks;
 pub mod ugv;
 
