@@ -1,0 +1,212 @@
+//! X-View: graph-based semantic multi-view localization (reference annex G).
+//!
+//! Semantically segmented frames with depth become a semantic graph (blobs of a class, merged
+//! into their first observation, joined by 3-D proximity); random-walk descriptors of the query
+//! graph's vertices are matched to a database graph's through a hash index of walks; RANSAC
+//! rejects inconsistent matches and Gauss-Newton estimates the query robot's pose in the database
+//! frame. The database may come from another robot's view (aerial to ground).
+//!
+//! A planner-side algorithm (DESIGN.md): no I/O, it allocates, it is not meant for the control
+//! loop. Each result carries the time each stage took, as annex G Table I reports them.
+
+pub mod backend;
+pub mod blobs;
+mod config;
+mod error;
+mod frame;
+pub mod graph;
+pub mod matching;
+pub mod walks;
+
+use std::time::{Duration, Instant};
+
+use nalgebra::Isometry3;
+
+pub use config::{BackEndConfig, BlobConfig, GraphConfig, MatchConfig, WalkConfig, XViewConfig};
+pub use error::XViewError;
+pub use frame::{Intrinsics, SemanticFrame};
+pub use graph::{FrameTimings, GraphBuilder, SemanticGraph, Vertex};
+pub use matching::{Match, WalkIndex};
+pub use walks::Descriptors;
+
+/// Time per stage of one localization (annex G Table I).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageTimings {
+    /// Blob extraction of the query's last frame.
+    pub blob_extraction: Duration,
+    /// Insertion of the query's last frame into its graph.
+    pub graph_building: Duration,
+    /// Random walks of the query graph.
+    pub descriptors: Duration,
+    /// Matching to the database.
+    pub matching: Duration,
+    /// RANSAC and Gauss-Newton.
+    pub back_end: Duration,
+}
+
+impl StageTimings {
+    /// Sum of the stages.
+    pub fn total(&self) -> Duration {
+        self.blob_extraction
+            + self.graph_building
+            + self.descriptors
+            + self.matching
+            + self.back_end
+    }
+}
+
+/// A database graph ready for matching: its descriptors and their index.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Database {
+    /// The graph.
+    pub graph: SemanticGraph,
+    /// Its vertices' descriptors.
+    pub descriptors: Descriptors,
+    /// The walks' index.
+    pub index: WalkIndex,
+}
+
+/// Where the query robot is in the database frame, and how much to trust it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Localization {
+    /// The query's latest body pose in the database frame (roll and pitch from its odometry).
+    pub pose: Isometry3<f64>,
+    /// Maps the query's odometry frame into the database frame, at the latest pose.
+    pub database_from_query: Isometry3<f64>,
+    /// RMS distance of the accepted matches' vertices after optimisation, metres: the deviation
+    /// from the consensus that annex G §IV-C thresholds (t_c) to accept a localization; lower
+    /// is more consistent.
+    pub consistency_m: f64,
+    /// Accepted (RANSAC inlier) matches.
+    pub inliers: usize,
+    /// Candidate matches (top-k of every query vertex).
+    pub matches: usize,
+    /// Vertices of the query graph.
+    pub query_vertices: usize,
+    /// Time per stage.
+    pub timings: StageTimings,
+}
+
+/// The X-View localizer: a validated configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct XView {
+    config: XViewConfig,
+}
+
+impl XView {
+    /// Validates the configuration.
+    pub fn new(config: XViewConfig) -> Result<Self, XViewError> {
+        config.validate()?;
+        Ok(Self { config })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &XViewConfig {
+        &self.config
+    }
+
+    /// An empty graph builder with this configuration (for a query or a database).
+    pub fn graph_builder(&self) -> GraphBuilder {
+        // The configuration was validated in new(), which is all GraphBuilder::new checks.
+        GraphBuilder::new(&self.config).unwrap_or_else(|_| unreachable!("validated in XView::new"))
+    }
+
+    /// Builds a graph from frames and their body poses, in order.
+    pub fn build_graph<'a>(
+        &self,
+        frames: impl IntoIterator<Item = (&'a SemanticFrame, &'a Isometry3<f64>)>,
+    ) -> Result<SemanticGraph, XViewError> {
+        let mut b = self.graph_builder();
+        for (f, p) in frames {
+            b.add_frame(f, p)?;
+        }
+        Ok(b.into_graph())
+    }
+
+    /// Describes and indexes a database graph.
+    pub fn database(&self, graph: SemanticGraph) -> Database {
+        let descriptors = walks::describe(&graph, &self.config.walks);
+        let index = WalkIndex::new(&descriptors);
+        Database {
+            graph,
+            descriptors,
+            index,
+        }
+    }
+
+    /// Localizes a query graph in a database: descriptors, matching, RANSAC, Gauss-Newton.
+    pub fn localize(
+        &self,
+        query: &SemanticGraph,
+        database: &Database,
+    ) -> Result<Localization, XViewError> {
+        if query.vertices.is_empty() || query.poses.is_empty() {
+            return Err(XViewError::EmptyQuery);
+        }
+        let mut timings = StageTimings {
+            blob_extraction: query.last_frame.blob_extraction,
+            graph_building: query.last_frame.graph_building,
+            ..StageTimings::default()
+        };
+        let t0 = Instant::now();
+        let descriptors = walks::describe(query, &self.config.walks);
+        let t1 = Instant::now();
+        let matches =
+            matching::match_descriptors(&descriptors, &database.index, &self.config.matching);
+        let t2 = Instant::now();
+        timings.descriptors = t1 - t0;
+        timings.matching = t2 - t1;
+        if matches.is_empty() {
+            return Err(XViewError::NoMatches);
+        }
+        let q: Vec<_> = query.vertices.iter().map(|v| v.position).collect();
+        let d: Vec<_> = database.graph.vertices.iter().map(|v| v.position).collect();
+        let consensus = backend::ransac(&q, &d, &matches, &self.config.back_end)?;
+        let solution = backend::optimise(
+            query,
+            &database.graph,
+            &consensus.inliers,
+            &consensus.database_from_query,
+            &self.config.back_end,
+        )?;
+        timings.back_end = t2.elapsed();
+        let sq: f64 = consensus
+            .inliers
+            .iter()
+            .map(|m| {
+                let p = solution
+                    .vertices
+                    .get(&m.query)
+                    .copied()
+                    .unwrap_or(q[m.query]);
+                (p - d[m.database]).norm_squared()
+            })
+            .sum();
+        let consistency_m = (sq / consensus.inliers.len() as f64).sqrt();
+        let last = query.poses.len() - 1;
+        let odom_last = query.poses[last];
+        let est = solution.poses[last].to_isometry();
+        // Keep the odometry's roll and pitch: the back-end estimates x, y, z and yaw only.
+        let pose = est * (graph::yaw_only(&odom_last).inverse() * odom_last);
+        Ok(Localization {
+            pose,
+            database_from_query: pose * odom_last.inverse(),
+            consistency_m,
+            inliers: consensus.inliers.len(),
+            matches: matches.len(),
+            query_vertices: query.vertices.len(),
+            timings,
+        })
+    }
+
+    /// Builds the query graph from frames and body poses (its odometry) and localizes it: the
+    /// whole pipeline in one call, for a planner.
+    pub fn localize_frames<'a>(
+        &self,
+        frames: impl IntoIterator<Item = (&'a SemanticFrame, &'a Isometry3<f64>)>,
+        database: &Database,
+    ) -> Result<Localization, XViewError> {
+        let query = self.build_graph(frames)?;
+        self.localize(&query, database)
+    }
+}
