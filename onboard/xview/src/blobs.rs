@@ -76,7 +76,7 @@ impl BlobExtractor {
                     // Only the class's own pixels have its depth: pixels the closing added carry
                     // the depth of what covered them.
                     let d = frame.depth[i] as f64;
-                    if frame.class[i] != class || !(d > 0.0) || !d.is_finite() {
+                    if frame.class[i] != class || !(d.is_finite() && d > 0.0) {
                         continue;
                     }
                     let p = frame.intrinsics.back_project(u, v, d);

@@ -143,13 +143,13 @@ impl XViewConfig {
         if self.blobs.min_blob_pixels == 0 {
             return bad("blobs.min_blob_pixels", "must be at least 1");
         }
-        if !(self.blobs.max_range_m > 0.0) {
+        if !positive(self.blobs.max_range_m) {
             return bad("blobs.max_range_m", "must be positive");
         }
-        if !(self.graph.merge_distance_m > 0.0) {
+        if !positive(self.graph.merge_distance_m) {
             return bad("graph.merge_distance_m", "must be positive");
         }
-        if !(self.graph.edge_distance_m > 0.0) {
+        if !positive(self.graph.edge_distance_m) {
             return bad("graph.edge_distance_m", "must be positive");
         }
         if self.walks.walks == 0 {
@@ -168,7 +168,7 @@ impl XViewConfig {
         if b.ransac_iterations == 0 {
             return bad("back_end.ransac_iterations", "must be at least 1");
         }
-        if !(b.inlier_distance_m > 0.0) {
+        if !positive(b.inlier_distance_m) {
             return bad("back_end.inlier_distance_m", "must be positive");
         }
         if b.min_inliers < 2 {
@@ -184,12 +184,17 @@ impl XViewConfig {
             ("back_end.reobservation_sigma_m", b.reobservation_sigma_m),
             ("back_end.match_sigma_m", b.match_sigma_m),
         ] {
-            if !(v > 0.0) {
+            if !positive(v) {
                 return bad(key, "a standard deviation must be positive");
             }
         }
         Ok(())
     }
+}
+
+/// Finite and above zero (NaN is neither).
+fn positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
 }
 
 #[cfg(test)]
