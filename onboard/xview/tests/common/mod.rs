@@ -7,8 +7,8 @@ use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sim_hal::semantic::{
-    CameraModel, Mount, OdometryConfig, SegmentedFrame, SemanticClass, SemanticWorld, WorldConfig,
-    aerial_over, ground_trajectory, odometry,
+    CameraModel, Mount, OdometryConfig, SegmentationNoise, SegmentedFrame, SemanticClass,
+    SemanticWorld, WorldConfig, aerial_over, ground_trajectory, odometry,
 };
 use xview::{Intrinsics, SemanticFrame, XViewConfig};
 
@@ -72,13 +72,22 @@ pub struct Scenario {
 }
 
 /// The scenario of `seed`: the world, route, stretch and odometry noise all derive from it.
+#[allow(dead_code)] // the benchmark uses only this one
 pub fn scenario(seed: u64) -> Scenario {
+    scenario_with(seed, seed, None)
+}
+
+/// The database built in the world of `database_seed` (a different district than the query's
+/// for a negative control), and segmentation noise on every frame if given.
+pub fn scenario_with(seed: u64, database_seed: u64, noise: Option<SegmentationNoise>) -> Scenario {
     let world = SemanticWorld::generate(seed, &WorldConfig::default());
     let route = ground_trajectory(&world, 1000 + seed, ROUTE_M, 1.0);
+    let db_world = SemanticWorld::generate(database_seed, &WorldConfig::default());
+    let db_route = ground_trajectory(&db_world, 1000 + database_seed, ROUTE_M, 1.0);
 
     let air_cam = CameraModel::with_fov(160, 120, 90.0, 200.0);
     let air_mount = Mount::down();
-    let air_truth: Vec<Isometry3<f64>> = aerial_over(&route, ALTITUDE_M)
+    let air_truth: Vec<Isometry3<f64>> = aerial_over(&db_route, ALTITUDE_M)
         .into_iter()
         .step_by(DB_SPACING)
         .collect();
@@ -92,8 +101,12 @@ pub fn scenario(seed: u64) -> Scenario {
     let database = air_truth
         .iter()
         .zip(&air_odom)
-        .map(|(truth, odom)| {
-            world.render(&air_cam, &air_mount.camera_pose(truth), &mut seg);
+        .enumerate()
+        .map(|(k, (truth, odom))| {
+            db_world.render(&air_cam, &air_mount.camera_pose(truth), &mut seg);
+            if let Some(n) = noise {
+                n.apply(&mut seg, 5000 + k as u64);
+            }
             (to_xview(&seg, &air_cam, &air_mount), *odom)
         })
         .collect();
@@ -118,8 +131,12 @@ pub fn scenario(seed: u64) -> Scenario {
     let query = truth
         .iter()
         .zip(&odom)
-        .map(|(t, o)| {
+        .enumerate()
+        .map(|(k, (t, o))| {
             world.render(&ground_cam, &ground_mount.camera_pose(t), &mut seg);
+            if let Some(n) = noise {
+                n.apply(&mut seg, 6000 + k as u64);
+            }
             (to_xview(&seg, &ground_cam, &ground_mount), *o)
         })
         .collect();
