@@ -96,7 +96,12 @@ impl GraphBuilder {
     /// An empty graph; fails on an invalid configuration.
     pub fn new(config: &XViewConfig) -> Result<Self, XViewError> {
         config.validate()?;
-        Ok(Self {
+        Ok(Self::from_valid(config))
+    }
+
+    /// The same for a configuration already validated (by [`crate::XView::new`]).
+    pub(crate) fn from_valid(config: &XViewConfig) -> Self {
+        Self {
             config: config.graph,
             extractor: BlobExtractor::new(config.blobs.clone()),
             graph: SemanticGraph::default(),
@@ -105,7 +110,7 @@ impl GraphBuilder {
                 .graph
                 .merge_distance_m
                 .max(config.graph.edge_distance_m),
-        })
+        }
     }
 
     /// Extracts the frame's blobs and inserts them as seen from `body_pose` (graph frame).

@@ -107,8 +107,7 @@ impl XView {
 
     /// An empty graph builder with this configuration (for a query or a database).
     pub fn graph_builder(&self) -> GraphBuilder {
-        // The configuration was validated in new(), which is all GraphBuilder::new checks.
-        GraphBuilder::new(&self.config).unwrap_or_else(|_| unreachable!("validated in XView::new"))
+        GraphBuilder::from_valid(&self.config)
     }
 
     /// Builds a graph from frames and their body poses, in order.
