@@ -1,10 +1,10 @@
 //! Blob extraction (annex G §III-B): per class, the mask is smoothed by a dilation then an
-//! erosion, split into connected regions (`imageproc`'s labelling), small regions are dropped,
-//! and each region's 3-D centre is the mean of its pixels back-projected with their depth.
-
-mod morphology;
+//! erosion, split into connected regions, small regions are dropped, and each region's 3-D centre
+//! is the mean of its pixels back-projected with their depth.
 
 use image::{GrayImage, Luma};
+use imageproc::distance_transform::Norm;
+use imageproc::morphology::{dilate_mut, erode_mut};
 use imageproc::region_labelling::{Connectivity, connected_components};
 use nalgebra::{Point3, Vector3};
 
@@ -27,7 +27,6 @@ pub struct Blob {
 pub struct BlobExtractor {
     config: BlobConfig,
     mask: GrayImage,
-    scratch: Vec<u8>,
 }
 
 impl BlobExtractor {
@@ -36,7 +35,6 @@ impl BlobExtractor {
         Self {
             config,
             mask: GrayImage::new(0, 0),
-            scratch: Vec::new(),
         }
     }
 
@@ -52,7 +50,7 @@ impl BlobExtractor {
         for &class in &self.config.classes {
             let mut any = false;
             for (p, &c) in self.mask.iter_mut().zip(&frame.class) {
-                *p = if c == class { morphology::ON } else { 0 };
+                *p = if c == class { 255 } else { 0 };
                 any |= c == class;
             }
             if !any {
@@ -60,9 +58,8 @@ impl BlobExtractor {
             }
             if k > 0 {
                 // Closing: fills holes and thin cracks, joins blobs split by a thin occluder.
-                let (wu, hu, k) = (w as usize, h as usize, usize::from(k));
-                morphology::square(&mut self.mask, wu, hu, k, true, &mut self.scratch);
-                morphology::square(&mut self.mask, wu, hu, k, false, &mut self.scratch);
+                dilate_mut(&mut self.mask, Norm::LInf, k);
+                erode_mut(&mut self.mask, Norm::LInf, k);
             }
             let labels = connected_components(&self.mask, Connectivity::Eight, Luma([0u8]));
             let n = labels.iter().copied().max().unwrap_or(0) as usize;
