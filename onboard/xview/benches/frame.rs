@@ -22,6 +22,10 @@ fn median(mut v: Vec<Duration>) -> f64 {
     v[v.len() / 2].as_secs_f64() * 1e3
 }
 
+fn min(v: &[Duration]) -> f64 {
+    v.iter().min().map_or(0.0, |d| d.as_secs_f64() * 1e3)
+}
+
 fn main() {
     let s = common::scenario(SEED);
     let xv = XView::new(common::config()).expect("valid config");
@@ -54,18 +58,21 @@ fn main() {
         outcome = Some((loc, builder.graph().vertices.len()));
     }
     // Medians: the machine is shared.
-    let stage = |f: fn(&StageTimings) -> Duration| median(stages.iter().map(f).collect());
+    let stage = |f: fn(&StageTimings) -> Duration| {
+        let v: Vec<Duration> = stages.iter().map(f).collect();
+        format!("{:8.3} ms median, {:.3} ms min", median(v.clone()), min(&v))
+    };
     println!(
         "xview frame (db {} vertices, {} edges; query {} vertices):",
         db.graph.vertices.len(),
         db.graph.edge_count(),
         outcome.as_ref().map_or(0, |o| o.1)
     );
-    println!("  blob extraction  {:8.3} ms", stage(|t| t.blob_extraction));
-    println!("  graph building   {:8.3} ms", stage(|t| t.graph_building));
-    println!("  descriptors      {:8.3} ms", stage(|t| t.descriptors));
-    println!("  matching         {:8.3} ms", stage(|t| t.matching));
-    println!("  back-end         {:8.3} ms", stage(|t| t.back_end));
+    println!("  blob extraction  {}", stage(|t| t.blob_extraction));
+    println!("  graph building   {}", stage(|t| t.graph_building));
+    println!("  descriptors      {}", stage(|t| t.descriptors));
+    println!("  matching         {}", stage(|t| t.matching));
+    println!("  back-end         {}", stage(|t| t.back_end));
     println!(
         "  total (wall)     {:8.3} ms median, {:.3} ms min, over {MEASURED} frames (annex G: 269.7 ms Airsim, 371.3 ms SYNTHIA)",
         median(totals.clone()),
