@@ -209,3 +209,109 @@ impl XView {
         self.localize(&query, database)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::{Observation, Vertex};
+    use nalgebra::{Point3, Vector3};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A query graph in its odometry frame (12 poses along x observing 40 vertices of 6 classes
+    /// joined by proximity) and the same graph moved by `truth` as the database.
+    fn graphs(truth: &Isometry3<f64>) -> (SemanticGraph, SemanticGraph) {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let vertices: Vec<Vertex> = (0..40)
+            .map(|_| Vertex {
+                class: rng.random_range(1..7),
+                position: Point3::new(
+                    rng.random_range(-10.0..80.0),
+                    rng.random_range(-30.0..30.0),
+                    rng.random_range(0.0..8.0),
+                ),
+            })
+            .collect();
+        let mut edges = Vec::new();
+        for a in 0..40 {
+            for b in a + 1..40 {
+                if (vertices[a].position - vertices[b].position).norm() < 20.0 {
+                    edges.push((a, b));
+                }
+            }
+        }
+        let poses: Vec<Isometry3<f64>> = (0..12)
+            .map(|i| {
+                Isometry3::new(
+                    Vector3::new(6.0 * i as f64, 0.0, 0.0),
+                    Vector3::z() * 0.02 * i as f64,
+                )
+            })
+            .collect();
+        let mut query = SemanticGraph::from_parts(vertices.clone(), &edges);
+        for (v, vert) in vertices.iter().enumerate() {
+            // First seen from the nearest pose.
+            let (f, pose) = poses
+                .iter()
+                .enumerate()
+                .min_by(|a, b| {
+                    let da = (a.1.translation.vector - vert.position.coords).norm();
+                    let db = (b.1.translation.vector - vert.position.coords).norm();
+                    da.total_cmp(&db)
+                })
+                .unwrap_or((0, &poses[0]));
+            query.observations.push(Observation {
+                frame: f,
+                vertex: v,
+                relative: pose
+                    .inverse_transform_vector(&(vert.position.coords - pose.translation.vector)),
+                first: true,
+            });
+        }
+        query.poses = poses;
+        let moved: Vec<Vertex> = vertices
+            .iter()
+            .map(|v| Vertex {
+                class: v.class,
+                position: truth * v.position,
+            })
+            .collect();
+        (query, SemanticGraph::from_parts(moved, &edges))
+    }
+
+    #[test]
+    fn localizes_a_graph_in_a_moved_copy_of_itself() {
+        let truth = Isometry3::new(Vector3::new(150.0, -60.0, 0.5), Vector3::z() * 2.4);
+        let (query, db_graph) = graphs(&truth);
+        let xv = XView::new(XViewConfig::airsim(vec![1, 2, 3, 4, 5, 6])).expect("valid config");
+        let db = xv.database(db_graph);
+        let loc = xv.localize(&query, &db).expect("localized");
+        let expected = truth * query.poses[11];
+        assert!(
+            (loc.pose.translation.vector - expected.translation.vector).norm() < 1e-3,
+            "{} vs {}",
+            loc.pose.translation.vector,
+            expected.translation.vector
+        );
+        assert!(loc.pose.rotation.angle_to(&expected.rotation) < 1e-4);
+        assert!(
+            loc.consistency_m < 1e-3,
+            "exact copy: {}",
+            loc.consistency_m
+        );
+        assert!(loc.inliers >= 30, "{} inliers", loc.inliers);
+        assert!(
+            (loc.database_from_query.translation.vector - truth.translation.vector).norm() < 1e-3
+        );
+    }
+
+    #[test]
+    fn an_empty_query_is_an_error() {
+        let xv = XView::new(XViewConfig::airsim(vec![1])).expect("valid config");
+        let db = xv.database(SemanticGraph::default());
+        assert_eq!(
+            xv.localize(&SemanticGraph::default(), &db),
+            Err(XViewError::EmptyQuery)
+        );
+    }
+}
