@@ -19,5 +19,5 @@ pub use class::SemanticClass;
 pub use noise::SegmentationNoise;
 pub use render::{CameraModel, Mount, SegmentedFrame};
 pub use solid::Solid;
-pub use trajectory::{OdometryConfig, aerial_over, ground_trajectory, odometry};
+pub use trajectory::{OdometryConfig, aerial_over, aerial_survey, ground_trajectory, odometry};
 pub use world::{Instance, SemanticWorld, WorldConfig};

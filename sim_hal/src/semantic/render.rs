@@ -308,6 +308,22 @@ mod tests {
     }
 
     #[test]
+    fn oblique_view_sees_roofs_and_the_ground_ahead() {
+        let w = world();
+        let cam = CameraModel::with_fov(160, 120, 90.0, 300.0);
+        let body = Isometry3::translation(w.streets_x()[1], w.streets_y()[1], 40.0);
+        // AirSim-like oblique aerial view: 45° down.
+        let pose = Mount::forward(0.0, 45.0).camera_pose(&body);
+        let mut f = SegmentedFrame::new(&cam);
+        w.render(&cam, &pose, &mut f);
+        let centre = (60 * 160 + 80) as usize;
+        // The optical axis meets the ground about 40·√2 m ahead, unless something is in the way.
+        assert!(f.depth[centre] > 0.0 && f.depth[centre] <= 40.0 * 2f64.sqrt() as f32 + 0.1);
+        assert!(f.class.contains(&SemanticClass::Building.id()));
+        assert!(f.class.contains(&SemanticClass::Street.id()));
+    }
+
+    #[test]
     fn ground_view_sees_sky_and_street_and_respects_range() {
         let w = world();
         let cam = CameraModel::with_fov(160, 120, 90.0, 60.0);

@@ -77,6 +77,43 @@ pub fn aerial_over(ground: &[Isometry3<f64>], altitude_m: f64) -> Vec<Isometry3<
         .collect()
 }
 
+/// Body poses of a UAV surveying the whole district at `altitude_m`: back-and-forth lines along
+/// x, `line_spacing_m` apart, one pose every `step_m`, heading along the line.
+pub fn aerial_survey(
+    world: &SemanticWorld,
+    altitude_m: f64,
+    line_spacing_m: f64,
+    step_m: f64,
+) -> Vec<Isometry3<f64>> {
+    let (xs, ys) = (world.streets_x(), world.streets_y());
+    let (Some(&x0), Some(&x1), Some(&y0), Some(&y1)) =
+        (xs.first(), xs.last(), ys.first(), ys.last())
+    else {
+        return Vec::new();
+    };
+    let mut poses = Vec::new();
+    if line_spacing_m <= 0.0 || step_m <= 0.0 {
+        return poses;
+    }
+    let mut y = y0;
+    let mut eastward = true;
+    while y <= y1 + 1e-9 {
+        let n = ((x1 - x0) / step_m).floor() as usize;
+        let yaw = if eastward { 0.0 } else { std::f64::consts::PI };
+        for k in 0..=n {
+            let s = k as f64 * step_m;
+            let x = if eastward { x0 + s } else { x1 - s };
+            poses.push(Isometry3::from_parts(
+                Vector3::new(x, y, altitude_m).into(),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
+            ));
+        }
+        y += line_spacing_m;
+        eastward = !eastward;
+    }
+    poses
+}
+
 /// Noise of the simulated odometry, per step between consecutive poses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OdometryConfig {
@@ -161,6 +198,24 @@ mod tests {
         }
         let a = aerial_over(&t, 40.0);
         assert!((a[5].translation.vector.z - 40.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_survey_covers_the_district_line_by_line() {
+        let w = SemanticWorld::generate(4, &WorldConfig::default());
+        let s = aerial_survey(&w, 50.0, 40.0, 10.0);
+        let (xs, ys) = (w.streets_x(), w.streets_y());
+        let lines = ((ys[ys.len() - 1] - ys[0]) / 40.0).floor() as usize + 1;
+        let per_line = ((xs[xs.len() - 1] - xs[0]) / 10.0).floor() as usize + 1;
+        assert_eq!(s.len(), lines * per_line);
+        for p in &s {
+            let v = p.translation.vector;
+            assert!((v.z - 50.0).abs() < 1e-12);
+            assert!(v.x >= xs[0] - 1e-9 && v.x <= xs[xs.len() - 1] + 1e-9);
+        }
+        // The second line flies back.
+        let back = s[per_line].rotation * Vector3::x();
+        assert!((back.x + 1.0).abs() < 1e-9);
     }
 
     #[test]
