@@ -26,6 +26,7 @@ pub mod force_frame;
 pub mod mav;
 pub mod point;
 pub mod reading;
+pub mod team;
 pub mod wifi;
 
 pub use clock::{Clock, Nanos};

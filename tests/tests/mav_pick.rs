@@ -99,6 +99,18 @@ fn a_robot_without_a_camera_is_refused_naming_the_key() {
     assert!(stderr(&out).contains("camera"), "{}", stderr(&out));
 }
 
+#[test]
+fn the_handover_with_the_team_link_finds_the_driving_carrier() {
+    let out = run(&["sim", "tests/missions/handover_link_short.toml", "--json"]);
+    let v = last_json(&out);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(num(&v, "alloc_per_cycle_max"), 0.0);
+    let t = &v["tracked"];
+    assert_eq!(num(t, "trials"), 2.0);
+    assert_eq!(num(t, "successes"), 2.0, "{t}");
+    assert!(!stderr(&out).contains("nothing found"), "{}", stderr(&out));
+}
+
 /// A scratch robot file on the real backend: mav.toml's graph, these devices.
 fn real_mav(name: &str, devices: &str) -> std::path::PathBuf {
     let base = root().join("config/robots/mav.toml");
@@ -148,6 +160,20 @@ fn onboard_run_refuses_a_mav_without_its_devices_or_its_mission() {
     let out = run_real(&p);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("gstreamer"), "{}", stderr(&out));
+    // The team link to a carrier has no real driver yet (Zenoh).
+    let base = root().join("config/robots/mav_handover.toml");
+    let p = scratch("mav_handover_real.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "base = {:?}\nbackend = \"real\"\n[devices.epm]\nport = \"/dev/ttyUSB0\"\n[devices.camera]\ndevice = \"/dev/video0\"\n",
+            base.to_str().expect("utf-8")
+        ),
+    )
+    .expect("write");
+    let out = run_real(&p);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("`peer`"), "{}", stderr(&out));
 }
 
 /// A pseudo-terminal's slave path (the master kept open by the caller).

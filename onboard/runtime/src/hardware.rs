@@ -1,13 +1,14 @@
 //! `hal` devices bound to slots: one endpoint kind per device role. Each reads its device into
 //! its output slots at the start of a cycle and writes its input slots to the device at the end,
 //! and forwards the device's lifecycle. Device kinds in robot files: [`DRIVE_BASE`], [`WIFI`],
-//! [`POINT_ROBOT`], [`ARM`], [`FORCE_SENSOR`] (in [`arm`]), [`MAV`], [`EPM`] (in [`mav`]).
+//! [`POINT_ROBOT`], [`ARM`], [`FORCE_SENSOR`] (in [`arm`]), [`MAV`], [`EPM`] (in [`mav`]), [`PEER`] (a team peer over the team link).
 //!
 //! A device that rejects a command is not an error of the loop: the rejection reaches the tasks
 //! in the next cycle through the device's `fault` slot (a safety task stops the robot on it).
 
 mod arm;
 mod mav;
+mod peer;
 
 use std::any::Any;
 
@@ -23,6 +24,7 @@ use crate::task::Context;
 
 pub use arm::{ARM, ArmEndpoint, FORCE_SENSOR, ForceSensorEndpoint};
 pub use mav::{EPM, EpmEndpoint, MAV, MavEndpoint};
+pub use peer::{PEER, PeerEndpoint};
 
 /// A drive base: `odometry`, `fault` out; `command` in.
 pub const DRIVE_BASE: &str = "drive_base";

@@ -22,6 +22,7 @@ use super::{SimAutopilotConfig, SteppedAutopilot};
 use crate::down_camera::{DownCamera, DownCameraConfig, Platform, Scene, SceneObject};
 use crate::epm::{SimBoardConfig, SimEpmBoard, SimEpmLink};
 use hal::camera::{Camera, FrameInfo};
+use hal::team::{PeerLink, PeerState};
 use hal::{ErrorKind, Reading};
 
 /// One object of the world.
@@ -76,6 +77,22 @@ impl MovingPlatform {
     }
 }
 
+/// The carrier's messages over the team link (a UGV telling where it is): sent at `rate_hz`,
+/// received `latency_s` later, its position off by its own localisation error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeerLinkModel {
+    /// Messages per second.
+    pub rate_hz: f64,
+    /// From measurement to reception, s.
+    pub latency_s: f64,
+    /// The carrier's localisation error, m (1 σ per axis, horizontal).
+    pub position_sigma_m: f64,
+    /// The carrier's velocity error, m/s (1 σ per axis).
+    pub velocity_sigma_mps: f64,
+    /// Noise seed.
+    pub seed: u64,
+}
+
 /// Where deliveries count.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DropZone {
@@ -108,6 +125,8 @@ pub struct MavWorldConfig {
     pub contact_below_m: f64,
     /// The down camera.
     pub camera: WorldCamera,
+    /// The carrier's team link, if the world has a carrier (the platform) that talks.
+    pub peer_link: Option<PeerLinkModel>,
 }
 
 /// Where an object is.
@@ -160,6 +179,8 @@ pub struct MavWorld {
     next_frame_ns: Nanos,
     sequence: u32,
     last_frame: Option<(FrameInfo, Nanos)>,
+    /// The newest team-link message: (its index, the reading).
+    peer_last: Option<(u64, Reading<PeerState>)>,
 }
 
 impl std::fmt::Debug for MavWorld {
@@ -220,7 +241,47 @@ impl MavWorld {
             next_frame_ns: 0,
             sequence: 0,
             last_frame: None,
+            peer_last: None,
         })
+    }
+
+    /// The carrier's newest message heard at `now`: fresh when it arrived since the last call,
+    /// stale otherwise; failed without a carrier or a link.
+    pub fn peer_reading(&mut self, now: Nanos) -> Reading<PeerState> {
+        let (Some(link), Some(p)) = (self.config.peer_link, self.config.platform) else {
+            return Reading::failed(PeerState::default(), ErrorKind::Disconnected, now);
+        };
+        let t = now as f64 * 1e-9 - link.latency_s;
+        if t < 0.0 {
+            return Reading::failed(PeerState::default(), ErrorKind::Timeout, now);
+        }
+        let k = (t * link.rate_hz).floor() as u64;
+        if let Some((last, r)) = self.peer_last
+            && last == k
+        {
+            return Reading {
+                status: hal::Status::Stale,
+                ..r
+            };
+        }
+        let sent_s = k as f64 / link.rate_hz;
+        let mut g = crate::noise::Gaussian::new(link.seed ^ k.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        let c = p.centre_at(sent_s);
+        let state = PeerState {
+            position_m: [
+                c[0] + link.position_sigma_m * g.sample(),
+                c[1] + link.position_sigma_m * g.sample(),
+                c[2],
+            ],
+            velocity_mps: [
+                p.velocity_mps[0] + link.velocity_sigma_mps * g.sample(),
+                p.velocity_mps[1] + link.velocity_sigma_mps * g.sample(),
+                0.0,
+            ],
+        };
+        let r = Reading::fresh(state, (sent_s * 1e9) as Nanos);
+        self.peer_last = Some((k, r));
+        r
     }
 
     /// The camera's frame size, bytes.
@@ -546,6 +607,27 @@ impl Clock for MavClock {
     }
 }
 
+/// The carrier's team link in the world, as a `hal` peer link.
+#[derive(Debug, Clone)]
+pub struct SimPeerLink(pub MavLockstep);
+
+impl hal::Device for SimPeerLink {
+    type Error = ErrorKind;
+
+    fn safe_state(&mut self, _now: Nanos) -> Result<(), ErrorKind> {
+        Ok(())
+    }
+}
+
+impl PeerLink for SimPeerLink {
+    fn read_peer(&mut self, now: Nanos) -> Reading<PeerState> {
+        self.0.with(
+            Reading::failed(PeerState::default(), ErrorKind::Busy, now),
+            |w| w.peer_reading(now),
+        )
+    }
+}
+
 /// The world's down camera as a `hal` camera.
 #[derive(Debug, Clone)]
 pub struct SimDownCamera(pub MavLockstep);
@@ -610,8 +692,36 @@ mod tests {
                 rate_hz: 20.0,
                 seed: 1,
             },
+            peer_link: Some(PeerLinkModel {
+                rate_hz: 5.0,
+                latency_s: 0.2,
+                position_sigma_m: 0.1,
+                velocity_sigma_mps: 0.05,
+                seed: 3,
+            }),
         })
         .expect("loopback socket")
+    }
+
+    #[test]
+    fn the_carrier_is_heard_late_noisy_and_at_its_rate() {
+        let mut w = world(true);
+        let s = 1_000_000_000;
+        // Before the first message has arrived.
+        assert!(!w.peer_reading(s / 10).is_fresh());
+        let r = w.peer_reading(s);
+        assert!(r.is_fresh());
+        // Received at 1 s, sent 0.2 s earlier on the 5 Hz grid: at 0.8 s.
+        assert_eq!(r.stamp_ns, 800_000_000);
+        // The platform was at 1.0 + 0.1 · 0.8 in x.
+        let (x, y) = (r.value.position_m[0], r.value.position_m[1]);
+        assert!((x - 1.08).abs() < 0.5 && (y - 2.0).abs() < 0.5, "{x} {y}");
+        // The same message again: stale.
+        assert_eq!(w.peer_reading(s + 50_000_000).status, hal::Status::Stale);
+        assert!(w.peer_reading(s + 200_000_000).is_fresh());
+        // Without a carrier, nothing is heard.
+        let mut w = world(false);
+        assert!(matches!(w.peer_reading(s).status, hal::Status::Failed(ErrorKind::Disconnected)));
     }
 
     #[test]

@@ -42,6 +42,12 @@ pub fn missing_drivers(robot: &settings::RobotConfig) -> Vec<String> {
                     .into(),
             );
         }
+        if has("peer") {
+            out.push(
+                "graph.devices: a `peer` device (the team link to the carrier) has no real driver yet: the link between robots is Zenoh, not built yet"
+                    .into(),
+            );
+        }
         if has("down_camera") && d.camera.is_none() {
             out.push(
                 "devices.camera: the graph has a down camera; name its V4L2 device (device = \"/dev/video0\")"

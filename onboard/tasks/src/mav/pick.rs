@@ -13,6 +13,7 @@
 //! target, its prediction between frames and its velocity fed forward to the setpoint.
 
 use hal::Reading;
+use hal::team::PeerState;
 use hal::camera::CameraMount;
 use hal::epm::grip::{Grip, GripConfig, GripDetector};
 use hal::epm::{EpmCommand, EpmRequest, EpmState, EpmStatus};
@@ -74,6 +75,8 @@ pub struct PickConfig {
     pub search_max_height_m: f64,
     /// Pick-ups tried before giving up.
     pub max_attempts: u32,
+    /// A carrier's message older than this is not used, s (ours: five messages at 5 Hz).
+    pub carrier_max_age_s: f64,
     /// The MAV's state may be stale this long before the pick gives up, s (ours: 1 s, the
     /// driver's heartbeat timeout; a telemetry gap of a few hundred ms on a serial link or a
     /// busy computer is not a lost MAV). Meanwhile the last setpoint stands.
@@ -120,6 +123,7 @@ impl Default for PickConfig {
             search_max_height_m: 2.0,
             max_attempts: 6,
             mav_stale_s: 1.0,
+            carrier_max_age_s: 1.0,
             association_m: 0.3,
             measurement_sigma_per_m: 0.01,
             tracking: true,
@@ -138,6 +142,10 @@ pub struct MavPick {
     mav: Input<Reading<MavState>>,
     epm: Input<Reading<EpmStatus>>,
     sightings: Input<Sightings>,
+    /// The carrier's state over the team link (optional input `carrier`).
+    carrier: Option<Input<Reading<PeerState>>>,
+    /// Where the carrier is now, predicted from its last message, while it is recent.
+    carrier_xy: Option<[f64; 2]>,
     setpoint_out: Output<MavSetpoint>,
     request_out: Output<MavRequest>,
     epm_out: Output<EpmRequest>,
@@ -205,6 +213,7 @@ impl Task for MavPick {
             ("gripper_reach_m", c.gripper_reach_m),
             ("lost_sight_s", c.lost_sight_s),
             ("mav_stale_s", c.mav_stale_s),
+            ("carrier_max_age_s", c.carrier_max_age_s),
             ("search_s", c.search_s),
             ("association_m", c.association_m),
             ("measurement_sigma_per_m", c.measurement_sigma_per_m),
@@ -235,6 +244,8 @@ impl Task for MavPick {
             mav: p.input("mav")?,
             epm: p.input("epm")?,
             sightings: p.input("sightings")?,
+            carrier: p.optional_input("carrier")?,
+            carrier_xy: None,
             setpoint_out: p.output("setpoint"),
             request_out: p.output("request"),
             epm_out: p.output("epm"),
@@ -274,6 +285,10 @@ impl Task for MavPick {
         let mav = *io.read(self.mav)?;
         let epm = *io.read(self.epm)?;
         let sightings = *io.read(self.sightings)?;
+        self.carrier_xy = match self.carrier {
+            Some(c) => io.read(c).ok().and_then(|r| self.predict_carrier(&r, now)),
+            None => None,
+        };
         let grip = self.grip.update(&epm, &mav, now);
         if self.c.tracking && self.tracker.is_initialised() {
             self.tracker.predict(dt);
@@ -522,7 +537,14 @@ impl MavPick {
             }
             PickPhase::TakeOff => {
                 let z = self.base_z_at(self.c.height_m);
-                self.hold_at(self.descent_xy_or(xy), z);
+                let clear = self.legs_z(&m) > self.c.surface_height_m + self.c.hover_height_m;
+                // Over the carrier only once clear of its top: never sideways into it.
+                let hold = if clear {
+                    self.rendezvous_or(xy)
+                } else {
+                    self.descent_xy_or(xy)
+                };
+                self.hold_at(hold, z);
                 if !engaged {
                     if self.in_phase_s(now) > 5.0 {
                         if self.request.seq >= 3 {
@@ -538,7 +560,6 @@ impl MavPick {
                 if self.descent_xy == [0.0; 2] {
                     self.descent_xy = xy;
                 }
-                let clear = self.legs_z(&m) > self.c.surface_height_m + self.c.hover_height_m;
                 if clear && self.confirmed >= self.c.confirm_frames && self.fix_age_s(now) < 0.5 {
                     // Seen while climbing: servo at once (a carrier that drives on would be out
                     // of view by the time the MAV reached h).
@@ -550,7 +571,7 @@ impl MavPick {
             }
             PickPhase::Search => {
                 let z = self.base_z_at(self.search_height_m);
-                let hold = self.descent_xy_or(xy);
+                let hold = self.rendezvous_or(xy);
                 self.hold_at(hold, z);
                 if self.confirmed >= self.c.confirm_frames && self.fix_age_s(now) < 0.5 {
                     self.pid.reset();
@@ -736,6 +757,25 @@ impl MavPick {
                 }
             }
         }
+    }
+
+    /// The carrier's position now from its message, if the message is recent enough.
+    fn predict_carrier(&self, r: &Reading<PeerState>, now: u64) -> Option<[f64; 2]> {
+        if matches!(r.status, hal::Status::Failed(_)) {
+            return None;
+        }
+        let age = now.saturating_sub(r.stamp_ns) as f64 * S;
+        if age > self.c.carrier_max_age_s {
+            return None;
+        }
+        let (p, v) = (r.value.position_m, r.value.velocity_mps);
+        Some([p[0] + v[0] * age, p[1] + v[1] * age])
+    }
+
+    /// Where to search: over the carrier when it tells where it is (a handover's rendezvous),
+    /// else where the descent began, else here.
+    fn rendezvous_or(&self, xy: [f64; 2]) -> [f64; 2] {
+        self.carrier_xy.unwrap_or_else(|| self.descent_xy_or(xy))
     }
 
     fn descent_xy_or(&self, xy: [f64; 2]) -> [f64; 2] {

@@ -14,7 +14,7 @@ use hal::camera::{CameraMount, FisheyeIntrinsics};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use runtime::assemble::{DeviceFactory, unknown_device};
-use runtime::hardware::{EPM, EpmEndpoint, MAV, MavEndpoint};
+use runtime::hardware::{EPM, EpmEndpoint, MAV, MavEndpoint, PEER, PeerEndpoint};
 use runtime::{Endpoint, GraphError, PortBinder};
 use settings::graph::DeviceSpec;
 use settings::mav_pick::MavPickMission;
@@ -25,8 +25,8 @@ use sim_hal::down_camera::{DownCameraConfig, SceneObject, Shape};
 use sim_hal::epm::SimBoardConfig;
 use sim_hal::mav::gripper::{BENT_PLATE, FLAT_PLATE};
 use sim_hal::mav::world::{
-    DropZone, MavLockstep, MavWorld, MavWorldConfig, MovingPlatform, SimDownCamera, WorldCamera,
-    WorldObject,
+    DropZone, MavLockstep, MavWorld, MavWorldConfig, MovingPlatform, PeerLinkModel, SimDownCamera,
+    SimPeerLink, WorldCamera, WorldObject,
 };
 use sim_hal::mav::{SimAutopilotConfig, WindParams};
 use tasks::mav::camera::{DOWN_CAMERA, DownCameraEndpoint};
@@ -191,6 +191,16 @@ pub fn world(
             rate_hz: camera.rate_hz,
             seed: seed.wrapping_add(2),
         },
+        // The carrier's team link (used by a robot whose graph has a `peer` device): 5 Hz,
+        // 0.2 s late, the UGV's own localisation off by 0.1 m (ours: a UGV localised in a
+        // shared map over WiFi). Its noise has its own seed: the trial's draws are unchanged.
+        peer_link: Some(PeerLinkModel {
+            rate_hz: 5.0,
+            latency_s: 0.2,
+            position_sigma_m: 0.1,
+            velocity_sigma_mps: 0.05,
+            seed: seed.wrapping_add(3),
+        }),
     };
     let draw = TrialDraw {
         seed,
@@ -249,10 +259,11 @@ impl DeviceFactory for MavDevices {
                 let len = self.world.with(0, |w| w.frame_len());
                 DownCameraEndpoint::bind(SimDownCamera(self.world.clone()), det, len, ports)
             }
+            PEER => PeerEndpoint::bind(SimPeerLink(self.world.clone()), ports),
             _ => Err(unknown_device(
                 spec,
                 "simulated MAV",
-                &[MAV, EPM, DOWN_CAMERA],
+                &[MAV, EPM, DOWN_CAMERA, PEER],
             )),
         }
     }
