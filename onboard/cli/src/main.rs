@@ -155,6 +155,34 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Register a UGV map into a UAV map (annex F): prints the transform, inliers, fitness,
+    /// RMSE and per-stage times.
+    #[command(after_help = EXIT_CODES)]
+    Register {
+        /// The UGV's map, mapped into the target (PLY).
+        #[arg(long, value_name = "UGV.ply")]
+        source: PathBuf,
+        /// The UAV's map (PLY).
+        #[arg(long, value_name = "UAV.ply")]
+        target: PathBuf,
+        /// A realization of annex F table I: fpfh, fpfh-gr, fpfh-fgr, fpfh-fgr-gr, shot,
+        /// shot-gr, shot-fgr, shot-fgr-gr, fpfh-seg, shot-seg, esf-seg.
+        #[arg(long, value_parser = parse_registration_method, default_value = "shot")]
+        method: registration::Method,
+        /// Estimate with FGR instead of RANSAC.
+        #[arg(long)]
+        fgr: bool,
+        /// Remove the ground plane before extracting features.
+        #[arg(long)]
+        ground_removal: bool,
+        /// Print one JSON object (transform, inliers, fitness, rmse_m, time_ms) as the last
+        /// line of stdout.
+        #[arg(long)]
+        json: bool,
+        /// Seed of the random choices (RANSAC, FGR, ground fitting).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// The A* planner process (started by `sim`, `hil` and `timing`).
     #[command(hide = true, after_help = EXIT_CODES)]
     Planner {
@@ -333,6 +361,10 @@ fn parse_method(s: &str) -> Result<formation::Method, String> {
     }
 }
 
+fn parse_registration_method(s: &str) -> Result<registration::Method, String> {
+    s.parse()
+}
+
 fn parse_variant(s: &str) -> Result<formation::Variant, String> {
     match s {
         "rrt" => Ok(formation::Variant::Rrt),
@@ -479,6 +511,25 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
                 out: out.unwrap_or_else(|| PathBuf::from("runs/rcamp_bench")),
                 json,
                 map_mean,
+            },
+        )),
+        Command::Register {
+            source,
+            target,
+            method,
+            fgr,
+            ground_removal,
+            json,
+            seed,
+        } => Ok(registration::command::main(
+            &registration::command::RegisterArgs {
+                source,
+                target,
+                method,
+                fgr,
+                ground_removal,
+                json,
+                seed,
             },
         )),
         Command::Planner { mission, ns } => {

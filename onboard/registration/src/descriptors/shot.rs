@@ -1,0 +1,153 @@
+//! SHOT, signatures of histograms of orientations (Tombari 2010; annex F ref. [22]): a repeatable
+//! local reference frame, the support sphere cut into 32 volumes (8 azimuth × 2 elevation × 2
+//! radial), in each an 11-bin histogram of the cosine between the neighbours' normals and the
+//! frame's z axis, filled with quadrilinear interpolation. 32 × 11 = 352, unit length.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use rayon::prelude::*;
+
+use super::Descriptors;
+use crate::cloud::PointCloud;
+use crate::search::Tree3;
+
+/// Cosine bins per volume (Tombari 2010).
+pub const COS_BINS: usize = 11;
+/// Azimuth divisions.
+const AZIMUTH: usize = 8;
+/// Elevation divisions.
+const ELEVATION: usize = 2;
+/// Radial divisions.
+const RADIAL: usize = 2;
+/// Descriptor width.
+pub const DIM: usize = AZIMUTH * ELEVATION * RADIAL * COS_BINS;
+/// Fewest neighbours for a frame (PCL's SHOT asks for 5).
+const MIN_NEIGHBOURS: usize = 5;
+
+/// Tombari's local reference frame at `p`: rows x, y, z of the eigenvectors of the
+/// distance-weighted scatter (weight R - d), x and z signed towards the majority of the
+/// neighbours.
+pub fn local_frame(cloud: &PointCloud, p: Vector3<f32>, near: &[(usize, f32)], radius: f32) -> Option<Matrix3<f32>> {
+    let p64 = p.cast::<f64>();
+    let mut m = Matrix3::<f64>::zeros();
+    let mut w_sum = 0.0;
+    for &(j, d2) in near {
+        let w = f64::from(radius - d2.sqrt());
+        if w <= 0.0 {
+            continue;
+        }
+        let d = cloud.vector(j).cast::<f64>() - p64;
+        m += w * d * d.transpose();
+        w_sum += w;
+    }
+    if w_sum <= 0.0 {
+        return None;
+    }
+    let eig = SymmetricEigen::new(m / w_sum);
+    let (mut hi, mut lo) = (0, 0);
+    for k in 1..3 {
+        if eig.eigenvalues[k] > eig.eigenvalues[hi] {
+            hi = k;
+        }
+        if eig.eigenvalues[k] < eig.eigenvalues[lo] {
+            lo = k;
+        }
+    }
+    if hi == lo {
+        return None;
+    }
+    let mut x: Vector3<f64> = eig.eigenvectors.column(hi).into_owned();
+    let mut z: Vector3<f64> = eig.eigenvectors.column(lo).into_owned();
+    let sign = |axis: &Vector3<f64>| -> f64 {
+        let pos = near
+            .iter()
+            .filter(|&&(j, _)| (cloud.vector(j).cast::<f64>() - p64).dot(axis) >= 0.0)
+            .count();
+        if 2 * pos >= near.len() { 1.0 } else { -1.0 }
+    };
+    x *= sign(&x);
+    z *= sign(&z);
+    let y = z.cross(&x);
+    let frame = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+    Some(frame.cast())
+}
+
+/// Splits a continuous bin coordinate between its two nearest bins: (lower, upper, weight of
+/// the upper). `wrap` joins the last bin to the first (azimuth).
+fn split(coord: f32, bins: usize, wrap: bool) -> (usize, usize, f32) {
+    let c = coord - 0.5;
+    let lo = c.floor();
+    let frac = c - lo;
+    let lo = lo as i64;
+    let n = bins as i64;
+    if wrap {
+        (lo.rem_euclid(n) as usize, (lo + 1).rem_euclid(n) as usize, frac)
+    } else if lo < 0 {
+        (0, 0, 0.0)
+    } else if lo >= n - 1 {
+        (bins - 1, bins - 1, 0.0)
+    } else {
+        (lo as usize, lo as usize + 1, frac)
+    }
+}
+
+/// The SHOT of the point `p` over the neighbours `near` (indices into `cloud`, with normals) in
+/// a sphere of `radius`.
+pub fn shot_at(cloud: &PointCloud, p: Vector3<f32>, near: &[(usize, f32)], radius: f32) -> Option<Vec<f32>> {
+    let normals = cloud.normals()?;
+    let near: Vec<(usize, f32)> = near.iter().copied().filter(|&(_, d2)| d2 > 0.0).collect();
+    if near.len() < MIN_NEIGHBOURS {
+        return None;
+    }
+    let frame = local_frame(cloud, p, &near, radius)?;
+    let z = frame.row(2).transpose();
+    let mut hist = vec![0.0f32; DIM];
+    for &(j, d2) in &near {
+        let d = d2.sqrt();
+        let local = frame * (cloud.vector(j) - p);
+        let cosine = Vector3::from(normals.get(j)).dot(&z).clamp(-1.0, 1.0);
+        let c = split((cosine + 1.0) * 0.5 * COS_BINS as f32, COS_BINS, false);
+        let azimuth = local.y.atan2(local.x);
+        let a = split(
+            (azimuth + std::f32::consts::PI) / std::f32::consts::TAU * AZIMUTH as f32,
+            AZIMUTH,
+            true,
+        );
+        let elevation = (local.z / d).clamp(-1.0, 1.0).asin();
+        let e = split(
+            (elevation + std::f32::consts::FRAC_PI_2) / std::f32::consts::PI * ELEVATION as f32,
+            ELEVATION,
+            false,
+        );
+        let r = split(d / radius * RADIAL as f32, RADIAL, false);
+        for (ci, cw) in [(c.0, 1.0 - c.2), (c.1, c.2)] {
+            for (ai, aw) in [(a.0, 1.0 - a.2), (a.1, a.2)] {
+                for (ei, ew) in [(e.0, 1.0 - e.2), (e.1, e.2)] {
+                    for (ri, rw) in [(r.0, 1.0 - r.2), (r.1, r.2)] {
+                        let w = cw * aw * ew * rw;
+                        if w > 0.0 {
+                            let volume = (ri * ELEVATION + ei) * AZIMUTH + ai;
+                            hist[volume * COS_BINS + ci] += w;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let norm = hist.iter().map(|v| v * v).sum::<f32>().sqrt();
+    (norm > 0.0).then(|| {
+        hist.iter_mut().for_each(|v| *v /= norm);
+        hist
+    })
+}
+
+/// SHOT of the points `features` of `cloud` (with normals) over `radius_m`.
+pub fn describe(cloud: &PointCloud, tree: &Tree3, radius_m: f32, features: &[usize]) -> Descriptors {
+    let rows = features
+        .par_iter()
+        .map(|&i| {
+            let p = cloud.point(i);
+            shot_at(cloud, cloud.vector(i), &tree.within(&p, radius_m), radius_m)
+        })
+        .collect();
+    Descriptors::from_rows(DIM, rows)
+}
