@@ -1,0 +1,90 @@
+//! Every realization of annex F table I recovers a known rigid transform of a synthetic scene
+//! (partial overlap, independent samplings, noise) within 0.2 m and 2°, annex F's resolution of
+//! the real maps' agreement (§IV-F).
+
+mod common;
+
+use registration::{Method, register};
+
+fn check(method: Method) {
+    let (source, target, truth) = common::problem(11);
+    let opt = common::options(method);
+    let r = register(&source, &target, &opt).unwrap_or_else(|e| panic!("{method}: {e}"));
+    let (e_t, e_r) = common::errors(&r.matrix(), &truth);
+    eprintln!(
+        "{method}: e_t {e_t:.3} m, e_r {e_r:.2}°, inliers {}, fitness {:.2}, rmse {:.3}, {:?}",
+        r.inliers, r.fitness, r.rmse_m, r.time_ms
+    );
+    assert!(e_t < 0.2 && e_r < 2.0, "{method}: e_t {e_t} m, e_r {e_r}°");
+    assert!(r.inliers >= 3, "{method}: {} inliers", r.inliers);
+    assert!(r.fitness > 0.5, "{method}: fitness {}", r.fitness);
+    assert!(r.rmse_m < 0.15, "{method}: rmse {}", r.rmse_m);
+    assert!(r.time_ms.total >= r.time_ms.keypoints + r.time_ms.descriptors);
+}
+
+#[test]
+fn fpfh() {
+    check(Method::Fpfh);
+}
+
+#[test]
+fn fpfh_gr() {
+    check(Method::FpfhGr);
+}
+
+#[test]
+fn fpfh_fgr() {
+    check(Method::FpfhFgr);
+}
+
+#[test]
+fn fpfh_fgr_gr() {
+    check(Method::FpfhFgrGr);
+}
+
+#[test]
+fn shot() {
+    check(Method::Shot);
+}
+
+#[test]
+fn shot_gr() {
+    check(Method::ShotGr);
+}
+
+#[test]
+fn shot_fgr() {
+    check(Method::ShotFgr);
+}
+
+#[test]
+fn shot_fgr_gr() {
+    check(Method::ShotFgrGr);
+}
+
+#[test]
+fn fpfh_seg() {
+    check(Method::FpfhSeg);
+}
+
+#[test]
+fn shot_seg() {
+    check(Method::ShotSeg);
+}
+
+#[test]
+fn esf_seg() {
+    check(Method::EsfSeg);
+}
+
+/// The same seed gives the same transform, bit for bit, whatever the thread scheduling.
+#[test]
+fn same_seed_same_result() {
+    let (source, target, _) = common::problem(5);
+    let opt = common::options(Method::Fpfh);
+    let a = register(&source, &target, &opt).expect("registers");
+    let b = register(&source, &target, &opt).expect("registers");
+    assert_eq!(a.transform, b.transform);
+    assert_eq!(a.inliers, b.inliers);
+    assert_eq!(a.fitness, b.fitness);
+}
