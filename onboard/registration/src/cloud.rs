@@ -115,7 +115,11 @@ impl PointCloud {
 
     /// True if every coordinate is finite.
     pub fn is_finite(&self) -> bool {
-        self.x.iter().chain(&self.y).chain(&self.z).all(|v| v.is_finite())
+        self.x
+            .iter()
+            .chain(&self.y)
+            .chain(&self.z)
+            .all(|v| v.is_finite())
     }
 
     /// The points at these indices (normals kept).
@@ -212,7 +216,13 @@ impl PointCloud {
         }
         let points: Vec<[f32; 3]> = sums
             .iter()
-            .map(|s| [(s[0] / s[6]) as f32, (s[1] / s[6]) as f32, (s[2] / s[6]) as f32])
+            .map(|s| {
+                [
+                    (s[0] / s[6]) as f32,
+                    (s[1] / s[6]) as f32,
+                    (s[2] / s[6]) as f32,
+                ]
+            })
             .collect();
         let mut out = Self::from_points(&points);
         if self.normals.is_some() {

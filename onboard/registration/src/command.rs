@@ -55,7 +55,10 @@ pub fn main(args: &RegisterArgs) -> ExitCode {
             } else {
                 println!("transform (source into target):");
                 for row in &r.transform {
-                    println!("  {:>10.5} {:>10.5} {:>10.5} {:>10.4}", row[0], row[1], row[2], row[3]);
+                    println!(
+                        "  {:>10.5} {:>10.5} {:>10.5} {:>10.4}",
+                        row[0], row[1], row[2], row[3]
+                    );
                 }
                 println!(
                     "inliers {}  fitness {:.3}  rmse {:.3} m",
@@ -72,7 +75,9 @@ pub fn main(args: &RegisterArgs) -> ExitCode {
         Err(e) => {
             eprintln!("error: {e}");
             match e {
-                Error::TooFewCorrespondences { .. } | Error::TooFewPoints { .. } => ExitCode::from(1),
+                Error::TooFewCorrespondences { .. } | Error::TooFewPoints { .. } => {
+                    ExitCode::from(1)
+                }
                 _ => ExitCode::from(2),
             }
         }

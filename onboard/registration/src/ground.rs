@@ -6,6 +6,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::cloud::PointCloud;
+use crate::normals::scatter;
 
 /// Ground plane fitting parameters.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -47,7 +48,11 @@ impl Plane {
 
 /// The ground plane of `cloud` and the indices of its inlier points, or `None` if no
 /// near-horizontal plane has at least 3 points.
-pub fn fit_ground(cloud: &PointCloud, opt: &GroundOptions, seed: u64) -> Option<(Plane, Vec<usize>)> {
+pub fn fit_ground(
+    cloud: &PointCloud,
+    opt: &GroundOptions,
+    seed: u64,
+) -> Option<(Plane, Vec<usize>)> {
     let n = cloud.len();
     if n < 3 {
         return None;
@@ -77,10 +82,32 @@ pub fn fit_ground(cloud: &PointCloud, opt: &GroundOptions, seed: u64) -> Option<
             best = Some((plane, count));
         }
     }
-    let (plane, _) = best?;
-    let inliers: Vec<usize> = (0..n)
-        .filter(|&i| plane.distance(&cloud.vector(i)).abs() <= opt.distance_m)
-        .collect();
+    let (mut plane, _) = best?;
+    let within = |plane: &Plane| -> Vec<usize> {
+        (0..n)
+            .filter(|&i| plane.distance(&cloud.vector(i)).abs() <= opt.distance_m)
+            .collect()
+    };
+    let mut inliers = within(&plane);
+    // The sample's plane through three noisy points, refitted to all its inliers (PCA): the
+    // least-variance direction of the inliers is the normal.
+    let centre = inliers
+        .iter()
+        .fold(Vector3::<f64>::zeros(), |a, &i| a + cloud.vector(i).cast())
+        / inliers.len().max(1) as f64;
+    if let Some((_, vectors)) = scatter(cloud, inliers.iter().map(|&i| (i, 1.0)), centre) {
+        let mut normal: Vector3<f32> = vectors.column(2).into_owned().cast();
+        if normal.z < 0.0 {
+            normal = -normal;
+        }
+        if normal.z >= cos_tilt {
+            plane = Plane {
+                normal,
+                d: -normal.dot(&centre.cast()),
+            };
+            inliers = within(&plane);
+        }
+    }
     (inliers.len() >= 3).then_some((plane, inliers))
 }
 

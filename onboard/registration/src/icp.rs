@@ -53,7 +53,12 @@ pub struct Fit {
 }
 
 /// Source index → (target index, squared distance) of the nearest target point within `max`.
-fn pairs(source: &PointCloud, tree: &Tree3, t: &Isometry3<f64>, max: f32) -> Vec<(usize, usize, f32)> {
+fn pairs(
+    source: &PointCloud,
+    tree: &Tree3,
+    t: &Isometry3<f64>,
+    max: f32,
+) -> Vec<(usize, usize, f32)> {
     let max2 = max * max;
     (0..source.len())
         .into_par_iter()
@@ -83,7 +88,13 @@ pub fn evaluate(source: &PointCloud, tree: &Tree3, t: &Isometry3<f64>, max_m: f3
 }
 
 /// Refines `init` (source into target); `tree` is over the target's points.
-pub fn icp(source: &PointCloud, target: &PointCloud, tree: &Tree3, init: Isometry3<f64>, opt: &IcpOptions) -> Isometry3<f64> {
+pub fn icp(
+    source: &PointCloud,
+    target: &PointCloud,
+    tree: &Tree3,
+    init: Isometry3<f64>,
+    opt: &IcpOptions,
+) -> Isometry3<f64> {
     let mut t = init;
     for _ in 0..opt.max_iterations {
         let found = pairs(source, tree, &t, opt.max_correspondence_m);
@@ -116,7 +127,10 @@ pub fn icp(source: &PointCloud, target: &PointCloud, tree: &Tree3, init: Isometr
                     .iter()
                     .map(|&(i, _, _)| (t * Point3::from(source.vector(i).cast::<f64>())).coords)
                     .collect();
-                let d: Vec<Vector3<f64>> = found.iter().map(|&(_, j, _)| target.vector(j).cast()).collect();
+                let d: Vec<Vector3<f64>> = found
+                    .iter()
+                    .map(|&(_, j, _)| target.vector(j).cast())
+                    .collect();
                 let Some(step) = kabsch(&s, &d, None) else {
                     break;
                 };

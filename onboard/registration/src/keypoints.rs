@@ -22,6 +22,9 @@ pub struct IssOptions {
     pub gamma32: f64,
     /// Fewest neighbours for a point to be considered (ours: 5, below it the scatter is noise).
     pub min_neighbours: usize,
+    /// Smallest λ3/(λ1+λ2+λ3), the surface variation (ours: 0.01): below it the point lies on a
+    /// plane and its λ3 is sensor noise, a maximum of which is no place to match.
+    pub min_variation: f64,
 }
 
 impl Default for IssOptions {
@@ -32,6 +35,7 @@ impl Default for IssOptions {
             gamma21: 0.975,
             gamma32: 0.975,
             min_neighbours: 5,
+            min_variation: 0.01,
         }
     }
 }
@@ -60,7 +64,11 @@ pub fn iss(cloud: &PointCloud, tree: &Tree3, opt: &IssOptions) -> Vec<usize> {
             if l[0] <= 0.0 || l[1] <= 0.0 {
                 return 0.0;
             }
-            if l[1] / l[0] < opt.gamma21 && l[2] / l[1] < opt.gamma32 {
+            let variation = l[2] / (l[0] + l[1] + l[2]);
+            if l[1] / l[0] < opt.gamma21
+                && l[2] / l[1] < opt.gamma32
+                && variation >= opt.min_variation
+            {
                 l[2]
             } else {
                 0.0
@@ -76,9 +84,7 @@ pub fn iss(cloud: &PointCloud, tree: &Tree3, opt: &IssOptions) -> Vec<usize> {
                     .iter()
                     // Ties go to the lower index, so exactly one of equal neighbours is kept.
                     .all(|&(j, _)| {
-                        j == i
-                            || saliency[j] < saliency[i]
-                            || (saliency[j] == saliency[i] && j > i)
+                        j == i || saliency[j] < saliency[i] || (saliency[j] == saliency[i] && j > i)
                     })
         })
         .collect()

@@ -65,8 +65,14 @@ pub struct Match {
 
 /// For every row of `queries`, the `k` nearest valid rows of `base` as (row, squared
 /// distance), nearest first (empty for an invalid query row).
-pub fn nearest_k(queries: &Descriptors, base: &Descriptors, k: usize, search: Search) -> Vec<Vec<(usize, f32)>> {
-    let use_tree = matches!(search, Search::Auto | Search::KdTree) && queries.dim() == crate::descriptors::fpfh::DIM;
+pub fn nearest_k(
+    queries: &Descriptors,
+    base: &Descriptors,
+    k: usize,
+    search: Search,
+) -> Vec<Vec<(usize, f32)>> {
+    let use_tree = matches!(search, Search::Auto | Search::KdTree)
+        && queries.dim() == crate::descriptors::fpfh::DIM;
     if use_tree && base.dim() == crate::descriptors::fpfh::DIM {
         kd_nearest::<{ crate::descriptors::fpfh::DIM }>(queries, base, k)
     } else {
@@ -74,7 +80,11 @@ pub fn nearest_k(queries: &Descriptors, base: &Descriptors, k: usize, search: Se
     }
 }
 
-fn kd_nearest<const K: usize>(queries: &Descriptors, base: &Descriptors, k: usize) -> Vec<Vec<(usize, f32)>> {
+fn kd_nearest<const K: usize>(
+    queries: &Descriptors,
+    base: &Descriptors,
+    k: usize,
+) -> Vec<Vec<(usize, f32)>> {
     let rows: Vec<usize> = (0..base.len()).filter(|&i| base.is_valid(i)).collect();
     let points: Vec<[f32; K]> = rows
         .iter()
@@ -120,13 +130,19 @@ fn brute_nearest(queries: &Descriptors, base: &Descriptors, k: usize) -> Vec<Vec
     }
     // Column j is base row rows[j].
     let targets = DMatrix::from_column_slice(dim, rows.len(), &flat);
-    let target_norms: Vec<f32> = (0..rows.len()).map(|j| targets.column(j).norm_squared()).collect();
+    let target_norms: Vec<f32> = (0..rows.len())
+        .map(|j| targets.column(j).norm_squared())
+        .collect();
     let starts: Vec<usize> = (0..queries.len()).step_by(BLOCK).collect();
     starts
         .par_iter()
         .flat_map_iter(|&start| {
             let end = (start + BLOCK).min(queries.len());
-            let block = DMatrix::from_column_slice(dim, end - start, &queries.data()[start * dim..end * dim]);
+            let block = DMatrix::from_column_slice(
+                dim,
+                end - start,
+                &queries.data()[start * dim..end * dim],
+            );
             // dots[(j, q)] = target j · query q: each query's column is contiguous.
             let dots = targets.tr_mul(&block);
             (start..end)
@@ -153,7 +169,11 @@ fn brute_nearest(queries: &Descriptors, base: &Descriptors, k: usize) -> Vec<Vec
 }
 
 /// Matches source features to target features by descriptor.
-pub fn match_descriptors(source: &Descriptors, target: &Descriptors, opt: &MatchOptions) -> Vec<Match> {
+pub fn match_descriptors(
+    source: &Descriptors,
+    target: &Descriptors,
+    opt: &MatchOptions,
+) -> Vec<Match> {
     let k = opt.k.max(1);
     let want = if k == 1 && opt.ratio.is_some() { 2 } else { k };
     let forward = nearest_k(source, target, want, opt.search);

@@ -108,12 +108,16 @@ impl Method {
     /// The descriptor.
     pub fn descriptor(self) -> DescriptorKind {
         match self {
-            Method::Fpfh | Method::FpfhGr | Method::FpfhFgr | Method::FpfhFgrGr | Method::FpfhSeg => {
-                DescriptorKind::Fpfh
-            }
-            Method::Shot | Method::ShotGr | Method::ShotFgr | Method::ShotFgrGr | Method::ShotSeg => {
-                DescriptorKind::Shot
-            }
+            Method::Fpfh
+            | Method::FpfhGr
+            | Method::FpfhFgr
+            | Method::FpfhFgrGr
+            | Method::FpfhSeg => DescriptorKind::Fpfh,
+            Method::Shot
+            | Method::ShotGr
+            | Method::ShotFgr
+            | Method::ShotFgrGr
+            | Method::ShotSeg => DescriptorKind::Shot,
             Method::EsfSeg => DescriptorKind::Esf,
         }
     }
@@ -121,7 +125,9 @@ impl Method {
     /// The estimator.
     pub fn estimator(self) -> Estimator {
         match self {
-            Method::FpfhFgr | Method::FpfhFgrGr | Method::ShotFgr | Method::ShotFgrGr => Estimator::Fgr,
+            Method::FpfhFgr | Method::FpfhFgrGr | Method::ShotFgr | Method::ShotFgrGr => {
+                Estimator::Fgr
+            }
             _ => Estimator::Ransac,
         }
     }
@@ -170,9 +176,13 @@ impl FromStr for Method {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Method::ALL.iter().copied().find(|m| m.name() == s).ok_or_else(|| {
-            let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-            format!("unknown method {s:?}: use one of {}", names.join(", "))
-        })
+        Method::ALL
+            .iter()
+            .copied()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+                format!("unknown method {s:?}: use one of {}", names.join(", "))
+            })
     }
 }

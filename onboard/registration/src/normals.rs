@@ -48,20 +48,18 @@ pub fn estimate(cloud: &PointCloud, tree: &Tree3, radius_m: f32, orient_radius_m
             if near.len() < 3 {
                 return [0.0, 0.0, 1.0];
             }
-            let centroid = near
-                .iter()
-                .fold(Vector3::<f64>::zeros(), |a, &(j, _)| a + cloud.vector(j).cast())
-                / near.len() as f64;
+            let centroid = near.iter().fold(Vector3::<f64>::zeros(), |a, &(j, _)| {
+                a + cloud.vector(j).cast()
+            }) / near.len() as f64;
             let Some((_, vectors)) = scatter(cloud, near.iter().map(|&(j, _)| (j, 1.0)), centroid)
             else {
                 return [0.0, 0.0, 1.0];
             };
             let mut n: Vector3<f64> = vectors.column(2).into_owned();
             let wide = tree.within(&p, orient_radius_m);
-            let mass = wide
-                .iter()
-                .fold(Vector3::<f64>::zeros(), |a, &(j, _)| a + cloud.vector(j).cast())
-                / wide.len().max(1) as f64;
+            let mass = wide.iter().fold(Vector3::<f64>::zeros(), |a, &(j, _)| {
+                a + cloud.vector(j).cast()
+            }) / wide.len().max(1) as f64;
             let towards = mass - cloud.vector(i).cast::<f64>();
             // 5 % of the orientation radius: below it the patch is flat at that scale.
             let along = n.dot(&towards);

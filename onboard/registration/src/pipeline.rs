@@ -146,7 +146,11 @@ fn ms(since: Instant) -> f64 {
     since.elapsed().as_secs_f64() * 1e3
 }
 
-fn prepare(cloud: &PointCloud, which: &'static str, opt: &RegistrationOptions) -> Result<Prepared, Error> {
+fn prepare(
+    cloud: &PointCloud,
+    which: &'static str,
+    opt: &RegistrationOptions,
+) -> Result<Prepared, Error> {
     if !cloud.is_finite() {
         return Err(Error::NotFinite(format!("a point of the {which} cloud")));
     }
@@ -171,7 +175,11 @@ fn prepare(cloud: &PointCloud, which: &'static str, opt: &RegistrationOptions) -
     };
     let features = match opt.method.feature() {
         Feature::KeyPoints => Features::KeyPoints(iss(&features_cloud, &features_tree, &opt.iss)),
-        Feature::Segments => Features::Segments(euclidean(&features_cloud, &features_tree, &opt.segmentation)),
+        Feature::Segments => Features::Segments(euclidean(
+            &features_cloud,
+            &features_tree,
+            &opt.segmentation,
+        )),
     };
     let count = match &features {
         Features::KeyPoints(k) => k.len(),
@@ -200,13 +208,16 @@ fn prepare(cloud: &PointCloud, which: &'static str, opt: &RegistrationOptions) -
 /// The position of each feature: the key-point, or the segment's centroid.
 fn positions(p: &Prepared) -> Vec<Vector3<f64>> {
     match &p.features {
-        Features::KeyPoints(k) => k.iter().map(|&i| p.features_cloud.vector(i).cast()).collect(),
+        Features::KeyPoints(k) => k
+            .iter()
+            .map(|&i| p.features_cloud.vector(i).cast())
+            .collect(),
         Features::Segments(s) => s
             .iter()
             .map(|seg| {
-                seg.iter()
-                    .fold(Vector3::<f64>::zeros(), |a, &i| a + p.features_cloud.vector(i).cast())
-                    / seg.len() as f64
+                seg.iter().fold(Vector3::<f64>::zeros(), |a, &i| {
+                    a + p.features_cloud.vector(i).cast()
+                }) / seg.len() as f64
             })
             .collect(),
     }
@@ -216,7 +227,9 @@ fn describe(p: &Prepared, opt: &RegistrationOptions) -> Descriptors {
     let cloud = &p.features_cloud;
     match &p.features {
         Features::KeyPoints(k) => match opt.method.descriptor() {
-            DescriptorKind::Fpfh => fpfh::describe(cloud, &p.features_tree, opt.feature_radius_m, k),
+            DescriptorKind::Fpfh => {
+                fpfh::describe(cloud, &p.features_tree, opt.feature_radius_m, k)
+            }
             // ESF is a segment descriptor; `Method` pairs it with segments only.
             DescriptorKind::Shot | DescriptorKind::Esf => {
                 shot::describe(cloud, &p.features_tree, opt.feature_radius_m, k)
@@ -229,8 +242,12 @@ fn describe(p: &Prepared, opt: &RegistrationOptions) -> Descriptors {
                 .map(|(s, seg)| {
                     let seed = opt.seed.wrapping_add(s as u64);
                     match opt.method.descriptor() {
-                        DescriptorKind::Esf => esf::describe_segment(cloud, seg, opt.esf_samples, seed),
-                        DescriptorKind::Fpfh => fpfh::describe_segment(cloud, seg, opt.segment_fpfh_pairs, seed),
+                        DescriptorKind::Esf => {
+                            esf::describe_segment(cloud, seg, opt.esf_samples, seed)
+                        }
+                        DescriptorKind::Fpfh => {
+                            fpfh::describe_segment(cloud, seg, opt.segment_fpfh_pairs, seed)
+                        }
                         DescriptorKind::Shot => segment_shot(cloud, seg),
                     }
                 })
@@ -247,19 +264,32 @@ fn describe(p: &Prepared, opt: &RegistrationOptions) -> Descriptors {
 
 /// SHOT of a whole segment: at its centroid, over all its points, radius its extent.
 fn segment_shot(cloud: &PointCloud, seg: &[usize]) -> Option<Vec<f32>> {
-    let c = seg.iter().fold(Vector3::<f32>::zeros(), |a, &i| a + cloud.vector(i)) / seg.len() as f32;
-    let near: Vec<(usize, f32)> = seg.iter().map(|&i| (i, (cloud.vector(i) - c).norm_squared())).collect();
+    let c = seg
+        .iter()
+        .fold(Vector3::<f32>::zeros(), |a, &i| a + cloud.vector(i))
+        / seg.len() as f32;
+    let near: Vec<(usize, f32)> = seg
+        .iter()
+        .map(|&i| (i, (cloud.vector(i) - c).norm_squared()))
+        .collect();
     let radius = near.iter().map(|n| n.1).fold(0.0f32, f32::max).sqrt() * 1.01;
     shot::shot_at(cloud, c, &near, radius)
 }
 
 /// Registers `source` (the UGV's map) into `target` (the UAV's map).
-pub fn register(source: &PointCloud, target: &PointCloud, opt: &RegistrationOptions) -> Result<RegistrationResult, Error> {
+pub fn register(
+    source: &PointCloud,
+    target: &PointCloud,
+    opt: &RegistrationOptions,
+) -> Result<RegistrationResult, Error> {
     let start = Instant::now();
     let mut times = StageTimes::default();
 
     let t = Instant::now();
-    let (src, dst) = rayon::join(|| prepare(source, "source", opt), || prepare(target, "target", opt));
+    let (src, dst) = rayon::join(
+        || prepare(source, "source", opt),
+        || prepare(target, "target", opt),
+    );
     let (src, dst) = (src?, dst?);
     times.keypoints = ms(t);
 
@@ -304,11 +334,22 @@ pub fn register(source: &PointCloud, target: &PointCloud, opt: &RegistrationOpti
 
     let t = Instant::now();
     let transform: Isometry3<f64> = if opt.refine {
-        icp(&src.full, &dst.full, &dst.full_tree, estimate.transform, &opt.icp)
+        icp(
+            &src.full,
+            &dst.full,
+            &dst.full_tree,
+            estimate.transform,
+            &opt.icp,
+        )
     } else {
         estimate.transform
     };
-    let fit = evaluate(&src.full, &dst.full_tree, &transform, opt.icp.max_correspondence_m);
+    let fit = evaluate(
+        &src.full,
+        &dst.full_tree,
+        &transform,
+        opt.icp.max_correspondence_m,
+    );
     times.refinement = ms(t);
     times.total = ms(start);
 

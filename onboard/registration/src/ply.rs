@@ -98,7 +98,10 @@ pub fn read_from(reader: &mut impl BufRead, path: &Path) -> Result<PointCloud, E
     for (i, v) in rows.iter().enumerate() {
         let p = [v.0[0] as f32, v.0[1] as f32, v.0[2] as f32];
         if !p.iter().all(|c| c.is_finite()) {
-            return Err(bad(path, format!("vertex {i} is not finite (or out of f32 range)")));
+            return Err(bad(
+                path,
+                format!("vertex {i} is not finite (or out of f32 range)"),
+            ));
         }
         points.push(p);
         if with_normals {

@@ -107,7 +107,12 @@ fn bin(v: f32) -> usize {
 }
 
 /// ESF of the points `indices` of `cloud`, from `samples` triples drawn with `seed`.
-pub fn describe_segment(cloud: &PointCloud, indices: &[usize], samples: usize, seed: u64) -> Option<Vec<f32>> {
+pub fn describe_segment(
+    cloud: &PointCloud,
+    indices: &[usize],
+    samples: usize,
+    seed: u64,
+) -> Option<Vec<f32>> {
     if indices.len() < 3 {
         return None;
     }

@@ -96,7 +96,12 @@ fn spfh(cloud: &PointCloud, i: usize, near: &[(usize, f32)]) -> Option<[f32; DIM
 
 /// FPFH of the points `features` of `cloud` (with normals) over `radius_m`; `tree` is over the
 /// cloud's points.
-pub fn describe(cloud: &PointCloud, tree: &Tree3, radius_m: f32, features: &[usize]) -> Descriptors {
+pub fn describe(
+    cloud: &PointCloud,
+    tree: &Tree3,
+    radius_m: f32,
+    features: &[usize],
+) -> Descriptors {
     let n = cloud.len();
     let near: Vec<Vec<(usize, f32)>> = features
         .par_iter()
@@ -145,7 +150,12 @@ pub fn describe(cloud: &PointCloud, tree: &Tree3, radius_m: f32, features: &[usi
 /// FPFH of a whole segment (the "FPFH seg" realization): the pair-feature histogram of up to
 /// `pairs` random point pairs of the segment, seeded, so that it describes the segment's shape
 /// rather than one neighbourhood.
-pub fn describe_segment(cloud: &PointCloud, points: &[usize], pairs: usize, seed: u64) -> Option<Vec<f32>> {
+pub fn describe_segment(
+    cloud: &PointCloud,
+    points: &[usize],
+    pairs: usize,
+    seed: u64,
+) -> Option<Vec<f32>> {
     if points.len() < 3 {
         return None;
     }
@@ -154,7 +164,12 @@ pub fn describe_segment(cloud: &PointCloud, points: &[usize], pairs: usize, seed
     for _ in 0..pairs {
         let a = points[rng.random_range(0..points.len())];
         let b = points[rng.random_range(0..points.len())];
-        if let Some(f) = pair_features(cloud.vector(a), normal(cloud, a), cloud.vector(b), normal(cloud, b)) {
+        if let Some(f) = pair_features(
+            cloud.vector(a),
+            normal(cloud, a),
+            cloud.vector(b),
+            normal(cloud, b),
+        ) {
             add_pair(&mut hist, f, 1.0);
         }
     }

@@ -26,7 +26,12 @@ const MIN_NEIGHBOURS: usize = 5;
 /// Tombari's local reference frame at `p`: rows x, y, z of the eigenvectors of the
 /// distance-weighted scatter (weight R - d), x and z signed towards the majority of the
 /// neighbours.
-pub fn local_frame(cloud: &PointCloud, p: Vector3<f32>, near: &[(usize, f32)], radius: f32) -> Option<Matrix3<f32>> {
+pub fn local_frame(
+    cloud: &PointCloud,
+    p: Vector3<f32>,
+    near: &[(usize, f32)],
+    radius: f32,
+) -> Option<Matrix3<f32>> {
     let p64 = p.cast::<f64>();
     let mut m = Matrix3::<f64>::zeros();
     let mut w_sum = 0.0;
@@ -80,7 +85,11 @@ fn split(coord: f32, bins: usize, wrap: bool) -> (usize, usize, f32) {
     let lo = lo as i64;
     let n = bins as i64;
     if wrap {
-        (lo.rem_euclid(n) as usize, (lo + 1).rem_euclid(n) as usize, frac)
+        (
+            lo.rem_euclid(n) as usize,
+            (lo + 1).rem_euclid(n) as usize,
+            frac,
+        )
     } else if lo < 0 {
         (0, 0, 0.0)
     } else if lo >= n - 1 {
@@ -92,7 +101,12 @@ fn split(coord: f32, bins: usize, wrap: bool) -> (usize, usize, f32) {
 
 /// The SHOT of the point `p` over the neighbours `near` (indices into `cloud`, with normals) in
 /// a sphere of `radius`.
-pub fn shot_at(cloud: &PointCloud, p: Vector3<f32>, near: &[(usize, f32)], radius: f32) -> Option<Vec<f32>> {
+pub fn shot_at(
+    cloud: &PointCloud,
+    p: Vector3<f32>,
+    near: &[(usize, f32)],
+    radius: f32,
+) -> Option<Vec<f32>> {
     let normals = cloud.normals()?;
     let near: Vec<(usize, f32)> = near.iter().copied().filter(|&(_, d2)| d2 > 0.0).collect();
     if near.len() < MIN_NEIGHBOURS {
@@ -141,7 +155,12 @@ pub fn shot_at(cloud: &PointCloud, p: Vector3<f32>, near: &[(usize, f32)], radiu
 }
 
 /// SHOT of the points `features` of `cloud` (with normals) over `radius_m`.
-pub fn describe(cloud: &PointCloud, tree: &Tree3, radius_m: f32, features: &[usize]) -> Descriptors {
+pub fn describe(
+    cloud: &PointCloud,
+    tree: &Tree3,
+    radius_m: f32,
+    features: &[usize],
+) -> Descriptors {
     let rows = features
         .par_iter()
         .map(|&i| {

@@ -38,7 +38,12 @@ impl Default for FgrOptions {
 }
 
 /// Indices of the correspondences in tuples whose three edges keep their lengths.
-pub fn tuple_test(src: &[Vector3<f64>], dst: &[Vector3<f64>], opt: &FgrOptions, rng: &mut ChaCha8Rng) -> Vec<usize> {
+pub fn tuple_test(
+    src: &[Vector3<f64>],
+    dst: &[Vector3<f64>],
+    opt: &FgrOptions,
+    rng: &mut ChaCha8Rng,
+) -> Vec<usize> {
     let n = src.len();
     let mut kept = Vec::new();
     let mut tuples = 0;
@@ -71,7 +76,12 @@ pub fn tuple_test(src: &[Vector3<f64>], dst: &[Vector3<f64>], opt: &FgrOptions, 
 
 /// Estimates the transform from the correspondences `src[i] ↔ dst[i]`; `None` if fewer than 3
 /// survive the tuple test or the normal equations are singular from the start.
-pub fn fgr(src: &[Vector3<f64>], dst: &[Vector3<f64>], opt: &FgrOptions, seed: u64) -> Option<Estimate> {
+pub fn fgr(
+    src: &[Vector3<f64>],
+    dst: &[Vector3<f64>],
+    opt: &FgrOptions,
+    seed: u64,
+) -> Option<Estimate> {
     if src.len() < 3 || src.len() != dst.len() {
         return None;
     }
@@ -81,7 +91,9 @@ pub fn fgr(src: &[Vector3<f64>], dst: &[Vector3<f64>], opt: &FgrOptions, seed: u
         return None;
     }
     // Zhou 2016 normalises both sets to a unit scale so that μ's schedule is scale-free.
-    let mean = |v: &[Vector3<f64>]| kept.iter().fold(Vector3::zeros(), |a, &i| a + v[i]) / kept.len() as f64;
+    let mean = |v: &[Vector3<f64>]| {
+        kept.iter().fold(Vector3::zeros(), |a, &i| a + v[i]) / kept.len() as f64
+    };
     let (ms, md) = (mean(src), mean(dst));
     let scale = kept
         .iter()

@@ -17,7 +17,11 @@ pub struct Estimate {
 
 /// The rigid transform minimising Σ w |R s + t − d|² (Kabsch 1976, with weights), or `None`
 /// for fewer than 3 pairs or a degenerate (collinear) set.
-pub fn kabsch(src: &[Vector3<f64>], dst: &[Vector3<f64>], weights: Option<&[f64]>) -> Option<Isometry3<f64>> {
+pub fn kabsch(
+    src: &[Vector3<f64>],
+    dst: &[Vector3<f64>],
+    weights: Option<&[f64]>,
+) -> Option<Isometry3<f64>> {
     if src.len() < 3 || src.len() != dst.len() {
         return None;
     }
@@ -49,9 +53,17 @@ pub fn kabsch(src: &[Vector3<f64>], dst: &[Vector3<f64>], weights: Option<&[f64]
 }
 
 /// Indices of the pairs that `t` brings within `threshold` of each other.
-pub fn inliers_of(t: &Isometry3<f64>, src: &[Vector3<f64>], dst: &[Vector3<f64>], threshold: f64) -> Vec<usize> {
+pub fn inliers_of(
+    t: &Isometry3<f64>,
+    src: &[Vector3<f64>],
+    dst: &[Vector3<f64>],
+    threshold: f64,
+) -> Vec<usize> {
     let t2 = threshold * threshold;
     (0..src.len())
-        .filter(|&i| (t * nalgebra::Point3::from(src[i]) - nalgebra::Point3::from(dst[i])).norm_squared() <= t2)
+        .filter(|&i| {
+            (t * nalgebra::Point3::from(src[i]) - nalgebra::Point3::from(dst[i])).norm_squared()
+                <= t2
+        })
         .collect()
 }

@@ -56,16 +56,28 @@ fn edges_agree(s: [&Vector3<f64>; 3], d: [&Vector3<f64>; 3], sim: f64) -> bool {
     true
 }
 
-fn count_inliers(t: &nalgebra::Isometry3<f64>, src: &[Vector3<f64>], dst: &[Vector3<f64>], t2: f64) -> usize {
+fn count_inliers(
+    t: &nalgebra::Isometry3<f64>,
+    src: &[Vector3<f64>],
+    dst: &[Vector3<f64>],
+    t2: f64,
+) -> usize {
     src.iter()
         .zip(dst)
-        .filter(|(s, d)| (t * nalgebra::Point3::from(**s) - nalgebra::Point3::from(**d)).norm_squared() <= t2)
+        .filter(|(s, d)| {
+            (t * nalgebra::Point3::from(**s) - nalgebra::Point3::from(**d)).norm_squared() <= t2
+        })
         .count()
 }
 
 /// Estimates the transform from the correspondences `src[i] ↔ dst[i]`, or `None` if no sample
 /// passed the prerejection.
-pub fn ransac(src: &[Vector3<f64>], dst: &[Vector3<f64>], opt: &RansacOptions, seed: u64) -> Option<Estimate> {
+pub fn ransac(
+    src: &[Vector3<f64>],
+    dst: &[Vector3<f64>],
+    opt: &RansacOptions,
+    seed: u64,
+) -> Option<Estimate> {
     let n = src.len();
     if n < 3 || n != dst.len() {
         return None;

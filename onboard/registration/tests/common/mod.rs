@@ -11,7 +11,11 @@ use registration::{PointCloud, RegistrationOptions};
 #[derive(Debug, Clone, Copy)]
 pub enum Solid {
     /// Centre of the footprint, half sizes, yaw.
-    Box { c: [f32; 2], half: [f32; 3], yaw: f32 },
+    Box {
+        c: [f32; 2],
+        half: [f32; 3],
+        yaw: f32,
+    },
     /// Centre, radius, height.
     Cylinder { c: [f32; 2], r: f32, h: f32 },
 }
@@ -31,7 +35,11 @@ impl Scene {
         for _ in 0..boxes {
             solids.push(Solid::Box {
                 c: [rng.random_range(-h..h), rng.random_range(-h..h)],
-                half: [rng.random_range(0.4..1.5), rng.random_range(0.4..1.5), rng.random_range(0.3..1.5)],
+                half: [
+                    rng.random_range(0.4..1.5),
+                    rng.random_range(0.4..1.5),
+                    rng.random_range(0.3..1.5),
+                ],
                 yaw: rng.random_range(0.0..3.14),
             });
         }
@@ -47,11 +55,19 @@ impl Scene {
 
     /// Random points on every surface, `density` per m², each moved by Gaussian-ish noise of
     /// `noise_m` (the sum of uniform draws), kept where `keep` says.
-    pub fn sample(&self, density: f32, noise_m: f32, seed: u64, keep: impl Fn(&[f32; 3]) -> bool) -> Vec<[f32; 3]> {
+    pub fn sample(
+        &self,
+        density: f32,
+        noise_m: f32,
+        seed: u64,
+        keep: impl Fn(&[f32; 3]) -> bool,
+    ) -> Vec<[f32; 3]> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut out = Vec::new();
         let mut push = |p: Vector3<f32>, rng: &mut ChaCha8Rng| {
-            let jitter = |rng: &mut ChaCha8Rng| (0..3).map(|_| rng.random_range(-1.0f32..1.0)).sum::<f32>() * noise_m / 1.7;
+            let jitter = |rng: &mut ChaCha8Rng| {
+                (0..3).map(|_| rng.random_range(-1.0f32..1.0)).sum::<f32>() * noise_m / 1.7
+            };
             let q = [p.x + jitter(rng), p.y + jitter(rng), p.z + jitter(rng)];
             if keep(&q) {
                 out.push(q);
@@ -71,7 +87,8 @@ impl Scene {
                     let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
                     let centre = Vector3::new(c[0], c[1], half[2]);
                     // Four walls and the roof.
-                    let faces: [(usize, f32); 5] = [(0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0)];
+                    let faces: [(usize, f32); 5] =
+                        [(0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0)];
                     for (axis, sign) in faces {
                         let (u, v) = match axis {
                             0 => (1, 2),
@@ -93,12 +110,18 @@ impl Scene {
                     for _ in 0..(area * density) as usize {
                         let a = rng.random_range(0.0..std::f32::consts::TAU);
                         let z = rng.random_range(0.0..h);
-                        push(Vector3::new(c[0] + r * a.cos(), c[1] + r * a.sin(), z), &mut rng);
+                        push(
+                            Vector3::new(c[0] + r * a.cos(), c[1] + r * a.sin(), z),
+                            &mut rng,
+                        );
                     }
                     for _ in 0..(std::f32::consts::PI * r * r * density) as usize {
                         let a = rng.random_range(0.0..std::f32::consts::TAU);
                         let d = r * rng.random_range(0.0f32..1.0).sqrt();
-                        push(Vector3::new(c[0] + d * a.cos(), c[1] + d * a.sin(), h), &mut rng);
+                        push(
+                            Vector3::new(c[0] + d * a.cos(), c[1] + d * a.sin(), h),
+                            &mut rng,
+                        );
                     }
                 }
             }
