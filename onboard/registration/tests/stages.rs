@@ -428,3 +428,51 @@ fn estimation_without_refinement_is_close() {
         assert!(e_t < 0.5 && e_r < 5.0, "{method}: {e_t} {e_r}");
     }
 }
+
+/// The fuzz target's property (`fuzz/fuzz_targets/ply_cloud.rs`) on seeded mutations of valid
+/// files, so that it runs with the tests: byte flips, truncations and header edits give a cloud
+/// or an error, never a panic, and a cloud read is finite and reads back after a write.
+#[test]
+fn mutated_ply_files_never_panic() {
+    let cloud = PointCloud::with_normals(&[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]], &[[0.0, 0.0, 1.0]; 3]).expect("lengths");
+    let mut binary = Vec::new();
+    ply::write_to(&mut binary, &cloud).expect("in memory");
+    let ascii = b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty double z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n1 2 3\n4 5 6\n7 8 9\n3 0 1 2\n".to_vec();
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let mut ok = 0;
+    for round in 0..3000 {
+        let mut bytes = if round % 2 == 0 { binary.clone() } else { ascii.clone() };
+        match rng.random_range(0..4) {
+            0 => {
+                let n = rng.random_range(0..bytes.len());
+                bytes.truncate(n);
+            }
+            1 => {
+                for _ in 0..rng.random_range(1..4) {
+                    let i = rng.random_range(0..bytes.len());
+                    bytes[i] = rng.random();
+                }
+            }
+            2 => {
+                let i = rng.random_range(0..bytes.len());
+                bytes.insert(i, b"0123456789 -.e\nx"[rng.random_range(0..16)]);
+            }
+            _ => {
+                let i = rng.random_range(0..bytes.len());
+                bytes.remove(i);
+            }
+        }
+        match read_bytes(&bytes) {
+            Ok(c) => {
+                ok += 1;
+                assert!(c.is_finite());
+                let mut again = Vec::new();
+                ply::write_to(&mut again, &c).expect("in memory");
+                assert_eq!(read_bytes(&again).expect("reads back"), c);
+            }
+            Err(e) => assert!(e.to_string().starts_with("test.ply: "), "{e}"),
+        }
+    }
+    // Some mutations (a flipped coordinate byte) still read.
+    assert!(ok > 0);
+}
