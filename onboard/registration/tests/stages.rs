@@ -434,14 +434,22 @@ fn estimation_without_refinement_is_close() {
 /// or an error, never a panic, and a cloud read is finite and reads back after a write.
 #[test]
 fn mutated_ply_files_never_panic() {
-    let cloud = PointCloud::with_normals(&[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]], &[[0.0, 0.0, 1.0]; 3]).expect("lengths");
+    let cloud = PointCloud::with_normals(
+        &[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]],
+        &[[0.0, 0.0, 1.0]; 3],
+    )
+    .expect("lengths");
     let mut binary = Vec::new();
     ply::write_to(&mut binary, &cloud).expect("in memory");
     let ascii = b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty double z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n1 2 3\n4 5 6\n7 8 9\n3 0 1 2\n".to_vec();
     let mut rng = ChaCha8Rng::seed_from_u64(17);
     let mut ok = 0;
     for round in 0..3000 {
-        let mut bytes = if round % 2 == 0 { binary.clone() } else { ascii.clone() };
+        let mut bytes = if round % 2 == 0 {
+            binary.clone()
+        } else {
+            ascii.clone()
+        };
         match rng.random_range(0..4) {
             0 => {
                 let n = rng.random_range(0..bytes.len());
