@@ -32,7 +32,8 @@ pub fn pair_features(
     }
     d /= len;
     let (a1, a2) = (n1.dot(&d), n2.dot(&d));
-    let (u, nt, phi) = if a1.abs().acos() > a2.abs().acos() {
+    // acos(|a1|) > acos(|a2|), without the arc cosines.
+    let (u, nt, phi) = if a1.abs() < a2.abs() {
         d = -d;
         (n2, n1, -a2)
     } else {
