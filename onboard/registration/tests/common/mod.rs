@@ -40,7 +40,7 @@ impl Scene {
                     rng.random_range(0.4..1.5),
                     rng.random_range(0.3..1.5),
                 ],
-                yaw: rng.random_range(0.0..3.14),
+                yaw: rng.random_range(0.0..std::f32::consts::PI),
             });
         }
         for _ in 0..cylinders {
