@@ -484,3 +484,55 @@ fn mutated_ply_files_never_panic() {
     // Some mutations (a flipped coordinate byte) still read.
     assert!(ok > 0);
 }
+
+/// The command's path: two PLY files in, the realization from `--method` and the flags.
+#[test]
+fn command_registers_two_ply_files() {
+    use registration::command::{RegisterArgs, run};
+    let (source, target, truth) = common::problem(11);
+    let dir = std::env::temp_dir().join(format!("registration-cmd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let (s, t) = (dir.join("ugv.ply"), dir.join("uav.ply"));
+    ply::write(&s, &source).expect("writes");
+    ply::write(&t, &target).expect("writes");
+    let mut args = RegisterArgs {
+        source: s.clone(),
+        target: t.clone(),
+        method: Method::Shot,
+        fgr: false,
+        ground_removal: true,
+        json: true,
+        seed: 1,
+    };
+    // The defaults are for site-scale maps (2 m radii); the 24 m scene still registers.
+    let r = run(&args).expect("registers");
+    let (e_t, e_r) = common::errors(&r.matrix(), &truth);
+    assert!(e_t < 0.2 && e_r < 2.0, "{e_t} {e_r}");
+    let line = serde_json::to_value(&r).expect("serialises");
+    let mut keys: Vec<&str> = line
+        .as_object()
+        .expect("object")
+        .keys()
+        .map(String::as_str)
+        .collect();
+    keys.sort_unstable();
+    assert_eq!(
+        keys,
+        ["fitness", "inliers", "rmse_m", "time_ms", "transform"]
+    );
+    let stages: Vec<&str> = line["time_ms"]
+        .as_object()
+        .expect("object")
+        .keys()
+        .map(String::as_str)
+        .collect();
+    assert_eq!(stages.len(), 6);
+    assert_eq!(line["transform"].as_array().map(Vec::len), Some(4));
+    args.method = Method::EsfSeg;
+    args.fgr = true;
+    assert!(matches!(run(&args), Err(Error::InvalidOption(_))));
+    args.fgr = false;
+    args.target = dir.join("missing.ply");
+    assert!(matches!(run(&args), Err(Error::Io { .. })));
+    std::fs::remove_dir_all(&dir).expect("cleans up");
+}
