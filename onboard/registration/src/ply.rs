@@ -47,10 +47,17 @@ impl PropertyAccess for Vertex {
     }
 }
 
+/// The error for a file that reads but is wrong; the codec's multi-line messages on one line.
 fn bad(path: &Path, reason: impl Into<String>) -> Error {
+    let reason: String = reason.into();
+    let lines: Vec<&str> = reason
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
     Error::BadPly {
         path: path.to_path_buf(),
-        reason: reason.into(),
+        reason: lines.join("; "),
     }
 }
 

@@ -73,6 +73,7 @@ fn bad_ply_files_give_errors_that_say_why() {
             Err(e @ Error::BadPly { .. }) => {
                 let text = e.to_string();
                 assert!(text.starts_with("test.ply: "), "{text}");
+                assert!(!text.contains('\n'), "one line: {text:?}");
                 assert!(text.contains(why), "{text:?} should say {why:?}");
             }
             other => panic!("{why}: {other:?}"),
