@@ -44,7 +44,11 @@ pub fn estimate(cloud: &PointCloud, tree: &Tree3, radius_m: f32, orient_radius_m
         .into_par_iter()
         .map(|i| {
             let p = cloud.point(i);
-            let near = tree.within(&p, radius_m);
+            // One query for both neighbourhoods: the PCA's is the inner part of the wider one.
+            let wide = tree.within(&p, radius_m.max(orient_radius_m));
+            let r2 = radius_m * radius_m;
+            let near: Vec<(usize, f32)> =
+                wide.iter().copied().filter(|&(_, d2)| d2 <= r2).collect();
             if near.len() < 3 {
                 return [0.0, 0.0, 1.0];
             }
@@ -56,10 +60,14 @@ pub fn estimate(cloud: &PointCloud, tree: &Tree3, radius_m: f32, orient_radius_m
                 return [0.0, 0.0, 1.0];
             };
             let mut n: Vector3<f64> = vectors.column(2).into_owned();
-            let wide = tree.within(&p, orient_radius_m);
-            let mass = wide.iter().fold(Vector3::<f64>::zeros(), |a, &(j, _)| {
-                a + cloud.vector(j).cast()
-            }) / wide.len().max(1) as f64;
+            let o2 = orient_radius_m * orient_radius_m;
+            let (sum, count) = wide
+                .iter()
+                .filter(|&&(_, d2)| d2 <= o2)
+                .fold((Vector3::<f64>::zeros(), 0usize), |(a, c), &(j, _)| {
+                    (a + cloud.vector(j).cast(), c + 1)
+                });
+            let mass = sum / count.max(1) as f64;
             let towards = mass - cloud.vector(i).cast::<f64>();
             // 5 % of the orientation radius: below it the patch is flat at that scale.
             let along = n.dot(&towards);
