@@ -276,12 +276,38 @@ fn segment_shot(cloud: &PointCloud, seg: &[usize]) -> Option<Vec<f32>> {
     shot::shot_at(cloud, c, &near, radius)
 }
 
+/// Refuses radii and thresholds that are not positive and finite.
+fn validate(opt: &RegistrationOptions) -> Result<(), Error> {
+    let lengths = [
+        ("voxel_m", opt.voxel_m),
+        ("normal_radius_m", opt.normal_radius_m),
+        ("orient_radius_m", opt.orient_radius_m),
+        ("feature_radius_m", opt.feature_radius_m),
+        ("iss.salient_radius_m", opt.iss.salient_radius_m),
+        ("iss.non_max_radius_m", opt.iss.non_max_radius_m),
+        ("segmentation.tolerance_m", opt.segmentation.tolerance_m),
+        ("ground.distance_m", opt.ground.distance_m),
+        ("icp.max_correspondence_m", opt.icp.max_correspondence_m),
+        ("ransac.inlier_m", opt.ransac.inlier_m as f32),
+        ("fgr.inlier_m", opt.fgr.inlier_m as f32),
+    ];
+    for (name, v) in lengths {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::InvalidOption(format!(
+                "{name} = {v}: must be positive and finite"
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Registers `source` (the UGV's map) into `target` (the UAV's map).
 pub fn register(
     source: &PointCloud,
     target: &PointCloud,
     opt: &RegistrationOptions,
 ) -> Result<RegistrationResult, Error> {
+    validate(opt)?;
     let start = Instant::now();
     let mut times = StageTimes::default();
 

@@ -110,11 +110,12 @@ impl Tree3 {
                 .get_or_init(|| Grid::new(&self.points, BASE_CELL * (1u32 << level) as f32));
             let c = Grid::key(q, grid.cell);
             let mut out = Vec::new();
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let Some(&(a, b)) = grid.runs.get(&[c[0] + dx, c[1] + dy, c[2] + dz])
-                        else {
+            // Saturating bounds: far-off points share the last cell (tested exactly), visited once.
+            let span = |v: i32| v.saturating_sub(1)..=v.saturating_add(1);
+            for z in span(c[2]) {
+                for y in span(c[1]) {
+                    for x in span(c[0]) {
+                        let Some(&(a, b)) = grid.runs.get(&[x, y, z]) else {
                             continue;
                         };
                         for &i in &grid.order[a as usize..b as usize] {

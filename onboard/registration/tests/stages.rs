@@ -414,6 +414,37 @@ fn unusable_clouds_are_errors() {
         register(&PointCloud::from_points(&pts), &target, &opt),
         Err(Error::NotFinite(_))
     ));
+    let mut bad = opt.clone();
+    bad.feature_radius_m = -1.0;
+    assert!(matches!(
+        register(&source, &target, &bad),
+        Err(Error::InvalidOption(_))
+    ));
+}
+
+/// Radius queries are exact, also for coordinates beyond the grids' cell keys (which saturate).
+#[test]
+fn radius_queries_are_exact_near_and_far() {
+    let pts = [
+        [4e9, 0.0, 0.0],
+        [4e9, 0.0, 0.5],
+        [4e9, 0.0, 5.0],
+        [0.0, 0.0, 0.0],
+        [0.3, 0.4, 0.0],
+    ];
+    let tree = Tree3::new(&pts);
+    let mut far: Vec<usize> = tree.within(&pts[0], 1.0).iter().map(|n| n.0).collect();
+    far.sort_unstable();
+    assert_eq!(far, [0, 1]);
+    let mut near: Vec<usize> = tree
+        .within(&[0.0, 0.0, 0.0], 0.5)
+        .iter()
+        .map(|n| n.0)
+        .collect();
+    near.sort_unstable();
+    assert_eq!(near, [3, 4]);
+    assert_eq!(tree.nearest(&[0.29, 0.4, 0.0]).map(|n| n.0), Some(4));
+    assert!(Tree3::new(&[]).within(&[0.0; 3], 1.0).is_empty());
 }
 
 /// The estimators alone (no ICP) land well inside annex F's success bounds (§IV-F: 3 m and 5°
