@@ -194,6 +194,16 @@ enum Command {
         #[arg(long)]
         ns: String,
     },
+    /// The X-View planner process of an xview mission (started by `sim` when the mission's
+    /// `[xview] planner = "process"`): answers query graphs against the last database graph.
+    #[command(hide = true, after_help = EXIT_CODES)]
+    XviewPlanner {
+        /// The mission file.
+        mission: PathBuf,
+        /// iceoryx2 namespace of the run.
+        #[arg(long)]
+        ns: String,
+    },
     /// The simulated CAN bus and track drives of a robot file in real time, bridged over
     /// iceoryx2 for `onboard run` with `devices.canopen.transport = "hil"`, until SIGTERM.
     #[command(hide = true)]
@@ -500,6 +510,11 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
         Command::FormationPlanner { mission, ns } => {
             outcome(missions::children::planner_main(&mission, &ns, |a| {
                 planners::mains::formation_planner(a)
+            }))
+        }
+        Command::XviewPlanner { mission, ns } => {
+            outcome(missions::children::planner_main(&mission, &ns, |a| {
+                planners::mains::xview_planner(a)
             }))
         }
         Command::World { mission, ns } => outcome(missions::hil::world_main(&mission, &ns)),

@@ -15,6 +15,7 @@ use serde::de::DeserializeOwned;
 use crate::messages::*;
 use crate::node::{IpcError, IpcNode, Transport, open_port_factory};
 use crate::radio_messages::{DoaReport, RadioSample};
+use crate::xview_messages::{SemanticGraphMsg, XviewEstimate, graph_role};
 use crate::{FormationPlan, FormationPlanRequest};
 
 /// A payload of a service: plain fixed-size data that also serialises (records, replay).
@@ -91,6 +92,19 @@ impl Message for RadioSample {}
 impl Message for DoaReport {}
 impl Message for FormationPlanRequest {}
 impl Message for FormationPlan {}
+
+impl Message for SemanticGraphMsg {
+    /// A query asks for an estimate; a database graph asks for nothing.
+    fn request_id(&self) -> Option<u64> {
+        (self.role == graph_role::QUERY).then_some(self.seq)
+    }
+}
+
+impl Message for XviewEstimate {
+    fn answers(&self) -> Option<u64> {
+        Some(self.request_seq)
+    }
+}
 
 /// One service: name, topic, payload type `T` and buffer size.
 #[derive(Debug)]
@@ -210,6 +224,18 @@ pub const FORMATION_PING: Service<Ping> =
     Service::new("formation_ping", "formation/ping/v1", 8).replied_by("formation_pong");
 /// Liveness answers, formation planner -> controller.
 pub const FORMATION_PONG: Service<Pong> = Service::new("formation_pong", "formation/pong/v1", 8);
+/// Semantic graphs (a database from one robot's view, queries from another's) -> the X-View
+/// planner. Two samples: a database and a query may be in flight at once.
+pub const XVIEW_GRAPH: Service<SemanticGraphMsg> =
+    Service::new("xview_graph", "xview/graph/v1", 2).replied_by("xview_estimate");
+/// Pose estimates, the X-View planner -> the querying robot.
+pub const XVIEW_ESTIMATE: Service<XviewEstimate> =
+    Service::new("xview_estimate", "xview/estimate/v1", 8);
+/// Liveness probes -> the X-View planner.
+pub const XVIEW_PING: Service<Ping> =
+    Service::new("xview_ping", "xview/ping/v1", 8).replied_by("xview_pong");
+/// Liveness answers, the X-View planner ->.
+pub const XVIEW_PONG: Service<Pong> = Service::new("xview_pong", "xview/pong/v1", 8);
 
 /// Something done with a service found by name: the runtime builds typed ports this way.
 pub trait ServiceVisitor {
@@ -248,11 +274,15 @@ pub fn visit<V: ServiceVisitor>(name: &str, v: V) -> Option<V::Output> {
         FORMATION_PLAN,
         FORMATION_PING,
         FORMATION_PONG,
+        XVIEW_GRAPH,
+        XVIEW_ESTIMATE,
+        XVIEW_PING,
+        XVIEW_PONG,
     )
 }
 
 /// Every service's name, for error messages.
-pub const NAMES: [&str; 18] = [
+pub const NAMES: [&str; 22] = [
     ROBOT_STATE.name,
     PLAN_REQUEST.name,
     PLAN.name,
@@ -271,6 +301,10 @@ pub const NAMES: [&str; 18] = [
     FORMATION_PLAN.name,
     FORMATION_PING.name,
     FORMATION_PONG.name,
+    XVIEW_GRAPH.name,
+    XVIEW_ESTIMATE.name,
+    XVIEW_PING.name,
+    XVIEW_PONG.name,
 ];
 
 #[cfg(test)]

@@ -14,6 +14,7 @@ pub mod node;
 pub mod outbox;
 pub mod radio_messages;
 pub mod safe;
+pub mod xview_messages;
 
 pub use catalogue::{Message, Service};
 pub use formation_messages::*;
@@ -21,3 +22,4 @@ pub use messages::*;
 pub use node::{IpcError, IpcNode, Transport, open_node, quiet_iceoryx2_log};
 pub use radio_messages::*;
 pub use safe::{SafeReason, SafeReasons};
+pub use xview_messages::*;

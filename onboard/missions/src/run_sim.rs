@@ -7,7 +7,7 @@ use settings::mission::MissionKind;
 
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, kind_name};
-use crate::kinds::{arm_touch, doa_eval, formation_carry, mav_pick, navigation, rcamp};
+use crate::kinds::{arm_touch, doa_eval, formation_carry, mav_pick, navigation, rcamp, xview};
 
 /// What `onboard sim` was asked for besides the mission.
 #[derive(Debug, Clone, Default)]
@@ -58,14 +58,20 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
     crate::signals::install();
     let files = MissionFiles::load(mission_path)?;
     let kind = files.mission.kind;
-    if o.out.is_some() && kind != MissionKind::Rcamp {
+    if o.out.is_some() && !matches!(kind, MissionKind::Rcamp | MissionKind::Xview) {
         return Err(MissionError::Usage(format!(
-            "--out: only rcamp missions write pictures and logs to a folder; {} is of kind {}",
+            "--out: only rcamp and xview missions write pictures and logs to a folder; {} is of \
+             kind {}",
             mission_path.display(),
             kind_name(kind)
         )));
     }
-    if o.svg.is_some() && matches!(kind, MissionKind::ArmTouch | MissionKind::MavPick) {
+    if o.svg.is_some()
+        && matches!(
+            kind,
+            MissionKind::ArmTouch | MissionKind::MavPick | MissionKind::Xview
+        )
+    {
         return Err(MissionError::Usage(format!(
             "--svg: {} is of kind {}, which draws no picture",
             mission_path.display(),
@@ -91,5 +97,15 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
         MissionKind::FormationCarry => formation_carry::run(&files, o, picture.as_ref()),
         MissionKind::ArmTouch => arm_touch::run(&files, o),
         MissionKind::MavPick => mav_pick::run(&files, o),
+        MissionKind::Xview => {
+            if o.record.is_some() {
+                return Err(MissionError::Usage(format!(
+                    "--record: {} is of kind xview, which runs offline with no control loop \
+                     to record",
+                    mission_path.display()
+                )));
+            }
+            xview::run(&files, o)
+        }
     }
 }

@@ -35,6 +35,8 @@ pub struct SeriesPicture {
     pub plot_px: (u32, u32),
     /// Axis descriptions (x, y).
     pub axes: (String, String),
+    /// Fixed axis ranges (x, y) instead of the data's (a PR curve's 0-1 axes).
+    pub ranges: Option<((f64, f64), (f64, f64))>,
 }
 
 impl SeriesPicture {
@@ -46,6 +48,21 @@ impl SeriesPicture {
             threshold_dbm,
             plot_px: (800, 320),
             axes: ("time (s)".into(), "RSS (dBm)".into()),
+            ranges: None,
+        }
+    }
+
+    /// `series` as a curve of `axes` over fixed `ranges` (x, y), with no threshold line.
+    pub fn curves(
+        title: impl Into<String>,
+        series: Vec<Series>,
+        axes: (&str, &str),
+        ranges: ((f64, f64), (f64, f64)),
+    ) -> Self {
+        Self {
+            axes: (axes.0.into(), axes.1.into()),
+            ranges: Some(ranges),
+            ..Self::new(title, series, None)
         }
     }
 
@@ -87,6 +104,9 @@ impl SeriesPicture {
     /// Time and RSS ranges: the data's time span, RSS in whole 10 dB steps around the data and
     /// the threshold.
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
+        if let Some(r) = self.ranges {
+            return r;
+        }
         let (mut t0, mut t1, mut r0, mut r1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,

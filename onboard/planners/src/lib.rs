@@ -10,6 +10,8 @@
 //!   from the controller's WiFi samples; [`radio_dump`] writes what it learned.
 //! - [`formation_service`]: CBP-RRT (annex A) on the problem of a mission's `[formation]`
 //!   section ([`formation_mission`]), timed and smoothed.
+//! - [`xview_service`]: X-View (annex G): a database graph in, query graphs answered with the
+//!   query robot's pose in the database frame and a consistency score.
 //! - [`endpoints`]: liveness and plan-protocol endpoints the services share.
 #![warn(missing_docs)]
 
@@ -24,6 +26,7 @@ pub mod mains;
 pub mod radio_dump;
 pub mod radio_service;
 pub mod serve;
+pub mod xview_service;
 
 pub use astar::{PlanOutcome, plan_path};
 pub use error::PlannersError;

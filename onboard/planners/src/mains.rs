@@ -16,6 +16,7 @@ use crate::radio_service::{
     RadioPlanner, RadioPlannerConfig, RadioPlannerKind, RadioService, terrain_for,
 };
 use crate::serve::serve;
+use crate::xview_service::{XviewService, XviewState, estimator_config};
 
 /// Sensitivity floor the radio planner assumes when the mission has no `[radio]` section, dBm
 /// (a common WiFi adapter sensitivity; the number it has always used).
@@ -141,6 +142,25 @@ pub fn formation_planner(args: &ProcessArgs) -> Result<(), PlannersError> {
     let cfg = plan_config(f);
     let node = args.open_node("formation-planner")?;
     let mut service = FormationService::open(&node, args.namespace, &robot.name, base, cfg)?;
+    serve(&mut service, args.stop);
+    Ok(())
+}
+
+/// The X-View planner process of an `xview` mission (`onboard xview-planner`): X-View with the
+/// mission's `[xview.estimator]` parameters, answering query graphs against the last database
+/// graph it was sent, until stopped.
+pub fn xview_planner(args: &ProcessArgs) -> Result<(), PlannersError> {
+    let (mission, robot) = settings::load_mission(args.mission)?;
+    let m = needed(args, mission.xview.as_ref(), "xview", "X-View planner")?;
+    let build = |reason: String| PlannersError::Build {
+        path: args.mission.to_path_buf(),
+        planner: "X-View planner",
+        reason,
+    };
+    let xv =
+        xview::XView::new(estimator_config(m).map_err(build)?).map_err(|e| build(e.to_string()))?;
+    let node = args.open_node("xview-planner")?;
+    let mut service = XviewService::open(&node, args.namespace, &robot.name, XviewState::new(xv))?;
     serve(&mut service, args.stop);
     Ok(())
 }

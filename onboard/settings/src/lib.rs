@@ -19,6 +19,7 @@ pub mod rcamp;
 pub mod robot;
 pub mod wifi_devices;
 pub mod world;
+pub mod xview;
 
 pub use error::ConfigError;
 pub use load::{load_mission, load_robot, parse_toml, robot_path, table_into};

@@ -58,6 +58,9 @@ pub struct MissionConfig {
     /// Aerial picking trials, for the `mav_pick` task set.
     #[serde(default)]
     pub mav_pick: Option<crate::mav_pick::MavPickMission>,
+    /// X-View semantic localization trials, for the `xview` kind.
+    #[serde(default)]
+    pub xview: Option<crate::xview::XviewMission>,
 }
 
 /// The kinds of mission (`kind = "..."`); the robot file's task graph must fit the kind.
@@ -79,6 +82,9 @@ pub enum MissionKind {
     /// A MAV picks an object and delivers it to the first goal, trial after trial; needs
     /// `[mav_pick]`.
     MavPick,
+    /// X-View semantic localization (annex G), trial after trial, offline on the simulated
+    /// district; needs `[xview]`.
+    Xview,
 }
 
 /// A planar pose.
@@ -400,6 +406,21 @@ impl MissionConfig {
             v.check(
                 "mav_pick",
                 Err("a mission of kind mav_pick needs a [mav_pick] section".into()),
+            );
+        }
+        if let Some(x) = &self.xview {
+            x.validate(&mut v);
+        }
+        if self.kind == MissionKind::Xview && self.xview.is_none() {
+            v.check(
+                "xview",
+                Err("a mission of kind xview needs an [xview] section".into()),
+            );
+        }
+        if self.kind != MissionKind::Xview && self.xview.is_some() {
+            v.check(
+                "xview",
+                Err("an [xview] section belongs to a mission of kind xview".into()),
             );
         }
         if self.kind == MissionKind::ArmTouch && self.arm_touch.is_none() {

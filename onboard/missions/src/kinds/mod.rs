@@ -9,3 +9,4 @@ pub mod mav_pick;
 pub mod navigation;
 pub mod rcamp;
 pub mod ugv;
+pub mod xview;

@@ -282,6 +282,7 @@ pub fn kind_name(k: settings::mission::MissionKind) -> &'static str {
         FormationCarry => "formation_carry",
         ArmTouch => "arm_touch",
         MavPick => "mav_pick",
+        Xview => "xview",
     }
 }
 
