@@ -7,6 +7,7 @@
 //!
 //! - [`RadioMapPicture`]: mean and variance of a radio map side by side, each with its colour
 //!   bar, driven paths named in a legend, AP markers, building outlines and walls.
+//! - [`CloudPicture`]: point clouds projected on a plane (registered maps), one colour each.
 //! - [`SeriesPicture`]: link RSS over time, one line per run, with the connection threshold.
 //! - [`WorldPicture`]: a map of the world (obstacles, tree segments, named paths, robot discs,
 //!   start and goal markers); [`mission_picture`], [`carry_picture`] and
@@ -28,6 +29,7 @@
 //! Pictures are drawn after runs, never inside the control loop: this crate allocates freely.
 #![warn(missing_docs)]
 
+mod cloud;
 mod font;
 mod formation_plan;
 mod layout;
@@ -41,6 +43,7 @@ mod world;
 
 use std::path::PathBuf;
 
+pub use cloud::{CloudLayer, CloudPicture};
 pub use formation_plan::{FormationPictureOptions, formation_plan_picture};
 pub use mission::{MissionTrace, carry_picture, mission_picture};
 pub use output::{DrawError, Format, render_rgb, render_svg, write};

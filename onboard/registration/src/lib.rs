@@ -32,4 +32,7 @@ pub mod segmentation;
 pub use cloud::{Normals, PointCloud};
 pub use error::Error;
 pub use method::Method;
-pub use pipeline::{RegistrationOptions, RegistrationResult, StageTimes, register};
+pub use pipeline::{
+    MatchCheck, PreparedMap, RegistrationOptions, RegistrationResult, StageTimes, check_matches,
+    prepare_map, register, register_to_map,
+};

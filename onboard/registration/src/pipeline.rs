@@ -301,6 +301,62 @@ fn validate(opt: &RegistrationOptions) -> Result<(), Error> {
     Ok(())
 }
 
+/// A target map made ready once: down-sampled with normals, its features found and described.
+/// The UAV's map does not change while the UGV's sub-map grows, so a registration against it
+/// ([`register_to_map`]) prepares and describes only the source.
+pub struct PreparedMap {
+    prepared: Prepared,
+    descriptors: Descriptors,
+    positions: Vec<Vector3<f64>>,
+    /// The options it was prepared with (the seed aside: it only picks ground-fit samples).
+    options: RegistrationOptions,
+    /// Preparation (`keypoints`) and description (`descriptors`) time, ms.
+    pub time_ms: StageTimes,
+}
+
+impl PreparedMap {
+    /// Points of the down-sampled map.
+    pub fn len(&self) -> usize {
+        self.prepared.full.len()
+    }
+
+    /// Whether the down-sampled map is empty (never, once prepared).
+    pub fn is_empty(&self) -> bool {
+        self.prepared.full.is_empty()
+    }
+
+    /// Features (key-points or segments) found on the map.
+    pub fn features(&self) -> usize {
+        self.positions.len()
+    }
+}
+
+/// Prepares `target` for registrations by `opt`'s realization.
+pub fn prepare_map(target: &PointCloud, opt: &RegistrationOptions) -> Result<PreparedMap, Error> {
+    validate(opt)?;
+    let start = Instant::now();
+    let prepared = prepare(target, "target", opt)?;
+    let keypoints = ms(start);
+    let t = Instant::now();
+    let descriptors = describe(&prepared, opt);
+    let described = ms(t);
+    Ok(PreparedMap {
+        positions: positions(&prepared),
+        prepared,
+        descriptors,
+        options: RegistrationOptions {
+            seed: 0,
+            ..opt.clone()
+        },
+        time_ms: StageTimes {
+            keypoints,
+            descriptors: described,
+            total: ms(start),
+            ..StageTimes::default()
+        },
+    })
+}
+
 /// Registers `source` (the UGV's map) into `target` (the UAV's map).
 pub fn register(
     source: &PointCloud,
@@ -322,7 +378,55 @@ pub fn register(
     let t = Instant::now();
     let (src_desc, dst_desc) = rayon::join(|| describe(&src, opt), || describe(&dst, opt));
     times.descriptors = ms(t);
+    let map = PreparedMap {
+        positions: positions(&dst),
+        prepared: dst,
+        descriptors: dst_desc,
+        options: opt.clone(),
+        time_ms: StageTimes::default(),
+    };
+    finish(&src, &src_desc, &map, opt, start, times)
+}
 
+/// Registers `source` into a map prepared by [`prepare_map`] with the same options (the seed
+/// may differ); the stage times are the source's and the registration's, not the map's.
+pub fn register_to_map(
+    source: &PointCloud,
+    map: &PreparedMap,
+    opt: &RegistrationOptions,
+) -> Result<RegistrationResult, Error> {
+    validate(opt)?;
+    let unseeded = RegistrationOptions {
+        seed: 0,
+        ..opt.clone()
+    };
+    if unseeded != map.options {
+        return Err(Error::InvalidOption(format!(
+            "the map was prepared for {} with other options than this registration's ({})",
+            map.options.method, opt.method
+        )));
+    }
+    let start = Instant::now();
+    let mut times = StageTimes::default();
+    let t = Instant::now();
+    let src = prepare(source, "source", opt)?;
+    times.keypoints = ms(t);
+    let t = Instant::now();
+    let src_desc = describe(&src, opt);
+    times.descriptors = ms(t);
+    finish(&src, &src_desc, map, opt, start, times)
+}
+
+/// Matching, estimation and refinement of a prepared source against a prepared map.
+fn finish(
+    src: &Prepared,
+    src_desc: &Descriptors,
+    map: &PreparedMap,
+    opt: &RegistrationOptions,
+    start: Instant,
+    mut times: StageTimes,
+) -> Result<RegistrationResult, Error> {
+    let dst = &map.prepared;
     let t = Instant::now();
     let mut matching = opt.matching.clone();
     if opt.method.feature() == Feature::Segments {
@@ -330,10 +434,10 @@ pub fn register(
     } else if opt.method.estimator() == Estimator::Fgr {
         matching.mutual = true;
     }
-    let matches = match_descriptors(&src_desc, &dst_desc, &matching);
-    let (src_pos, dst_pos) = (positions(&src), positions(&dst));
+    let matches = match_descriptors(src_desc, &map.descriptors, &matching);
+    let src_pos = positions(src);
     let s: Vec<Vector3<f64>> = matches.iter().map(|m| src_pos[m.source]).collect();
-    let d: Vec<Vector3<f64>> = matches.iter().map(|m| dst_pos[m.target]).collect();
+    let d: Vec<Vector3<f64>> = matches.iter().map(|m| map.positions[m.target]).collect();
     times.matching = ms(t);
     if s.len() < 3 {
         return Err(Error::TooFewCorrespondences {
@@ -386,5 +490,56 @@ pub fn register(
         fitness: fit.fitness,
         rmse_m: fit.rmse_m,
         time_ms: times,
+    })
+}
+
+/// What the descriptor matches of one registration are worth, judged by a truth the
+/// registration never sees (a diagnostic for evaluations: it explains a failure as too few
+/// features, or as matches the truth does not bear out).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MatchCheck {
+    /// Features found on the source.
+    pub source_features: usize,
+    /// Features on the map.
+    pub map_features: usize,
+    /// Matches made.
+    pub matches: usize,
+    /// Matches whose map feature lies within the tolerance of the source feature's true place.
+    pub true_matches: usize,
+}
+
+/// Matches `source` against `map` as [`register_to_map`] would, and counts the matches that
+/// `truth` (a source point's true place in the map's frame) puts within `within_m`.
+pub fn check_matches(
+    source: &PointCloud,
+    map: &PreparedMap,
+    opt: &RegistrationOptions,
+    truth: &dyn Fn([f64; 3]) -> [f64; 3],
+    within_m: f64,
+) -> Result<MatchCheck, Error> {
+    validate(opt)?;
+    let src = prepare(source, "source", opt)?;
+    let desc = describe(&src, opt);
+    let mut matching = opt.matching.clone();
+    if opt.method.feature() == Feature::Segments {
+        matching.k = opt.segment_candidates.max(1);
+    } else if opt.method.estimator() == Estimator::Fgr {
+        matching.mutual = true;
+    }
+    let matches = match_descriptors(&desc, &map.descriptors, &matching);
+    let src_pos = positions(&src);
+    let true_matches = matches
+        .iter()
+        .filter(|m| {
+            let p = src_pos[m.source];
+            let q = Vector3::from(truth([p.x, p.y, p.z]));
+            (q - map.positions[m.target]).norm() <= within_m
+        })
+        .count();
+    Ok(MatchCheck {
+        source_features: src_pos.len(),
+        map_features: map.positions.len(),
+        matches: matches.len(),
+        true_matches,
     })
 }

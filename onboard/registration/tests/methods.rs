@@ -88,3 +88,26 @@ fn same_seed_same_result() {
     assert_eq!(a.inliers, b.inliers);
     assert_eq!(a.fitness, b.fitness);
 }
+
+/// A map prepared once gives every registration against it the result of registering against
+/// the raw map (same options and seed), for key-points and segments; a map prepared for another
+/// realization is refused.
+#[test]
+fn a_prepared_map_registers_as_the_raw_map_does() {
+    use registration::{prepare_map, register_to_map};
+    let (source, target, _) = common::problem(5);
+    for method in [Method::Fpfh, Method::ShotGr, Method::EsfSeg] {
+        let opt = common::options(method);
+        let map = prepare_map(&target, &opt).expect("prepared");
+        assert!(map.features() >= 3 && !map.is_empty(), "{method}");
+        let direct = register(&source, &target, &opt).expect("registers");
+        let prepared = register_to_map(&source, &map, &opt).expect("registers");
+        assert_eq!(direct.transform, prepared.transform, "{method}");
+        assert_eq!(direct.inliers, prepared.inliers, "{method}");
+        assert!(prepared.time_ms.total >= prepared.time_ms.keypoints);
+    }
+    let fpfh = prepare_map(&target, &common::options(Method::Fpfh)).expect("prepared");
+    let err = register_to_map(&source, &fpfh, &common::options(Method::Shot))
+        .expect_err("a map of other options");
+    assert!(err.to_string().contains("prepared for fpfh"), "{err}");
+}

@@ -16,9 +16,11 @@ pub mod mavlink;
 pub mod mission;
 pub mod radio;
 pub mod rcamp;
+pub mod registration;
 pub mod robot;
 pub mod wifi_devices;
 pub mod world;
+pub mod xview;
 
 pub use error::ConfigError;
 pub use load::{load_mission, load_robot, parse_toml, robot_path, table_into};

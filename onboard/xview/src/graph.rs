@@ -195,12 +195,16 @@ impl GraphBuilder {
     /// stay at their first observation), so the edges are exactly the pairs within the distance.
     fn insert(&mut self, class: u8, position: Point3<f64>) -> usize {
         let id = self.graph.vertices.len();
-        let neighbours: Vec<usize> = self
+        let mut neighbours: Vec<usize> = self
             .near(&position)
             .filter(|&v| {
                 (self.graph.vertices[v].position - position).norm() < self.config.edge_distance_m
             })
             .collect();
+        // Ascending, as a graph rebuilt from its edge list has them (the planner process's copy):
+        // the random walks pick neighbours by position in this list, so the order must not
+        // depend on the spatial index's cell order.
+        neighbours.sort_unstable();
         for &n in &neighbours {
             self.graph.adjacency[n].push(id);
         }

@@ -721,7 +721,10 @@ mod tests {
         assert!(w.peer_reading(s + 200_000_000).is_fresh());
         // Without a carrier, nothing is heard.
         let mut w = world(false);
-        assert!(matches!(w.peer_reading(s).status, hal::Status::Failed(ErrorKind::Disconnected)));
+        assert!(matches!(
+            w.peer_reading(s).status,
+            hal::Status::Failed(ErrorKind::Disconnected)
+        ));
     }
 
     #[test]

@@ -47,11 +47,14 @@ impl SegmentationNoise {
         for &i in frame.instance.iter().filter(|&&i| i != 0) {
             *counts.entry(i).or_default() += 1;
         }
-        let small: Vec<u32> = counts
+        let mut small: Vec<u32> = counts
             .into_iter()
             .filter(|&(_, c)| c < self.min_instance_pixels)
             .map(|(i, _)| i)
             .collect();
+        // Filled in id order: a fill changes what its neighbours see around them, so the
+        // hash map's order would make the frame differ from run to run.
+        small.sort_unstable();
         for id in small {
             // The class most seen around the instance.
             let mut around: HashMap<u8, usize> = HashMap::new();
@@ -110,6 +113,28 @@ mod tests {
             }
         }
         f
+    }
+
+    #[test]
+    fn missed_instances_are_filled_in_id_order_on_every_run() {
+        // [2, A, A, B, B, 3]: filling A (id 7) first makes both 6, B (id 8) first both 5; the
+        // hash map's order must not decide (each map has its own random order).
+        let frame = || SegmentedFrame {
+            width: 6,
+            height: 1,
+            class: vec![2, 5, 5, 6, 6, 3],
+            instance: vec![0, 7, 7, 8, 8, 0],
+            depth: vec![5.0; 6],
+        };
+        for _ in 0..40 {
+            let mut f = frame();
+            SegmentationNoise {
+                boundary_flip_probability: 0.0,
+                min_instance_pixels: 3,
+            }
+            .apply(&mut f, 1);
+            assert_eq!(f.class, vec![2, 6, 6, 6, 6, 3]);
+        }
     }
 
     #[test]

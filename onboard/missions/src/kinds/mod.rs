@@ -8,4 +8,6 @@ pub mod formation_carry;
 pub mod mav_pick;
 pub mod navigation;
 pub mod rcamp;
+pub mod registration;
 pub mod ugv;
+pub mod xview;

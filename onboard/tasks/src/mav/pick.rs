@@ -13,11 +13,11 @@
 //! target, its prediction between frames and its velocity fed forward to the setpoint.
 
 use hal::Reading;
-use hal::team::PeerState;
 use hal::camera::CameraMount;
 use hal::epm::grip::{Grip, GripConfig, GripDetector};
 use hal::epm::{EpmCommand, EpmRequest, EpmState, EpmStatus};
 use hal::mav::{MavAction, MavMode, MavRequest, MavSetpoint, MavState};
+use hal::team::PeerState;
 use runtime::task::read_section;
 use runtime::{
     BuildContext, ConfigIssue, Context, Fault, GraphError, Input, Io, Output, PortBinder, Task,

@@ -1,0 +1,124 @@
+//! Why a registration of the simulated site fails or succeeds: for one trial seed, realization,
+//! set-up and sub-map size, the features, the descriptor matches the truth bears out, ICP from
+//! the truth (does the data agree with itself?) and the registration's errors.
+//!
+//! `cargo run --release -p missions --example register_probe -- outdoor|indoor SEED METHOD
+//! basic|intermediate|complex SCANS`
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use registration::icp::{IcpOptions, evaluate, icp};
+use registration::search::Tree3;
+use registration::{
+    Method, PointCloud, RegistrationOptions, check_matches, prepare_map, register_to_map,
+};
+use sim_hal::site::SiteKind;
+use sim_hal::site::ugv::{Setup, errors, target_for};
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.len() != 5 {
+        eprintln!("usage: register_probe outdoor|indoor SEED METHOD SETUP SCANS");
+        std::process::exit(2);
+    }
+    let kind = if args[0] == "indoor" {
+        SiteKind::Indoor
+    } else {
+        SiteKind::Outdoor
+    };
+    let seed: u64 = args[1].parse().expect("SEED");
+    let method: Method = args[2].parse().expect("METHOD");
+    let setup = Setup::ALL
+        .into_iter()
+        .find(|s| s.name() == args[3])
+        .expect("SETUP");
+    let n: usize = args[4].parse().expect("SCANS");
+
+    let trial = missions::kinds::registration::sweep::Trial::draw(kind, seed);
+    let source = trial.run.submap(n);
+    let target = target_for(&trial.run, &trial.uav, setup, n, 5.0);
+    let truth = |p: [f64; 3]| trial.run.to_uav(&trial.uav.frame, p);
+    println!(
+        "seed {seed}: sub-map {} points ({n} scans), target {} points, UAV scale {:.4}",
+        source.len(),
+        target.len(),
+        trial.uav.frame.scale
+    );
+
+    // The truth as a rigid transform (the scale error left in, as the registration sees it).
+    let c: [f64; 3] = core::array::from_fn(|i| {
+        source.iter().map(|p| f64::from(p[i])).sum::<f64>() / source.len().max(1) as f64
+    });
+    let o = truth(c);
+    let axis = |k: usize| {
+        let mut q = c;
+        q[k] += 1.0;
+        let t = truth(q);
+        Vector3::new(t[0] - o[0], t[1] - o[1], t[2] - o[2]).normalize()
+    };
+    let r = Matrix3::from_columns(&[axis(0), axis(1), axis(2)]);
+    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&r));
+    let t = Vector3::from(o) - rot * Vector3::from(c);
+    let truth_iso = Isometry3::from_parts(Translation3::from(t), rot);
+
+    let opt = RegistrationOptions {
+        method,
+        seed,
+        ..RegistrationOptions::default()
+    };
+    let src = PointCloud::from_points(&source);
+    let map = prepare_map(&PointCloud::from_points(&target), &opt).expect("map prepared");
+    println!(
+        "map: {} points after down-sampling, {} features, prepared in {:.0} ms",
+        map.len(),
+        map.features(),
+        map.time_ms.total
+    );
+    for within in [1.0, 2.0, 4.0] {
+        match check_matches(&src, &map, &opt, &truth, within) {
+            Ok(m) => println!(
+                "matches within {within} m of the truth: {} of {} ({} source features, {} map)",
+                m.true_matches, m.matches, m.source_features, m.map_features
+            ),
+            Err(e) => println!("matching failed: {e}"),
+        }
+    }
+
+    let dst = PointCloud::from_points(&target).voxel_down_sample(opt.voxel_m);
+    let tree = Tree3::new(&dst.points());
+    let s = src.voxel_down_sample(opt.voxel_m);
+    for d in [0.3, 0.5, 1.0] {
+        let f = evaluate(&s, &tree, &truth_iso, d);
+        println!(
+            "at the truth: {:.0} % of the sub-map within {d} m of the UAV map (rmse {:.2} m)",
+            f.fitness * 100.0,
+            f.rmse_m
+        );
+    }
+    let refined = icp(&s, &dst, &tree, truth_iso, &IcpOptions::default());
+    let m = refined.to_homogeneous();
+    let e = errors(
+        &trial.run,
+        &trial.uav.frame,
+        &source,
+        &core::array::from_fn(|i| core::array::from_fn(|j| m[(i, j)])),
+    );
+    println!(
+        "ICP from the truth: e_t {:.2} m, e_r {:.2}°",
+        e.0,
+        e.1.to_degrees()
+    );
+
+    match register_to_map(&src, &map, &opt) {
+        Ok(r) => {
+            let (e_t, e_r) = errors(&trial.run, &trial.uav.frame, &source, &r.transform);
+            println!(
+                "{method}: e_t {e_t:.2} m, e_r {:.2}°, inliers {}, fitness {:.2}, {:.0} ms",
+                e_r.to_degrees(),
+                r.inliers,
+                r.fitness,
+                r.time_ms.total
+            );
+        }
+        Err(e) => println!("{method}: no registration: {e}"),
+    }
+}
