@@ -3,21 +3,23 @@
 //! the truth (does the data agree with itself?) and the registration's errors.
 //!
 //! `cargo run --release -p missions --example register_probe -- outdoor|indoor SEED METHOD
-//! basic|intermediate|complex SCANS`
+//! basic|intermediate|complex SCANS [multibeam|rotating_2d]`
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use registration::icp::{IcpOptions, evaluate, icp};
+use registration::normals;
 use registration::search::Tree3;
 use registration::{
     Method, PointCloud, RegistrationOptions, check_matches, prepare_map, register_to_map,
 };
+use settings::registration::UgvScanner;
 use sim_hal::site::SiteKind;
 use sim_hal::site::ugv::{Setup, errors, target_for};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if args.len() != 5 {
-        eprintln!("usage: register_probe outdoor|indoor SEED METHOD SETUP SCANS");
+    if !(5..=6).contains(&args.len()) {
+        eprintln!("usage: register_probe outdoor|indoor SEED METHOD SETUP SCANS [SCANNER]");
         std::process::exit(2);
     }
     let kind = if args[0] == "indoor" {
@@ -33,7 +35,15 @@ fn main() {
         .expect("SETUP");
     let n: usize = args[4].parse().expect("SCANS");
 
-    let trial = missions::kinds::registration::sweep::Trial::draw(kind, seed);
+    let scanner = match args.get(5).map(String::as_str) {
+        None | Some("multibeam") => UgvScanner::Multibeam,
+        Some("rotating_2d") => UgvScanner::Rotating2d,
+        Some(other) => {
+            eprintln!("{other:?}: multibeam or rotating_2d");
+            std::process::exit(2);
+        }
+    };
+    let trial = missions::kinds::registration::sweep::Trial::draw(kind, scanner, seed);
     let source = trial.run.submap(n);
     let target = target_for(&trial.run, &trial.uav, setup, n, 5.0);
     let truth = |p: [f64; 3]| trial.run.to_uav(&trial.uav.frame, p);
@@ -76,8 +86,9 @@ fn main() {
     for within in [1.0, 2.0, 4.0] {
         match check_matches(&src, &map, &opt, &truth, within) {
             Ok(m) => println!(
-                "matches within {within} m of the truth: {} of {} ({} source features, {} map)",
-                m.true_matches, m.matches, m.source_features, m.map_features
+                "matches within {within} m of the truth: {} of {} ({} source features, {} with a \
+                 map feature there; {} map features)",
+                m.true_matches, m.matches, m.source_features, m.repeatable, m.map_features
             ),
             Err(e) => println!("matching failed: {e}"),
         }
@@ -94,6 +105,39 @@ fn main() {
             f.rmse_m
         );
     }
+    // Do the two maps' normals agree where they overlap (axis, and sign)?
+    let (ns, nd) = (
+        normals::estimate(
+            &s,
+            &Tree3::new(&s.points()),
+            opt.normal_radius_m,
+            opt.orient_radius_m,
+        ),
+        normals::estimate(&dst, &tree, opt.normal_radius_m, opt.orient_radius_m),
+    );
+    let (mut pairs, mut axis, mut sign) = (0usize, 0usize, 0usize);
+    for i in (0..s.len()).step_by(5) {
+        let q = truth_iso * nalgebra::Point3::from(s.vector(i).cast::<f64>());
+        let q = [q.x as f32, q.y as f32, q.z as f32];
+        let Some((j, d2)) = tree.nearest(&q) else {
+            continue;
+        };
+        if d2 > 0.3 * 0.3 {
+            continue;
+        }
+        let a = truth_iso.rotation * Vector3::from(ns.get(i)).cast::<f64>();
+        let b = Vector3::from(nd.get(j)).cast::<f64>();
+        let c = a.dot(&b);
+        pairs += 1;
+        axis += usize::from(c.abs() > 0.9);
+        sign += usize::from(c > 0.9);
+    }
+    println!(
+        "normals where the maps overlap (within 0.3 m): {pairs} pairs, axes agree (|cos| > 0.9) \
+         {:.0} %, signs too {:.0} %",
+        100.0 * axis as f64 / pairs.max(1) as f64,
+        100.0 * sign as f64 / pairs.max(1) as f64
+    );
     let refined = icp(&s, &dst, &tree, truth_iso, &IcpOptions::default());
     let m = refined.to_homogeneous();
     let e = errors(
@@ -108,6 +152,41 @@ fn main() {
         e.1.to_degrees()
     );
 
+    // The same registration with the source taken from the UAV map itself (its points within
+    // 0.5 m of the sub-map's true place, moved into the UGV frame): what the UGV saw, in the
+    // UAV's modality. If this registers and the LiDAR sub-map does not, the descriptors do not
+    // carry across the modalities.
+    let inv = truth_iso.inverse();
+    let stree = Tree3::new(
+        &s.points()
+            .iter()
+            .map(|p| {
+                let q = truth_iso * nalgebra::Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                [q.x as f32, q.y as f32, q.z as f32]
+            })
+            .collect::<Vec<_>>(),
+    );
+    let same: Vec<[f32; 3]> = target
+        .iter()
+        .filter(|p| stree.nearest(p).is_some_and(|(_, d2)| d2 <= 0.25))
+        .map(|p| {
+            let q = inv * nalgebra::Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+            [q.x as f32, q.y as f32, q.z as f32]
+        })
+        .collect();
+    match register_to_map(&PointCloud::from_points(&same), &map, &opt) {
+        Ok(r) => {
+            let (e_t, e_r) = errors(&trial.run, &trial.uav.frame, &same, &r.transform);
+            println!(
+                "UAV points where the UGV saw ({} points) as the source: e_t {e_t:.2} m, e_r \
+                 {:.2}°, inliers {}",
+                same.len(),
+                e_r.to_degrees(),
+                r.inliers
+            );
+        }
+        Err(e) => println!("UAV points as the source: no registration: {e}"),
+    }
     match register_to_map(&src, &map, &opt) {
         Ok(r) => {
             let (e_t, e_r) = errors(&trial.run, &trial.uav.frame, &source, &r.transform);

@@ -506,6 +506,9 @@ pub struct MatchCheck {
     pub matches: usize,
     /// Matches whose map feature lies within the tolerance of the source feature's true place.
     pub true_matches: usize,
+    /// Source features with some map feature within the tolerance of their true place (the
+    /// most true matches there could be: the features' repeatability across the two maps).
+    pub repeatable: usize,
 }
 
 /// Matches `source` against `map` as [`register_to_map`] would, and counts the matches that
@@ -536,7 +539,16 @@ pub fn check_matches(
             (q - map.positions[m.target]).norm() <= within_m
         })
         .count();
+    let places: Vec<Vector3<f64>> = src_pos
+        .iter()
+        .map(|p| Vector3::from(truth([p.x, p.y, p.z])))
+        .collect();
+    let repeatable = places
+        .iter()
+        .filter(|q| map.positions.iter().any(|m| (*m - **q).norm() <= within_m))
+        .count();
     Ok(MatchCheck {
+        repeatable,
         source_features: src_pos.len(),
         map_features: map.positions.len(),
         matches: matches.len(),

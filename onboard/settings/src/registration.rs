@@ -19,6 +19,9 @@ pub struct RegistrationMission {
     pub methods: Vec<String>,
     /// Set-ups: `basic`, `intermediate`, `complex`.
     pub setups: Vec<String>,
+    /// The UGV's scanner (default: the simulator's 16-beam one).
+    #[serde(default)]
+    pub scanner: UgvScanner,
     /// Sub-map sizes to register, in scans, ascending.
     pub scans: Vec<u32>,
     /// A registration succeeds within this translation error, m (annex F: 3 m).
@@ -37,6 +40,19 @@ pub struct RegistrationMission {
     /// fig. 6); off, a realization stops there (table II needs only the first).
     #[serde(default)]
     pub all_sizes: bool,
+}
+
+/// The UGV's LiDAR in the simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UgvScanner {
+    /// A 16-beam scanner, 30° of vertical field, 0.5° of azimuth, 40 m: sparse rings.
+    #[default]
+    Multibeam,
+    /// The reference's platform: a rotating 2-D scanner (±50° at 1°, 1° of azimuth, 50 m),
+    /// dense.
+    #[serde(rename = "rotating_2d")]
+    Rotating2d,
 }
 
 fn three() -> f64 {
@@ -111,5 +127,50 @@ impl RegistrationMission {
             within(self.reliable_fraction, 0.0, 1.0),
         );
         v.check(k("crop_margin_m"), within(self.crop_margin_m, 0.0, 100.0));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = r#"
+site = "outdoor"
+trials = 2
+methods = ["shot"]
+setups = ["basic"]
+scans = [1, 3]
+"#;
+
+    fn parse(extra: &str) -> Result<RegistrationMission, crate::ConfigError> {
+        crate::parse_toml(std::path::Path::new("m.toml"), &format!("{BASE}{extra}"))
+    }
+
+    #[test]
+    fn the_scanner_defaults_to_the_16_beam_one_and_names_the_rotating_one() {
+        assert_eq!(parse("").expect("parses").scanner, UgvScanner::Multibeam);
+        assert_eq!(
+            parse("scanner = \"rotating_2d\"").expect("parses").scanner,
+            UgvScanner::Rotating2d
+        );
+        let err = parse("scanner = \"velodyne\"").expect_err("unknown scanner");
+        assert!(err.to_string().contains("velodyne"), "{err}");
+    }
+
+    #[test]
+    fn sizes_must_ascend_and_setups_exist() {
+        let first_error = |m: &RegistrationMission| {
+            let mut v = crate::Validator::new();
+            m.validate(&mut v);
+            v.finish().err().map(|(key, _)| key)
+        };
+        let good = parse("").expect("parses");
+        assert_eq!(first_error(&good), None);
+        let mut m = good.clone();
+        m.scans = vec![3, 3];
+        assert_eq!(first_error(&m).as_deref(), Some("registration.scans"));
+        let mut m = good;
+        m.setups = vec!["hard".into()];
+        assert_eq!(first_error(&m).as_deref(), Some("registration.setups"));
     }
 }

@@ -51,6 +51,23 @@ impl Default for UgvConfig {
     }
 }
 
+impl UgvConfig {
+    /// The reference's UGV scanner instead of the default 16-beam one: TRADR's rotating SICK
+    /// LMS-151 (annex F: "a UGV LiDAR scan has an acquisition time of 3 s"), a 2-D scanner
+    /// turned about the vertical axis, giving a dense cloud per scan. Modelled as 101 elevation
+    /// lines 1° apart (±50°) at 1° of azimuth, 50 m range (the LMS-151's); the odometry and the
+    /// sub-map's voxel as the default.
+    pub fn rotating_2d() -> Self {
+        Self {
+            beams: 101,
+            vertical_fov_rad: 100f64.to_radians(),
+            azimuth_step_rad: 1f64.to_radians(),
+            max_range_m: 50.0,
+            ..Self::default()
+        }
+    }
+}
+
 /// A pose in the plane with its height: x, y, z, yaw.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {

@@ -64,7 +64,7 @@ pub fn trials(mission_seed: u64, m: &RegistrationMission) -> Result<Vec<Trial>, 
     };
     let mut out = Vec::with_capacity(m.trials as usize);
     for i in 0..m.trials {
-        let trial = Trial::draw(kind, mission_seed.wrapping_add(u64::from(i)));
+        let trial = Trial::draw(kind, m.scanner, mission_seed.wrapping_add(u64::from(i)));
         let largest = m.scans.last().copied().unwrap_or(0) as usize;
         if trial.run.scans.len() < largest {
             return Err(MissionError::Usage(format!(

@@ -8,7 +8,7 @@ use ::registration::{
     register_to_map,
 };
 use serde::Serialize;
-use settings::registration::RegistrationMission;
+use settings::registration::{RegistrationMission, UgvScanner};
 use sim_hal::site::uav::{UavConfig, UavMap, reconstruct};
 use sim_hal::site::ugv::{Setup, UgvConfig, UgvRun, drive, errors, target_for};
 use sim_hal::site::{Site, SiteKind};
@@ -26,11 +26,15 @@ pub struct Trial {
 }
 
 impl Trial {
-    /// Draws the trial of `seed` on a site of `kind` with the simulator's default sensors.
-    pub fn draw(kind: SiteKind, seed: u64) -> Self {
+    /// Draws the trial of `seed` on a site of `kind` with the simulator's UAV and `scanner`.
+    pub fn draw(kind: SiteKind, scanner: UgvScanner, seed: u64) -> Self {
         let site = Site::generate(kind, seed);
         let uav = reconstruct(&site, &UavConfig::default(), seed);
-        let run = drive(&site, &UgvConfig::default(), seed);
+        let ugv = match scanner {
+            UgvScanner::Multibeam => UgvConfig::default(),
+            UgvScanner::Rotating2d => UgvConfig::rotating_2d(),
+        };
+        let run = drive(&site, &ugv, seed);
         Self { seed, uav, run }
     }
 
