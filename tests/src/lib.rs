@@ -136,3 +136,10 @@ pub fn seeded_mission(mission: &str, seed: u64) -> PathBuf {
     std::fs::write(&out, lines.join("\n")).expect("seeded mission written");
     out
 }
+
+/// The number at `key` of a JSON object; panics naming the key and the object when missing.
+pub fn num(v: &serde_json::Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
+}

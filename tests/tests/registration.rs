@@ -3,13 +3,7 @@
 //! are timed and its pictures written; a realization table I does not have is refused with exit
 //! 2 naming it; options the kind cannot honour are refused.
 
-use mission_tests::{last_json, run, scratch, stderr};
-
-fn num(v: &serde_json::Value, key: &str) -> f64 {
-    v[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} missing in {v}"))
-}
+use mission_tests::{last_json, num, run, scratch, stderr};
 
 #[test]
 fn a_short_outdoor_mission_sweeps_shot_in_the_basic_setup_and_reports_its_figures() {

@@ -3,13 +3,7 @@
 //! localized trial has its time per stage, the pictures are written; a misspelt `[xview]` key
 //! is refused with exit 2 naming the key.
 
-use mission_tests::{last_json, run, scratch, stderr};
-
-fn num(v: &serde_json::Value, key: &str) -> f64 {
-    v[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} missing in {v}"))
-}
+use mission_tests::{last_json, num, run, scratch, stderr};
 
 #[test]
 fn a_short_aerial_ground_mission_localizes_most_trials_and_reports_its_figures() {

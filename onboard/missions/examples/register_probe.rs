@@ -5,7 +5,7 @@
 //! `cargo run --release -p missions --example register_probe -- outdoor|indoor SEED METHOD
 //! basic|intermediate|complex SCANS [multibeam|rotating_2d]`
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use registration::icp::{IcpOptions, evaluate, icp};
 use registration::normals;
 use registration::search::Tree3;
@@ -54,21 +54,7 @@ fn main() {
         trial.uav.frame.scale
     );
 
-    // The truth as a rigid transform (the scale error left in, as the registration sees it).
-    let c: [f64; 3] = core::array::from_fn(|i| {
-        source.iter().map(|p| f64::from(p[i])).sum::<f64>() / source.len().max(1) as f64
-    });
-    let o = truth(c);
-    let axis = |k: usize| {
-        let mut q = c;
-        q[k] += 1.0;
-        let t = truth(q);
-        Vector3::new(t[0] - o[0], t[1] - o[1], t[2] - o[2]).normalize()
-    };
-    let r = Matrix3::from_columns(&[axis(0), axis(1), axis(2)]);
-    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&r));
-    let t = Vector3::from(o) - rot * Vector3::from(c);
-    let truth_iso = Isometry3::from_parts(Translation3::from(t), rot);
+    let truth_iso = trial.rigid_truth(&source);
 
     let opt = RegistrationOptions {
         method,

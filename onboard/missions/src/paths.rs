@@ -38,6 +38,22 @@ pub fn run_namespace() -> String {
     format!("run{}x{:x}", std::process::id(), nanos & 0xffff_ffff)
 }
 
+/// Where a mission writes its pictures and logs: `--out` (the user's folder, created if need
+/// be), or a new folder per run under `runs/` named after the mission.
+pub fn out_dir(out: Option<&Path>, mission: &str) -> Result<PathBuf, crate::error::MissionError> {
+    use crate::error::MissionError;
+    match out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                MissionError::Usage(format!("{}: cannot create: {e}", dir.display()))
+            })?;
+            Ok(dir.to_path_buf())
+        }
+        None => new_run_dir(Path::new("runs"), mission)
+            .map_err(|e| MissionError::Usage(format!("runs/{mission}: cannot create: {e}"))),
+    }
+}
+
 /// A new folder for a run's files under `root`: `root/NAME`, or `root/NAME-2`, `root/NAME-3`, …
 /// when an earlier run has it, so two runs of one mission never overwrite each other. The folder
 /// is created here (atomically: two runs started at once get different folders).

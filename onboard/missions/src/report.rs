@@ -265,3 +265,12 @@ impl MissionReport {
         }
     }
 }
+
+/// Prints `report` as one JSON line on stdout (the last line a `--json` run prints); a report
+/// that cannot be written is said on stderr.
+pub fn print_json_line(report: &impl Serialize) {
+    match serde_json::to_string(report) {
+        Ok(s) => println!("{s}"),
+        Err(e) => eprintln!("the report could not be written: {e}"),
+    }
+}

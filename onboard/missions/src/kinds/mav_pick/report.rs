@@ -137,10 +137,7 @@ impl MavPickReport {
     /// Prints the report: JSON on one line, or a summary.
     pub fn print(&self, json: bool) {
         if json {
-            match serde_json::to_string(self) {
-                Ok(s) => println!("{s}"),
-                Err(e) => eprintln!("the report could not be written: {e}"),
-            }
+            crate::report::print_json_line(self);
             return;
         }
         let line = |s: &TrialSet| {

@@ -16,7 +16,6 @@ mod oracle;
 mod pictures;
 mod run;
 
-use std::path::Path;
 use std::time::Instant;
 
 use serde::Serialize;
@@ -69,18 +68,7 @@ pub fn run(
     picture: Option<&PictureTarget>,
 ) -> Result<bool, MissionError> {
     let mission = &files.mission;
-    // An explicit --out is the user's folder; the default is a new one per run.
-    let out = match &o.out {
-        Some(dir) => {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                MissionError::Usage(format!("{}: cannot create: {e}", dir.display()))
-            })?;
-            dir.clone()
-        }
-        None => crate::paths::new_run_dir(Path::new("runs"), &mission.name).map_err(|e| {
-            MissionError::Usage(format!("runs/{}: cannot create: {e}", mission.name))
-        })?,
-    };
+    let out = crate::paths::out_dir(o.out.as_deref(), &mission.name)?;
     let mut record = crate::recording::create(o.record.as_deref(), mission)?;
     let wall = Instant::now();
     let rcamp = run::run_once(files, Planner::Rcamp, &out, record.as_mut())?;

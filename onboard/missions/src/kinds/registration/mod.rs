@@ -10,7 +10,6 @@ pub mod pictures;
 pub mod report;
 pub mod sweep;
 
-use std::path::Path;
 use std::time::Instant;
 
 use ::registration::{Method, PointCloud, RegistrationOptions, register};
@@ -95,17 +94,7 @@ pub fn evaluate(files: &MissionFiles, o: &SimOptions) -> Result<RegistrationRepo
         ))
     })?;
     let (methods, setups) = plan(&m)?;
-    let out = match &o.out {
-        Some(dir) => {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                MissionError::Usage(format!("{}: cannot create: {e}", dir.display()))
-            })?;
-            dir.clone()
-        }
-        None => crate::paths::new_run_dir(Path::new("runs"), &mission.name).map_err(|e| {
-            MissionError::Usage(format!("runs/{}: cannot create: {e}", mission.name))
-        })?,
-    };
+    let out = crate::paths::out_dir(o.out.as_deref(), &mission.name)?;
     let wall = Instant::now();
     let trials = trials(mission.seed, &m)?;
     let mut sweeps = Vec::new();

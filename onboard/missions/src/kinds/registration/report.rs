@@ -268,10 +268,7 @@ impl RegistrationReport {
     /// Prints the report: JSON on one line, or tables.
     pub fn print(&self, json: bool) {
         if json {
-            match serde_json::to_string(self) {
-                Ok(s) => println!("{s}"),
-                Err(e) => eprintln!("the report could not be written: {e}"),
-            }
+            crate::report::print_json_line(self);
             return;
         }
         let scans = |v: Option<u32>| v.map_or("N/A".to_string(), |n| n.to_string());

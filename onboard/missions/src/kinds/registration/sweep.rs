@@ -7,6 +7,7 @@ use ::registration::{
     PointCloud, PreparedMap, RegistrationOptions, StageTimes, prepare_map, register,
     register_to_map,
 };
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 use settings::registration::{RegistrationMission, UgvScanner};
 use sim_hal::site::uav::{UavConfig, UavMap, reconstruct};
@@ -45,6 +46,30 @@ impl Trial {
         (
             self.run.submap(n),
             target_for(&self.run, &self.uav, setup, n, margin_m),
+        )
+    }
+}
+
+impl Trial {
+    /// The truth as the rigid transform a registration should find for `submap`: the true map
+    /// at the sub-map's centroid and the true rotation there, the UAV map's scale error left in
+    /// (it is in the data the registration sees). Scored by [`errors`] it has no error.
+    pub fn rigid_truth(&self, submap: &[[f32; 3]]) -> Isometry3<f64> {
+        let truth = |p: [f64; 3]| Vector3::from(self.run.to_uav(&self.uav.frame, p));
+        let n = submap.len().max(1) as f64;
+        let c: [f64; 3] =
+            core::array::from_fn(|i| submap.iter().map(|p| f64::from(p[i])).sum::<f64>() / n);
+        let o = truth(c);
+        let axis = |k: usize| {
+            let mut q = c;
+            q[k] += 1.0;
+            (truth(q) - o).normalize()
+        };
+        let r = Matrix3::from_columns(&[axis(0), axis(1), axis(2)]);
+        let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&r));
+        Isometry3::from_parts(
+            Translation3::from(o - rotation * Vector3::from(c)),
+            rotation,
         )
     }
 }

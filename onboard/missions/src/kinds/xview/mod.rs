@@ -10,7 +10,6 @@ pub mod report;
 pub mod run;
 pub mod setup;
 
-use std::path::Path;
 use std::time::Instant;
 
 use report::XviewReport;
@@ -39,18 +38,7 @@ pub fn evaluate(files: &MissionFiles, o: &SimOptions) -> Result<XviewReport, Mis
     })?;
     let xv = XView::new(run::estimator_config(&m)?)
         .map_err(|e| MissionError::Usage(format!("[xview.estimator]: {e}")))?;
-    // An explicit --out is the user's folder; the default is a new one per run.
-    let out = match &o.out {
-        Some(dir) => {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                MissionError::Usage(format!("{}: cannot create: {e}", dir.display()))
-            })?;
-            dir.clone()
-        }
-        None => crate::paths::new_run_dir(Path::new("runs"), &mission.name).map_err(|e| {
-            MissionError::Usage(format!("runs/{}: cannot create: {e}", mission.name))
-        })?,
-    };
+    let out = crate::paths::out_dir(o.out.as_deref(), &mission.name)?;
     let wall = Instant::now();
     let mut client = match m.planner {
         XviewPlanner::InProcess => None,

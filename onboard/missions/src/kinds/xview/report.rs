@@ -223,10 +223,7 @@ impl XviewReport {
     /// Prints the report: JSON on one line, or a summary.
     pub fn print(&self, json: bool) {
         if json {
-            match serde_json::to_string(self) {
-                Ok(s) => println!("{s}"),
-                Err(e) => eprintln!("the report could not be written: {e}"),
-            }
+            crate::report::print_json_line(self);
             return;
         }
         let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.2}"));
