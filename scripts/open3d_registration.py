@@ -139,6 +139,7 @@ def main():
         "rows": rows,
     }
     if args.json:
+        # The last line: Open3D's C++ writes its warnings to stdout too.
         print(json.dumps(report))
     else:
         for k in ("open3d", "onboard"):
