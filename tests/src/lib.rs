@@ -143,3 +143,21 @@ pub fn num(v: &serde_json::Value, key: &str) -> f64 {
         .as_f64()
         .unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
+
+/// Runs an offline mission (`onboard sim MISSION --json --out <scratch>/<out>`) and returns its
+/// report, checking what every report must hold: exit 0 when the targets were met, 1
+/// when missed, and `success` saying the same.
+pub fn offline_report(mission: &str, out: &str) -> serde_json::Value {
+    let dir = scratch(out);
+    let o = run(&[
+        "sim",
+        mission,
+        "--json",
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", stderr(&o));
+    let v = last_json(&o);
+    assert_eq!(v["success"] == true, o.status.code() == Some(0), "{v}");
+    v
+}

@@ -3,21 +3,11 @@
 //! are timed and its pictures written; a realization table I does not have is refused with exit
 //! 2 naming it; options the kind cannot honour are refused.
 
-use mission_tests::{last_json, num, run, scratch, stderr};
+use mission_tests::{num, offline_report, run, scratch, stderr};
 
 #[test]
 fn a_short_outdoor_mission_sweeps_shot_in_the_basic_setup_and_reports_its_figures() {
-    let out_dir = scratch("register_short");
-    let out = run(&[
-        "sim",
-        "tests/missions/register_short.toml",
-        "--json",
-        "--out",
-        out_dir.to_str().expect("utf-8"),
-    ]);
-    let v = last_json(&out);
-    assert!(matches!(out.status.code(), Some(0 | 1)), "{}", stderr(&out));
-    assert_eq!(v["success"] == true, out.status.code() == Some(0), "{v}");
+    let v = offline_report("tests/missions/register_short.toml", "register_short");
     assert_eq!(v["complete"], true, "{v}");
     assert_eq!(num(&v, "trials"), 2.0);
     let cells = v["cells"].as_array().expect("cells");

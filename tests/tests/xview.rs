@@ -3,22 +3,12 @@
 //! localized trial has its time per stage, the pictures are written; a misspelt `[xview]` key
 //! is refused with exit 2 naming the key.
 
-use mission_tests::{last_json, num, run, scratch, stderr};
+use mission_tests::{num, offline_report, run, scratch, stderr};
 
 #[test]
 fn a_short_aerial_ground_mission_localizes_most_trials_and_reports_its_figures() {
-    let out_dir = scratch("xview_short");
-    let out = run(&[
-        "sim",
-        "tests/missions/xview_short.toml",
-        "--json",
-        "--out",
-        out_dir.to_str().expect("utf-8"),
-    ]);
-    let v = last_json(&out);
     // 0: the targets met, 1: missed; both leave a report.
-    assert!(matches!(out.status.code(), Some(0 | 1)), "{}", stderr(&out));
-    assert_eq!(v["success"] == true, out.status.code() == Some(0), "{v}");
+    let v = offline_report("tests/missions/xview_short.toml", "xview_short");
     assert_eq!(num(&v, "trials"), 4.0);
     let runs = v["runs"].as_array().expect("runs");
     assert_eq!(runs.len(), 4);
@@ -127,14 +117,8 @@ fn an_xview_mission_refuses_the_options_it_cannot_honour() {
 
 #[test]
 fn the_planner_process_gives_the_in_process_estimates() {
-    let run_json = |file: &str, out: &str| {
-        let dir = scratch(out);
-        let o = run(&["sim", file, "--json", "--out", dir.to_str().expect("utf-8")]);
-        assert!(matches!(o.status.code(), Some(0 | 1)), "{}", stderr(&o));
-        last_json(&o)
-    };
-    let local = run_json("tests/missions/xview_short.toml", "xview_local");
-    let process = run_json("tests/missions/xview_short_process.toml", "xview_process");
+    let local = offline_report("tests/missions/xview_short.toml", "xview_local");
+    let process = offline_report("tests/missions/xview_short_process.toml", "xview_process");
     let (a, b) = (
         local["runs"].as_array().expect("runs"),
         process["runs"].as_array().expect("runs"),

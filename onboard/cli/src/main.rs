@@ -49,7 +49,8 @@ enum Command {
         /// Draw the world, the plans and the driven paths into this file (.svg or .png).
         #[arg(long, value_name = "FILE")]
         svg: Option<PathBuf>,
-        /// Folder for the pictures and RSS logs of RCAMP missions (default `runs/<mission>`).
+        /// Folder for the pictures (and RSS logs) of rcamp, xview and registration missions
+        /// (default `runs/<mission>`).
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },

@@ -20,7 +20,7 @@ pub struct SimOptions {
     pub record: Option<PathBuf>,
     /// Draw the world, the plans and the driven paths into this file (SVG or PNG).
     pub svg: Option<PathBuf>,
-    /// Folder for the pictures and logs of an RCAMP mission.
+    /// Folder for the pictures and logs of an rcamp, xview or registration mission.
     pub out: Option<PathBuf>,
 }
 

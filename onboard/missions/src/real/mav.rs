@@ -32,7 +32,7 @@ use tasks::mav::{PickPhase, PickStatus, Sightings};
 use vision::detect::{Detector, DetectorConfig};
 
 use super::RunOptions;
-use crate::driver::{Flow, Hooks, Loop, Pacing, Waiter, drive};
+use crate::driver::{Flow, Hooks, Loop, Waiter};
 use crate::error::MissionError;
 
 /// How long a landing may take before the run gives up waiting (our choice: from the operation
@@ -387,17 +387,7 @@ pub fn fly(
         log::warn!("no task `pick` in the graph: the run ends on a signal or --seconds only");
     }
     let t0 = lp.clock().now();
-    let until = opts
-        .seconds
-        .map_or(Nanos::MAX, |s| t0.saturating_add((s * 1e9) as Nanos));
-    let outcome = drive(
-        &mut lp,
-        &mut hooks,
-        &mut Waiter::new(Pacing::RealTime),
-        t0,
-        until,
-        crate::signals::stop_flag(),
-    )?;
+    let outcome = super::drive_real_time(&mut lp, &mut hooks, opts)?;
     let duration_s = hal::clock::nanos_to_secs(lp.clock().now().saturating_sub(t0));
     let stats = lp.summary();
     let delivered = hooks.last.phase == PickPhase::Done;

@@ -190,6 +190,27 @@ fn open_bus(
     }
 }
 
+/// Drives `lp` at its real-time rate from now until `--seconds` have passed (when given) or a
+/// stop signal arrives.
+fn drive_real_time(
+    lp: &mut Loop<MonotonicClock>,
+    hooks: &mut impl Hooks<MonotonicClock>,
+    opts: &RunOptions,
+) -> Result<crate::driver::RunOutcome, MissionError> {
+    let t0 = lp.clock().now();
+    let until = opts
+        .seconds
+        .map_or(Nanos::MAX, |s| t0.saturating_add((s * 1e9) as Nanos));
+    drive(
+        lp,
+        hooks,
+        &mut Waiter::new(Pacing::RealTime),
+        t0,
+        until,
+        crate::signals::stop_flag(),
+    )
+}
+
 /// Runs the robot of `robot_path`; true when it ended as asked with every device safe.
 pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
     crate::signals::install();
@@ -306,18 +327,7 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
         last: None,
         distance_m: 0.0,
     };
-    let t0 = lp.clock().now();
-    let until = opts
-        .seconds
-        .map_or(Nanos::MAX, |s| t0.saturating_add((s * 1e9) as Nanos));
-    let outcome = drive(
-        &mut lp,
-        &mut hooks,
-        &mut Waiter::new(Pacing::RealTime),
-        t0,
-        until,
-        crate::signals::stop_flag(),
-    )?;
+    let outcome = drive_real_time(&mut lp, &mut hooks, opts)?;
     let stats = lp.summary();
     log::info!("stopping: quick stop, every device to its safe state");
     let (confirmed, states, faults) =
