@@ -1,0 +1,1 @@
+//! Active tactile exploration (annex D).
