@@ -48,7 +48,10 @@ impl Cholesky {
     pub fn solve_upper(&self, b: &mut [f64]) {
         let n = self.n;
         for i in (0..n).rev() {
-            let s: f64 = (i + 1..n).zip(&b[i + 1..]).map(|(j, x)| self.l[j * n + i] * x).sum();
+            let s: f64 = (i + 1..n)
+                .zip(&b[i + 1..])
+                .map(|(j, x)| self.l[j * n + i] * x)
+                .sum();
             b[i] = (b[i] - s) / self.l[i * n + i];
         }
     }

@@ -27,6 +27,41 @@ pub fn fit_kernel<const D: usize>(
     initial: SeKernel,
     seed: u64,
 ) -> Result<SeKernel, Error> {
+    fit_kernel_within(points, values, initial, seed, &FitBounds::default())
+}
+
+/// The caller's bounds on the hyperparameters; each given pair (min, max) replaces the one
+/// derived from the data (see [`fit_kernel`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FitBounds {
+    /// σ_c's bounds, in the values' unit.
+    pub sigma_c: Option<(f64, f64)>,
+    /// σ_w's bounds, m.
+    pub length_m: Option<(f64, f64)>,
+    /// σ_n's bounds, in the values' unit.
+    pub noise: Option<(f64, f64)>,
+}
+
+/// [`fit_kernel`] within the caller's physical limits, e.g. a terrain model whose prior must
+/// allow centimetres of relief in a gap even if the visible surface is flat to the noise.
+pub fn fit_kernel_within<const D: usize>(
+    points: &[[f64; D]],
+    values: &[f64],
+    initial: SeKernel,
+    seed: u64,
+    given: &FitBounds,
+) -> Result<SeKernel, Error> {
+    for (name, b) in [
+        ("sigma_c bounds", given.sigma_c),
+        ("length bounds", given.length_m),
+        ("noise bounds", given.noise),
+    ] {
+        if let Some((lo, hi)) = b
+            && !(lo > 0.0 && hi >= lo && hi.is_finite())
+        {
+            return Err(Error::BadKernel { name, value: lo });
+        }
+    }
     check_training(points, values)?;
     initial.validate()?;
     if points.len() < MIN_FIT_POINTS {
@@ -46,7 +81,16 @@ pub fn fit_kernel<const D: usize>(
     let mean = median(&ys);
     let centred: Vec<f64> = ys.iter().map(|y| y - mean).collect();
 
-    let bounds = Bounds::from_data(&xs, &centred);
+    let mut bounds = Bounds::from_data(&xs, &centred);
+    for (i, b) in [given.sigma_c, given.length_m, given.noise]
+        .into_iter()
+        .enumerate()
+    {
+        if let Some((lo, hi)) = b {
+            bounds.lo[i] = lo.ln();
+            bounds.hi[i] = hi.ln();
+        }
+    }
     let objective = |theta: &[f64; 3]| -> f64 {
         let k = bounds.kernel(theta);
         neg_log_likelihood(&xs, &centred, &k).unwrap_or(f64::INFINITY)

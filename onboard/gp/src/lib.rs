@@ -19,7 +19,7 @@ pub mod local;
 
 pub use error::Error;
 pub use exact::ExactGp;
-pub use fit::fit_kernel;
+pub use fit::{FitBounds, fit_kernel, fit_kernel_within};
 pub use kernel::SeKernel;
 pub use local::LocalGp;
 

@@ -111,6 +111,12 @@ impl<const D: usize> LocalGp<D> {
         Prediction { mean, var }
     }
 
+    /// Squared distance from `x` to its nearest training point: beyond a few σ_w the training
+    /// data weigh exp(−d²/σ_w²) and the prediction is the prior.
+    pub fn nearest_sq_dist(&self, x: &[f64; D]) -> f64 {
+        self.tree.nearest_one::<SquaredEuclidean>(x).distance
+    }
+
     /// [`Self::predict`] at each point, on all cores.
     pub fn predict_many(&self, xs: &[[f64; D]]) -> Vec<Prediction> {
         xs.par_iter().map(|x| self.predict(x)).collect()
