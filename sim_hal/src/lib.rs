@@ -19,6 +19,7 @@ pub mod paced;
 pub mod points;
 pub mod semantic;
 pub mod site;
+pub mod tabletop;
 pub mod tracks;
 pub mod ugv;
 

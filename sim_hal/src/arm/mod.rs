@@ -1,15 +1,17 @@
 //! The simulated arm: six CiA 402 joint drives ([`crate::can::SimDrive`] in CSP, with their
 //! motor, gear and current-limit dynamics) and the Optoforce ([`sensor`]) on one simulated CAN
 //! bus, a rigid-body chain (its own DH forward kinematics, written apart from the controller's)
-//! and a plane of configurable stiffness the tool tip presses into.
+//! and a plane of configurable stiffness the tool tip presses into, or any other
+//! [`ContactModel`] (the table-top scene of [`crate::tabletop`]: [`ArmWorld::with_contact`]).
 //!
 //! [`ArmWorld::advance_to`] steps the bus and devices in 1 ms slices: after each the joint
-//! angles give the tip, the tip's depth below the plane gives the contact force
-//! F = K · depth · n (frictionless, no damping), and the force in the sensor frame drives the
+//! angles give the tip, the tip's depth below the plane (or the model's contact) gives the
+//! contact force F = K · depth · n (frictionless, no damping), and the force in the sensor frame drives the
 //! sensor's next samples. The contact force does not load the joints (their gears are stiff
 //! beside it: 5 N at 0.6 m is 3 N·m at a joint, 0.06 N·m at a 50:1 motor) — our simplification.
 //! The controller reaches the bus through [`SimCanPort`]s, as it would SocketCAN sockets.
 
+pub mod contact;
 pub mod sensor;
 
 use std::cell::RefCell;
@@ -22,6 +24,7 @@ use nalgebra::{Matrix3, Matrix4, Vector3};
 use crate::can::bus::BusConfig;
 use crate::can::network::{SharedCanNetwork, SimCanNetwork, SimCanPort};
 use crate::can::{NodeHandle, SimDrive, SimDriveConfig};
+pub use contact::{Contact, ContactModel};
 pub use sensor::{SimOptoforce, SimSensorConfig};
 
 /// The coupling step between the chain and the sensor, ns (the sensor's 1 kHz).
@@ -81,6 +84,11 @@ pub struct ArmTruth {
     pub force_n: [f64; 3],
     /// Depth of the tip below the surface, m (0 out of contact).
     pub depth_m: f64,
+    /// The contact's point on the undeformed surface, base frame, m (a contact model's only;
+    /// `None` with the plane of [`ArmWorld::new`] or out of contact).
+    pub contact_point: Option<[f64; 3]>,
+    /// The foam slab under the tip, if the contact model's contact is with a foam.
+    pub foam: Option<usize>,
 }
 
 /// The simulated arm world.
@@ -91,6 +99,7 @@ pub struct ArmWorld {
     sensor: NodeHandle,
     now: Nanos,
     truth: ArmTruth,
+    contact: Option<Rc<dyn ContactModel>>,
 }
 
 fn dh_matrix(r: &DhRow, q: f64) -> Matrix4<f64> {
@@ -117,8 +126,18 @@ fn dh_matrix(r: &DhRow, q: f64) -> Matrix4<f64> {
 }
 
 impl ArmWorld {
-    /// Builds the bus, the drives and the sensor (set-up).
+    /// Builds the bus, the drives and the sensor (set-up); the tip touches `spec.surface`.
     pub fn new(spec: ArmSpec) -> Result<Self, String> {
+        Self::build(spec, None)
+    }
+
+    /// As [`ArmWorld::new`], but the tip touches `model` (a scene) instead of `spec.surface`
+    /// (which [`ArmWorld::surface`] still returns, unused by the contact).
+    pub fn with_contact(spec: ArmSpec, model: Rc<dyn ContactModel>) -> Result<Self, String> {
+        Self::build(spec, Some(model))
+    }
+
+    fn build(spec: ArmSpec, contact: Option<Rc<dyn ContactModel>>) -> Result<Self, String> {
         let mut net = SimCanNetwork::new(spec.bus);
         let mut drives = [NodeHandle(0); 6];
         for (h, d) in drives.iter_mut().zip(&spec.drives) {
@@ -133,6 +152,7 @@ impl ArmWorld {
             sensor,
             now: 0,
             truth: ArmTruth::default(),
+            contact,
         };
         w.couple();
         Ok(w)
@@ -221,10 +241,19 @@ impl ArmWorld {
             })
         });
         let (r, tip) = self.tool_pose(&q);
-        let s = &self.spec.surface;
-        let nrm = Vector3::from(s.normal);
-        let depth = (-(tip - Vector3::from(s.point)).dot(&nrm)).max(0.0);
-        let f_world = nrm * (s.stiffness_npm * depth);
+        let (f_world, depth, contact_point, foam) = match &self.contact {
+            None => {
+                // The plane of `new`, computed as it always was.
+                let s = &self.spec.surface;
+                let nrm = Vector3::from(s.normal);
+                let depth = (-(tip - Vector3::from(s.point)).dot(&nrm)).max(0.0);
+                (nrm * (s.stiffness_npm * depth), depth, None, None)
+            }
+            Some(m) => match m.contact([tip.x, tip.y, tip.z]) {
+                Some(c) => (Vector3::from(c.force_n()), c.depth_m, Some(c.point), c.foam),
+                None => (Vector3::zeros(), 0.0, None, None),
+            },
+        };
         let f_tool = r.transpose() * f_world;
         let h = self.sensor;
         self.net.with((), |n| {
@@ -238,6 +267,8 @@ impl ArmWorld {
             tip: [tip.x, tip.y, tip.z],
             force_n: [f_world.x, f_world.y, f_world.z],
             depth_m: depth,
+            contact_point,
+            foam,
         };
     }
 
