@@ -22,6 +22,10 @@ pub use camera::{
     ArmOccluder, CameraConfig, CameraPose, CropBox, DepthCamera, DepthNoise, write_ply,
 };
 pub use foam::FoamMechanics;
+pub use scenarios::{
+    DeformScenario, ExploreScenario, FoamRegion, NoSuchCase, Region, TerrainLabel, deform_table1,
+    explore_table1, explore_table2,
+};
 
 pub use scene::{
     Footprint, Hardness, Hit, HitKind, OPTOFORCE_TIP_RADIUS_M, OpenSide, RIGID_STIFFNESS_NPM,
