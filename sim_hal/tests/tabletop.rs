@@ -2,6 +2,7 @@
 //! counts, reflective patches, shadows, noise, seeds), the foam's dent as the camera sees it,
 //! and the arm touching the scene.
 
+use std::f64::consts::{FRAC_PI_2, PI};
 use std::rc::Rc;
 
 use hal::force_frame::FrameLayout;
@@ -298,18 +299,15 @@ fn a_softer_foam_dents_deeper_under_the_same_force() {
 /// Kinova's DH table of config/robots/arm.toml and its home.
 fn arm_spec(surface: Surface) -> ArmSpec {
     let dh = [
-        (0.0, 1.570_796_326_794_896_6, 0.2755, 0.0),
-        (0.41, std::f64::consts::PI, 0.0, -1.570_796_326_794_896_6),
-        (
-            0.0,
-            1.570_796_326_794_896_6,
-            -0.0098,
-            1.570_796_326_794_896_6,
-        ),
-        (0.0, 1.570_796_326_794_896_6, -0.3111, 0.0),
-        (0.0, 1.570_796_326_794_896_6, 0.0, -std::f64::consts::PI),
-        (0.0, std::f64::consts::PI, -0.2638, 1.570_796_326_794_896_6),
+        (0.0, FRAC_PI_2, 0.2755, 0.0),
+        (0.41, PI, 0.0, -FRAC_PI_2),
+        (0.0, FRAC_PI_2, -0.0098, FRAC_PI_2),
+        (0.0, FRAC_PI_2, -0.3111, 0.0),
+        (0.0, FRAC_PI_2, 0.0, -PI),
+        (0.0, PI, -0.2638, FRAC_PI_2),
     ];
+    // The robot file's home, as written there (3.1416 is its number, not π).
+    #[allow(clippy::approx_constant)]
     let home = [-1.5512, 1.6712, 1.9713, 3.1416, 2.8415, -0.0196];
     ArmSpec {
         dh: core::array::from_fn(|k| DhRow {

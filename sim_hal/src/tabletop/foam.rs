@@ -40,7 +40,7 @@ const INFLUENCE_LAMBDAS: f64 = 10.0;
 
 /// The modified Bessel function K0 (Abramowitz & Stegun 9.8.5–9.8.6, |ε| < 2e-7).
 pub fn bessel_k0(x: f64) -> f64 {
-    if !(x > 0.0) {
+    if x.is_nan() || x <= 0.0 {
         return f64::INFINITY;
     }
     if x <= 2.0 {
@@ -64,7 +64,7 @@ pub fn bessel_k0(x: f64) -> f64 {
 
 /// The modified Bessel function K1 (Abramowitz & Stegun 9.8.7–9.8.8, |ε| < 8e-7).
 pub fn bessel_k1(x: f64) -> f64 {
-    if !(x > 0.0) {
+    if x.is_nan() || x <= 0.0 {
         return f64::INFINITY;
     }
     if x <= 2.0 {
@@ -169,7 +169,7 @@ impl FoamMechanics {
 
     /// The force on a spherical tip `depth_m` in, N (0 out of contact).
     pub fn force_n(&self, tip_radius_m: f64, depth_m: f64) -> f64 {
-        if !(depth_m > 0.0) {
+        if depth_m.is_nan() || depth_m <= 0.0 {
             return 0.0;
         }
         self.tip_stiffness_npm(tip_radius_m, depth_m) * depth_m
@@ -178,7 +178,7 @@ impl FoamMechanics {
     /// The indentation at which the tip feels `force_n`, m (bisection; capped at the
     /// thickness, where the table below takes over).
     pub fn depth_for_force(&self, tip_radius_m: f64, force_n: f64) -> f64 {
-        if !(force_n > 0.0) {
+        if force_n.is_nan() || force_n <= 0.0 {
             return 0.0;
         }
         let (mut lo, mut hi) = (0.0, self.thickness_m);

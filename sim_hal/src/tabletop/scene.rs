@@ -810,7 +810,7 @@ impl Scene {
     /// The spherical tip (centre `tip`, radius `tip_radius_m`) against the scene: the contact
     /// with the primitive pushing hardest, or `None` out of contact (or on bad input).
     pub fn contact(&self, tip: [f64; 3], tip_radius_m: f64) -> Option<Contact> {
-        if !finite(tip) || !(tip_radius_m >= 0.0) {
+        if !finite(tip) || tip_radius_m.is_nan() || tip_radius_m < 0.0 {
             return None;
         }
         let parts = std::iter::once(Part::Table)
@@ -820,7 +820,7 @@ impl Scene {
         for part in parts {
             let s = self.sdf_part(part, tip);
             let depth = tip_radius_m - s;
-            if !(depth > 0.0) {
+            if depth.is_nan() || depth <= 0.0 {
                 continue;
             }
             let e = 1e-6;
