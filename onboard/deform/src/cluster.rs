@@ -12,6 +12,15 @@
 //! regularisation term below) with fixed scalar weights w_ki; the solver
 //! ([`crate::shape_matching`]) builds its linear system from the same weights.
 //!
+//! The literal s̄ ([`Mode::Quadratic`], the reference's) has no intercept for its quadratic
+//! terms, which have a non-zero cluster mean: a cluster bent into an exact parabola is not kept at
+//! β = 1 (its centre node's goal is off by the mean of the quadratic term, 0.33 mm on a 2 cm
+//! cluster in the tests) and the goals' centroid leaves t. [`Mode::QuadraticCentred`] (our variant) takes those terms
+//! about their mean, so the centroid stays the optimal translation and parabolas are kept
+//! exactly. Measured consequence (tests/estimate.rs): the shift is what makes the literal
+//! quadratic dent narrow as β grows; centred, the dent's shape barely depends on β (like
+//! linear mode), so β is poorly observable. The default stays the reference's.
+//!
 //! Rank deficiency: a flat cluster has s_z = 0, so Σ s̄ s̄ᵀ is singular (rank 2 of 3 linear, 5 of
 //! 9 quadratic), and a nearly flat one is ill-conditioned — a few tenths of a millimetre of GP
 //! noise would otherwise switch on four more quadratic modes. Our choice: Tikhonov
@@ -33,15 +42,19 @@ use crate::polar::polar_rotation;
 pub enum Mode {
     /// A ∈ R^{3×3}: shear and stretch.
     Linear,
-    /// Ā ∈ R^{3×9}: also bending and twist (the reference's choice for terrain).
+    /// Ā ∈ R^{3×9} on the literal s̄ of eq. 11 (and Müller et al. 2005): also bending and
+    /// twist; the reference's extension.
     Quadratic,
+    /// Ā ∈ R^{3×9} on s̄ with its quadratic terms taken about their cluster mean (our variant,
+    /// see the module docs).
+    QuadraticCentred,
 }
 
 impl Mode {
     fn features(self) -> usize {
         match self {
             Mode::Linear => 3,
-            Mode::Quadratic => 9,
+            Mode::Quadratic | Mode::QuadraticCentred => 9,
         }
     }
 }
@@ -51,7 +64,7 @@ fn features(u: &Vector3<f64>, mode: Mode) -> DVector<f64> {
     let (x, y, z) = (u.x, u.y, u.z);
     match mode {
         Mode::Linear => DVector::from_row_slice(&[x, y, z]),
-        Mode::Quadratic => {
+        Mode::Quadratic | Mode::QuadraticCentred => {
             DVector::from_row_slice(&[x, y, z, x * x, y * y, z * z, x * y, y * z, z * x])
         }
     }
@@ -102,7 +115,14 @@ impl ClusterModel {
             return Err(DeformError::Config("cluster points coincide".into()));
         }
         let d = mode.features();
-        let bars: Vec<DVector<f64>> = s.iter().map(|v| features(&(v / scale), mode)).collect();
+        let mut bars: Vec<DVector<f64>> = s.iter().map(|v| features(&(v / scale), mode)).collect();
+        if mode == Mode::QuadraticCentred {
+            // Only the quadratic terms have a non-zero mean (s is centred).
+            let mean = bars.iter().sum::<DVector<f64>>() / k as f64;
+            for b in &mut bars {
+                *b -= &mean;
+            }
+        }
         let lambda = regularisation * k as f64;
         let mut m = DMatrix::<f64>::identity(d, d) * lambda;
         for b in &bars {

@@ -102,8 +102,10 @@ impl ShapeMatching {
     pub fn new(grid: &HeightGrid, cfg: SimConfig) -> Result<Self> {
         grid.validate()?;
         let c = cfg.cluster;
-        if c < 2 {
-            return Err(DeformError::Config(format!("cluster size {c} < 2")));
+        if !(2..=9).contains(&c) {
+            return Err(DeformError::Config(format!(
+                "cluster size {c} outside 2..=9"
+            )));
         }
         if !(cfg.tolerance_m.is_finite() && cfg.tolerance_m > 0.0) || cfg.max_iterations == 0 {
             return Err(DeformError::Config(
@@ -262,64 +264,186 @@ impl ShapeMatching {
         Ok(a)
     }
 
+    /// One local-global step: the rotations R_j of positions `p`, then the exact solution of
+    /// the linear system for those rotations, written to `out`.
+    fn local_global(
+        &self,
+        lu: &BandLu,
+        beta: f64,
+        fixed: &[bool],
+        at: &[Vector3<f64>],
+        p: &[Vector3<f64>],
+        rhs: &mut [[f64; 3]],
+        out: &mut [Vector3<f64>],
+    ) {
+        for (r, (&f, a)) in rhs.iter_mut().zip(fixed.iter().zip(at)) {
+            *r = if f { [a.x, a.y, a.z] } else { [0.0; 3] };
+        }
+        let k = self.cfg.cluster * self.cfg.cluster;
+        let mut local = [Vector3::zeros(); MAX_CLUSTER_NODES];
+        let local = &mut local[..k];
+        for (nodes, model) in self.members.iter().zip(&self.models) {
+            for (l, &i) in local.iter_mut().zip(nodes) {
+                *l = p[i];
+            }
+            let r = model.fit(local).r;
+            for (li, &i) in nodes.iter().enumerate() {
+                if fixed[i] {
+                    continue;
+                }
+                let b = r * (model.offsets()[li] * (1.0 - beta) + model.reg(li) * beta);
+                for (d, v) in rhs[i].iter_mut().zip(b.iter()) {
+                    *d += v;
+                }
+            }
+        }
+        lu.solve3(rhs);
+        for (o, r) in out.iter_mut().zip(rhs.iter()) {
+            *o = Vector3::from(*r);
+        }
+    }
+
     /// The shape-matching equilibrium for β with the border fixed and `pins` held (see the
-    /// module docs). Starts from the rest shape with the pins applied.
+    /// module docs). Starts from the rest shape with the pins applied. The local-global
+    /// iteration x ← G(x) is sped up by Anderson acceleration ([`ANDERSON_DEPTH`] past steps,
+    /// reset whenever the step residual grows), as for ARAP's local-global solver (Peng et al.,
+    /// 2018): its fixed point is the same, reached in tens instead of hundreds of iterations at
+    /// small β.
     pub fn simulate(&self, beta: f64, pins: &[Pin]) -> Result<Simulation> {
         Self::check_beta(beta)?;
         let (fixed, at) = self.constraints(pins)?;
         let lu = self.system(beta, &fixed)?;
         let n = self.rest.len();
-        let mut p = at.clone();
+        let mut x = at.clone();
+        let mut gx = vec![Vector3::zeros(); n];
         let mut rhs = vec![[0.0; 3]; n];
-        let k = self.cfg.cluster * self.cfg.cluster;
-        let mut local = vec![Vector3::zeros(); k];
+        let mut anderson = Anderson::new(ANDERSON_DEPTH);
         let (mut iterations, mut converged) = (0, false);
         while iterations < self.cfg.max_iterations {
             iterations += 1;
-            for (r, (&f, a)) in rhs.iter_mut().zip(fixed.iter().zip(&at)) {
-                *r = if f { [a.x, a.y, a.z] } else { [0.0; 3] };
-            }
-            for (nodes, model) in self.members.iter().zip(&self.models) {
-                for (l, &i) in local.iter_mut().zip(nodes) {
-                    *l = p[i];
-                }
-                let r = model.fit(&local).r;
-                for (li, &i) in nodes.iter().enumerate() {
-                    if fixed[i] {
-                        continue;
-                    }
-                    let b = r * (model.offsets()[li] * (1.0 - beta) + model.reg(li) * beta);
-                    for (d, v) in rhs[i].iter_mut().zip(b.iter()) {
-                        *d += v;
-                    }
-                }
-            }
-            lu.solve3(&mut rhs);
-            let mut moved = 0.0f64;
-            for (pi, r) in p.iter_mut().zip(&rhs) {
-                let new = Vector3::from(*r);
-                moved = moved.max((new - *pi).norm());
-                *pi = new;
-            }
+            self.local_global(&lu, beta, &fixed, &at, &x, &mut rhs, &mut gx);
+            let moved = x
+                .iter()
+                .zip(&gx)
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0f64, f64::max);
             if !moved.is_finite() {
                 return Err(DeformError::NonFinite("simulation diverged".into()));
             }
             if moved < self.cfg.tolerance_m {
                 converged = true;
+                x.copy_from_slice(&gx);
                 break;
             }
+            anderson.step(&mut x, &gx);
+        }
+        if !converged {
+            x.copy_from_slice(&gx);
         }
         let mut g = vec![Vector3::zeros(); n];
-        self.goals_into(&p, beta, &mut g);
+        self.goals_into(&x, beta, &mut g);
         let residual_m = (0..n)
             .filter(|&i| !fixed[i])
-            .map(|i| (g[i] - p[i]).norm())
+            .map(|i| (g[i] - x[i]).norm())
             .fold(0.0, f64::max);
         Ok(Simulation {
-            positions: p.iter().map(|v| [v.x, v.y, v.z]).collect(),
+            positions: x.iter().map(|v| [v.x, v.y, v.z]).collect(),
             iterations,
             converged,
             residual_m,
         })
     }
+}
+
+/// Largest cluster (nodes) the solver's stack buffers hold: 9×9 (cluster side ≤ 9).
+pub const MAX_CLUSTER_NODES: usize = 81;
+
+/// Past steps kept by the Anderson acceleration of [`ShapeMatching::simulate`] (our choice).
+pub const ANDERSON_DEPTH: usize = 6;
+
+/// Anderson acceleration (type II) of a fixed-point iteration x ← G(x) on flat vectors.
+struct Anderson {
+    depth: usize,
+    /// Past differences of residuals f = G(x) − x and of G(x), newest last.
+    df: Vec<Vec<f64>>,
+    dg: Vec<Vec<f64>>,
+    prev: Option<(Vec<f64>, Vec<f64>, f64)>,
+}
+
+impl Anderson {
+    fn new(depth: usize) -> Self {
+        Self {
+            depth,
+            df: Vec::new(),
+            dg: Vec::new(),
+            prev: None,
+        }
+    }
+
+    /// Replaces x by the accelerated next iterate, given G(x).
+    fn step(&mut self, x: &mut [Vector3<f64>], gx: &[Vector3<f64>]) {
+        let g: Vec<f64> = gx.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
+        let f: Vec<f64> = x
+            .iter()
+            .zip(gx)
+            .flat_map(|(a, b)| {
+                let d = b - a;
+                [d.x, d.y, d.z]
+            })
+            .collect();
+        let fnorm = f.iter().map(|v| v * v).sum::<f64>();
+        if let Some((pf, pg, pnorm)) = self.prev.take() {
+            if fnorm > pnorm {
+                // The residual grew: forget the history, take the plain step.
+                self.df.clear();
+                self.dg.clear();
+            } else {
+                self.df
+                    .push(f.iter().zip(&pf).map(|(a, b)| a - b).collect());
+                self.dg
+                    .push(g.iter().zip(&pg).map(|(a, b)| a - b).collect());
+                if self.df.len() > self.depth {
+                    self.df.remove(0);
+                    self.dg.remove(0);
+                }
+            }
+        }
+        let mut next = g.clone();
+        let m = self.df.len();
+        if m > 0 {
+            // γ = argmin ‖f − ΔF γ‖ by the normal equations (m ≤ depth), lightly regularised.
+            let mut a = nalgebra::DMatrix::<f64>::zeros(m, m);
+            let mut b = nalgebra::DVector::<f64>::zeros(m);
+            for i in 0..m {
+                b[i] = dot(&self.df[i], &f);
+                for j in 0..=i {
+                    let v = dot(&self.df[i], &self.df[j]);
+                    a[(i, j)] = v;
+                    a[(j, i)] = v;
+                }
+            }
+            let tr = a.trace();
+            for i in 0..m {
+                a[(i, i)] += 1e-10 * tr + f64::MIN_POSITIVE;
+            }
+            if let Some(gamma) = a.cholesky().map(|c| c.solve(&b)) {
+                for (j, dg) in self.dg.iter().enumerate() {
+                    for (nv, d) in next.iter_mut().zip(dg) {
+                        *nv -= gamma[j] * d;
+                    }
+                }
+            } else {
+                self.df.clear();
+                self.dg.clear();
+            }
+        }
+        for (xi, c) in x.iter_mut().zip(next.chunks_exact(3)) {
+            *xi = Vector3::new(c[0], c[1], c[2]);
+        }
+        self.prev = Some((f, g, fnorm));
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
