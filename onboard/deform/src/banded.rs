@@ -45,7 +45,7 @@ impl BandLu {
         let scale = self.a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for k in 0..self.n {
             let piv = self.a[self.at(k, k)];
-            if !(piv.abs() > 1e-12 * scale) {
+            if piv.is_nan() || piv.abs() <= 1e-12 * scale {
                 return Err(DeformError::Singular(k));
             }
             let jend = (k + self.bu).min(self.n - 1);
@@ -106,6 +106,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn solves_a_banded_system() {
         // A 1-D Laplacian-like tridiagonal plus one far band; compare with the known solution.
         let n = 12;

@@ -111,7 +111,7 @@ impl ClusterModel {
         let t0 = rest.iter().sum::<Vector3<f64>>() / k as f64;
         let s: Vec<Vector3<f64>> = rest.iter().map(|p| p - t0).collect();
         let scale = (s.iter().map(|v| v.norm_squared()).sum::<f64>() / k as f64).sqrt();
-        if !(scale > 0.0) {
+        if scale.is_nan() || scale <= 0.0 {
             return Err(DeformError::Config("cluster points coincide".into()));
         }
         let d = mode.features();

@@ -243,8 +243,8 @@ impl ShapeMatching {
         let band = (c - 1) * (self.nx + 1);
         let n = self.rest.len();
         let mut a = BandLu::zeros(n, band, band);
-        for i in 0..n {
-            a.add(i, i, if fixed[i] { 1.0 } else { self.count[i] as f64 });
+        for (i, (&f, &m)) in fixed.iter().zip(&self.count).enumerate() {
+            a.add(i, i, if f { 1.0 } else { m as f64 });
         }
         let kf = (c * c) as f64;
         for (nodes, model) in self.members.iter().zip(&self.models) {
@@ -270,8 +270,7 @@ impl ShapeMatching {
         &self,
         lu: &BandLu,
         beta: f64,
-        fixed: &[bool],
-        at: &[Vector3<f64>],
+        (fixed, at): (&[bool], &[Vector3<f64>]),
         p: &[Vector3<f64>],
         rhs: &mut [[f64; 3]],
         out: &mut [Vector3<f64>],
@@ -321,7 +320,7 @@ impl ShapeMatching {
         let (mut iterations, mut converged) = (0, false);
         while iterations < self.cfg.max_iterations {
             iterations += 1;
-            self.local_global(&lu, beta, &fixed, &at, &x, &mut rhs, &mut gx);
+            self.local_global(&lu, beta, (&fixed, &at), &x, &mut rhs, &mut gx);
             let moved = x
                 .iter()
                 .zip(&gx)
