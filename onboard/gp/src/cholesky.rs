@@ -68,22 +68,22 @@ impl Cholesky {
     }
 }
 
-/// In-place Cholesky–Banachiewicz; false if a pivot is not positive.
+/// In-place Cholesky–Banachiewicz, row by row on slices (no index checks in the dot
+/// products); false if a pivot is not positive.
 fn factor_in_place(a: &mut [f64], n: usize) -> bool {
     for i in 0..n {
-        for j in 0..=i {
-            let (ri, rj) = (i * n, j * n);
-            let s: f64 = (0..j).map(|k| a[ri + k] * a[rj + k]).sum();
-            if i == j {
-                let d = a[ri + i] - s;
-                if !(d > 0.0 && d.is_finite()) {
-                    return false;
-                }
-                a[ri + i] = d.sqrt();
-            } else {
-                a[ri + j] = (a[ri + j] - s) / a[rj + j];
-            }
+        let (done, rest) = a.split_at_mut(i * n);
+        let row = &mut rest[..n];
+        for j in 0..i {
+            let rj = &done[j * n..j * n + j];
+            let s: f64 = row[..j].iter().zip(rj).map(|(x, y)| x * y).sum();
+            row[j] = (row[j] - s) / done[j * n + j];
         }
+        let d = row[i] - row[..i].iter().map(|x| x * x).sum::<f64>();
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        row[i] = d.sqrt();
     }
     true
 }

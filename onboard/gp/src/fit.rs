@@ -9,12 +9,18 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::exact::factor;
 use crate::kernel::SeKernel;
 use crate::{Error, check_training};
 
 /// Most points the likelihood is evaluated on.
-pub const MAX_FIT_POINTS: usize = 400;
+///
+/// 300: the exact GP's Cholesky per evaluation costs ~3 ms there, and a fit takes ~100
+/// evaluations, a few hundred ms of an exploration step's second.
+pub const MAX_FIT_POINTS: usize = 300;
+/// The fit stops when the simplex's likelihoods are this close, nats: hyperparameters that
+/// close in likelihood are equally good.
+const LIKELIHOOD_TOLERANCE: f64 = 1e-3;
+
 /// Fewest points a fit accepts.
 pub const MIN_FIT_POINTS: usize = 8;
 
@@ -91,9 +97,14 @@ pub fn fit_kernel_within<const D: usize>(
             bounds.hi[i] = hi.ln();
         }
     }
+    // Squared distances once: an evaluation is then exps and a Cholesky.
+    let n = xs.len();
+    let d2: Vec<f64> = (0..n * n)
+        .map(|ij| crate::kernel::sq_dist(&xs[ij / n], &xs[ij % n]))
+        .collect();
     let objective = |theta: &[f64; 3]| -> f64 {
         let k = bounds.kernel(theta);
-        neg_log_likelihood(&xs, &centred, &k).unwrap_or(f64::INFINITY)
+        neg_log_likelihood(&d2, &centred, &k).unwrap_or(f64::INFINITY)
     };
     let start = bounds.clamp([
         initial.sigma_c.ln(),
@@ -101,8 +112,8 @@ pub fn fit_kernel_within<const D: usize>(
         initial.noise.max(1e-300).ln(),
     ]);
     // Two rounds: the second restarts the simplex at the first's best (Nelder-Mead can stall).
-    let first = nelder_mead(&objective, start, 1.0, 300);
-    let best = nelder_mead(&objective, first, 0.3, 300);
+    let first = nelder_mead(&objective, start, 1.0, 300, LIKELIHOOD_TOLERANCE);
+    let best = nelder_mead(&objective, first, 0.3, 80, LIKELIHOOD_TOLERANCE);
     Ok(bounds.kernel(&best))
 }
 
@@ -118,9 +129,27 @@ pub(crate) fn subsample(rng: &mut impl Rng, n: usize, m: usize) -> Vec<usize> {
     all
 }
 
-/// −log p(y | X) for zero-mean `y`.
-fn neg_log_likelihood<const D: usize>(xs: &[[f64; D]], y: &[f64], k: &SeKernel) -> Option<f64> {
-    let chol = factor(xs, k).ok()?;
+/// −log p(y | X) for zero-mean `y`, from the points' squared distances `d2` (n × n).
+fn neg_log_likelihood(d2: &[f64], y: &[f64], k: &SeKernel) -> Option<f64> {
+    let n = y.len();
+    let noise = k.noise * k.noise;
+    let mut jitter = 0.0;
+    let mut chol = None;
+    for _ in 0..4 {
+        let m = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+            k.cov_sq(d2[i * n + j]) + if i == j { noise + jitter } else { 0.0 }
+        });
+        chol = m.cholesky();
+        if chol.is_some() {
+            break;
+        }
+        jitter = if jitter == 0.0 {
+            1e-10 * k.prior_var()
+        } else {
+            jitter * 100.0
+        };
+    }
+    let chol = chol?;
     let y = nalgebra::DVector::from_column_slice(y);
     let alpha = chol.solve(&y);
     let log_det: f64 = chol.l_dirty().diagonal().iter().map(|d| 2.0 * d.ln()).sum();
@@ -186,12 +215,13 @@ impl Bounds {
 }
 
 /// Nelder-Mead minimisation of `f` from `start` (initial simplex steps `step`), at most
-/// `max_evals` evaluations; returns the best vertex.
+/// `max_evals` evaluations or until its values are within `f_tol`; returns the best vertex.
 fn nelder_mead(
     f: &impl Fn(&[f64; 3]) -> f64,
     start: [f64; 3],
     step: f64,
     max_evals: usize,
+    f_tol: f64,
 ) -> [f64; 3] {
     let mut simplex: Vec<([f64; 3], f64)> = (0..4)
         .map(|i| {
@@ -208,7 +238,7 @@ fn nelder_mead(
     };
     while evals < max_evals {
         simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
-        if (simplex[3].1 - simplex[0].1).abs() < 1e-7 * (1.0 + simplex[0].1.abs()) {
+        if (simplex[3].1 - simplex[0].1).abs() < f_tol {
             break;
         }
         let centroid: [f64; 3] =
@@ -262,7 +292,7 @@ mod tests {
         let f = |x: &[f64; 3]| {
             (x[0] - 1.0).powi(2) + 2.0 * (x[1] + 0.5).powi(2) + (x[2] - 0.25).powi(2)
         };
-        let m = nelder_mead(&f, [0.0; 3], 1.0, 600);
+        let m = nelder_mead(&f, [0.0; 3], 1.0, 600, 1e-12);
         assert!(
             (m[0] - 1.0).abs() < 1e-3 && (m[1] + 0.5).abs() < 1e-3 && (m[2] - 0.25).abs() < 1e-3,
             "{m:?}"
