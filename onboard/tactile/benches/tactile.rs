@@ -166,7 +166,7 @@ fn main() -> Result<(), tactile::Error> {
                 set.len()
             ),
             3,
-            || set.iter().map(|p| model.gpis().mean(p)).sum::<f64>(),
+            || model.gpis().mean_many(&set),
         );
     }
     Ok(())

@@ -23,6 +23,7 @@ use std::sync::Arc;
 use gp::{LocalGp, Prediction, SeKernel};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 
 use crate::grf::TerrainGrf;
 use crate::tactile_points::TactilePoint;
@@ -141,6 +142,11 @@ impl Gpis {
     /// Ψ's posterior mean at `x`.
     pub fn mean(&self, x: &[f64; 3]) -> f64 {
         self.predict(x).mean
+    }
+
+    /// [`Self::mean`] at each point (e.g. Algorithm 1's [`test_set`]), on all cores.
+    pub fn mean_many(&self, xs: &[[f64; 3]]) -> Vec<f64> {
+        xs.par_iter().map(|x| self.mean(x)).collect()
     }
 
     /// Ψ's posterior mean and the residual's latent variance at `x`.
