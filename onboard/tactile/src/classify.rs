@@ -99,33 +99,36 @@ pub fn classify(
     let zs: Vec<f64> = (0..steps)
         .map(|k| reference_m + config.scan_half_range_m - k as f64 * config.scan_step_m)
         .collect();
-    let (mut sum, mut samples, mut crossings) = (0.0, 0, 0);
-    for i in 0..n {
-        for j in 0..n {
-            let t = |k: usize| {
-                if n == 1 {
-                    0.0
-                } else {
-                    -1.0 + 2.0 * k as f64 / (n - 1) as f64
-                }
-            };
-            let (dx, dy) = (t(i) * radius_m, t(j) * radius_m);
-            if dx * dx + dy * dy > radius_m * radius_m * (1.0 + 1e-9) {
-                continue;
-            }
-            let (x, y) = (centre[0] + dx, centre[1] + dy);
-            let psi = gpis.column(x, y, &zs);
-            let height = match first_crossing(&zs, &psi) {
-                Some(z) => {
-                    crossings += 1;
-                    z
-                }
-                None => gpis.grf().mean_var(x, y).mean,
-            };
-            sum += height;
-            samples += 1;
+    // The disc's nodes of an n × n grid over its bounding square; the centre alone if none
+    // falls inside (n = 2).
+    let t = |k: usize| {
+        if n == 1 {
+            0.0
+        } else {
+            -1.0 + 2.0 * k as f64 / (n - 1) as f64
         }
+    };
+    let mut offsets: Vec<(f64, f64)> = (0..n * n)
+        .map(|ij| (t(ij / n) * radius_m, t(ij % n) * radius_m))
+        .filter(|(dx, dy)| dx * dx + dy * dy <= radius_m * radius_m * (1.0 + 1e-9))
+        .collect();
+    if offsets.is_empty() {
+        offsets.push((0.0, 0.0));
     }
+    let (mut sum, mut crossings) = (0.0, 0);
+    for (dx, dy) in &offsets {
+        let (x, y) = (centre[0] + dx, centre[1] + dy);
+        let psi = gpis.column(x, y, &zs);
+        let height = match first_crossing(&zs, &psi) {
+            Some(z) => {
+                crossings += 1;
+                z
+            }
+            None => gpis.grf().mean_var(x, y).mean,
+        };
+        sum += height;
+    }
+    let samples = offsets.len();
     let mean_height_m = sum / samples as f64;
     let relative = mean_height_m - reference_m;
     let class = if relative < -config.threshold_m {

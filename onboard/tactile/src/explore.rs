@@ -60,16 +60,10 @@ pub struct Step {
 /// Runs one step on P_VRS: the random field, the triangulation, the targets.
 pub fn plan_step(points: &[[f64; 3]], config: &ExploreConfig) -> Result<Step, Error> {
     let start = Instant::now();
-    let timed = |f: &dyn Fn() -> Result<_, Error>| {
-        let t = Instant::now();
-        f().map(|v| (v, t.elapsed().as_secs_f64() * 1e3))
-    };
+    // The random field and the triangulation are independent: one core each.
     let (grf, triangles) = rayon::join(
-        || {
-            let t = Instant::now();
-            TerrainGrf::fit(points, &config.grf).map(|g| (g, t.elapsed().as_secs_f64() * 1e3))
-        },
-        || timed(&|| triangulate(points)),
+        || timed(|| TerrainGrf::fit(points, &config.grf)),
+        || timed(|| triangulate(points)),
     );
     let ((grf, grf_ms), (triangles, triangulation_ms)) = (grf?, triangles?);
     let t = Instant::now();
@@ -87,6 +81,12 @@ pub fn plan_step(points: &[[f64; 3]], config: &ExploreConfig) -> Result<Step, Er
             total_ms: start.elapsed().as_secs_f64() * 1e3,
         },
     })
+}
+
+/// Runs `f`; its result and its time, ms.
+fn timed<T>(f: impl FnOnce() -> Result<T, Error>) -> Result<(T, f64), Error> {
+    let t = Instant::now();
+    f().map(|v| (v, t.elapsed().as_secs_f64() * 1e3))
 }
 
 /// What one touch added.
