@@ -14,10 +14,10 @@
 //! test `local_matches_exact_on_smooth_terrain` (tests/local_vs_exact.rs) measures it against
 //! [`crate::ExactGp`] on a synthetic 2.5-D terrain of 1 500 points (mean error < 1 mm).
 //!
-//! `insert` rebuilds the k-d tree over all points: kiddo's immutable tree takes any number of
-//! points on one plane (the tactile grids are planar; its mutable tree panics past its bucket
-//! size there), and the rebuild costs milliseconds at 21 000 points (benches/tactile.rs), less
-//! than one touch's GPIS update of queries.
+//! `insert` rebuilds the k-d tree over all points rather than extending a mutable one: kiddo's
+//! immutable tree takes any number of points on one plane (the tactile grids are planar; its
+//! mutable tree panics past its bucket size there), and the rebuild costs 2.5 ms at 34 000
+//! points, a tenth of one touch's GPIS update (benches/tactile.rs).
 
 use std::num::NonZero;
 

@@ -28,7 +28,7 @@ pub struct GrfConfig {
     /// variance no longer sees gaps of a few centimetres.
     pub length_bounds_m: (f64, f64),
     /// Training points per query of the local GP. Default 32: the local GP's mean is within
-    /// 1 mm of the exact GP's on smooth terrain (gp tests) and a query costs ~10 µs.
+    /// 1 mm of the exact GP's on smooth terrain (gp tests) and a query costs ~20 µs of a core.
     pub neighbours: usize,
     /// Seed of the kernel fit's subsample.
     pub seed: u64,
