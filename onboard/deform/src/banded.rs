@@ -75,28 +75,28 @@ impl BandLu {
     pub(crate) fn solve3(&self, b: &mut [[f64; 3]]) {
         for i in 0..self.n {
             let k0 = i.saturating_sub(self.bl);
-            let mut acc = b[i];
             let row = self.at(i, k0);
-            for (off, bk) in b[k0..i].iter().enumerate() {
-                let l = self.a[row + off];
-                for c in 0..3 {
-                    acc[c] -= l * bk[c];
-                }
+            let (done, rest) = b.split_at_mut(i);
+            let mut acc = rest[0];
+            for (l, bk) in self.a[row..row + (i - k0)].iter().zip(&done[k0..]) {
+                acc[0] -= l * bk[0];
+                acc[1] -= l * bk[1];
+                acc[2] -= l * bk[2];
             }
-            b[i] = acc;
+            rest[0] = acc;
         }
         for i in (0..self.n).rev() {
             let jend = (i + self.bu).min(self.n - 1);
-            let mut acc = b[i];
             let row = self.at(i, i);
-            for (off, bj) in b[i + 1..=jend].iter().enumerate() {
-                let u = self.a[row + 1 + off];
-                for c in 0..3 {
-                    acc[c] -= u * bj[c];
-                }
+            let (head, done) = b.split_at_mut(i + 1);
+            let mut acc = head[i];
+            for (u, bj) in self.a[row + 1..row + 1 + (jend - i)].iter().zip(&done[..]) {
+                acc[0] -= u * bj[0];
+                acc[1] -= u * bj[1];
+                acc[2] -= u * bj[2];
             }
             let d = self.a[row];
-            b[i] = acc.map(|v| v / d);
+            head[i] = acc.map(|v| v / d);
         }
     }
 }

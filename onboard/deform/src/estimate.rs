@@ -5,8 +5,9 @@
 //! the shape-matching equilibrium g^β ([`crate::ShapeMatching::simulate`]) is compared with the
 //! observed deformed surface X̄ by
 //! E(β) = (1/K) Σ_i min_j ‖g_i^β − x̄_j‖ (eq. 13, nearest neighbours by a k-d tree over X̄),
-//! for β sampled uniformly in [0, 1) — β_k = k/n, k = 0 … n−1, evaluated in parallel — and the
-//! sample with the least E is the estimate (the reference). Our optional addition:
+//! for β sampled uniformly in [0, 1) — β_k = k/n, k = 0 … n−1, evaluated in parallel in
+//! [`WARM_CHAINS`] runs of consecutive samples — and the sample with the least E is the
+//! estimate (the reference). Our optional addition:
 //! `refine` golden-section steps within one sample step of the best sample.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -16,6 +17,11 @@ use serde::{Deserialize, Serialize};
 use crate::error::{DeformError, Result};
 use crate::grid::HeightGrid;
 use crate::shape_matching::{Pin, ShapeMatching, SimConfig};
+
+/// Runs of consecutive β samples simulated in parallel, each warm-started along its run (our
+/// choice: a fixed number, so that results do not depend on the number of threads; 4 keeps two
+/// cores busy). The equilibrium does not depend on the start beyond the solver's tolerance.
+pub const WARM_CHAINS: usize = 4;
 
 /// Fewest observed points accepted (a surface, not a point).
 pub const MIN_OBSERVED: usize = 3;
@@ -114,6 +120,9 @@ pub fn error_eq13(simulated: &[[f64; 3]], observed: &[[f64; 3]]) -> Result<f64> 
     Ok(Observed::new(observed)?.error(simulated))
 }
 
+/// One sample: β, and E, iterations and convergence of its simulation.
+type Run = (f64, (f64, usize, bool));
+
 /// The β that best explains the observed dent (see the module docs).
 pub fn estimate_beta(
     initial: &HeightGrid,
@@ -135,13 +144,25 @@ pub fn estimate_beta(
         Ok((obs.error(&sim.positions), sim.iterations, sim.converged))
     };
     let n = cfg.samples;
-    let runs: Vec<(f64, (f64, usize, bool))> = (0..n)
+    // WARM_CHAINS runs of consecutive samples in parallel; inside a run each simulation starts
+    // from the previous β's equilibrium (half the iterations of a start from rest).
+    let per = n.div_ceil(WARM_CHAINS);
+    let chains: Vec<Vec<Run>> = (0..n.div_ceil(per))
         .into_par_iter()
-        .map(|k| {
-            let beta = k as f64 / n as f64;
-            eval(beta).map(|r| (beta, r))
+        .map(|c| {
+            let mut prev: Option<Vec<[f64; 3]>> = None;
+            (c * per..((c + 1) * per).min(n))
+                .map(|k| {
+                    let beta = k as f64 / n as f64;
+                    let sim = sm.simulate_from(beta, &[pin], prev.as_deref())?;
+                    let r = (obs.error(&sim.positions), sim.iterations, sim.converged);
+                    prev = Some(sim.positions);
+                    Ok((beta, r))
+                })
+                .collect::<Result<Vec<_>>>()
         })
         .collect::<Result<_>>()?;
+    let runs: Vec<Run> = chains.into_iter().flatten().collect();
     let mut iterations = runs.iter().map(|r| r.1.1).sum();
     let mut converged = runs.iter().all(|r| r.1.2);
     let curve: Vec<(f64, f64)> = runs.iter().map(|r| (r.0, r.1.0)).collect();

@@ -309,11 +309,35 @@ impl ShapeMatching {
     /// 2018): its fixed point is the same, reached in tens instead of hundreds of iterations at
     /// small β.
     pub fn simulate(&self, beta: f64, pins: &[Pin]) -> Result<Simulation> {
+        self.simulate_from(beta, pins, None)
+    }
+
+    /// [`ShapeMatching::simulate`] started from `start` (e.g. the equilibrium of a nearby β,
+    /// which saves iterations) instead of the rest shape; the fixed nodes are re-imposed.
+    /// `Err` if `start` has the wrong length or non-finite positions.
+    pub fn simulate_from(
+        &self,
+        beta: f64,
+        pins: &[Pin],
+        start: Option<&[[f64; 3]]>,
+    ) -> Result<Simulation> {
         Self::check_beta(beta)?;
         let (fixed, at) = self.constraints(pins)?;
-        let lu = self.system(beta, &fixed)?;
         let n = self.rest.len();
         let mut x = at.clone();
+        if let Some(start) = start {
+            if start.len() != n || !start.iter().flatten().all(|v| v.is_finite()) {
+                return Err(DeformError::Config(
+                    "start: wrong length or not finite".into(),
+                ));
+            }
+            for (xi, (s, &f)) in x.iter_mut().zip(start.iter().zip(&fixed)) {
+                if !f {
+                    *xi = Vector3::from(*s);
+                }
+            }
+        }
+        let lu = self.system(beta, &fixed)?;
         let mut gx = vec![Vector3::zeros(); n];
         let mut rhs = vec![[0.0; 3]; n];
         let mut anderson = Anderson::new(ANDERSON_DEPTH);
