@@ -53,6 +53,51 @@ fn recovers_its_own_beta() {
 }
 
 #[test]
+fn recovers_its_own_beta_on_a_curved_tilted_patch() {
+    // A GP mean is never flat: the clusters span z a little (the regularised directions).
+    let grid = common::bumpy(0.2, 21);
+    for truth in [0.3, 0.7] {
+        let obs = simulated(&grid, Mode::Quadratic, truth);
+        let e = estimate_beta(&grid, PUSH, &obs, &BetaConfig::default()).expect("estimate");
+        assert!(
+            (e.beta - truth).abs() < 1e-9,
+            "β {truth} estimated {}",
+            e.beta
+        );
+        assert!(e.error_m < 1e-6);
+    }
+}
+
+#[test]
+fn warm_start_reaches_the_same_equilibrium() {
+    let grid = common::flat(0.2, 21);
+    let sm = ShapeMatching::new(&grid, SimConfig::default()).expect("sm");
+    let pin = pushed_pin(&grid, &PUSH).expect("pin");
+    let cold = sm.simulate(0.55, &[pin]).expect("cold");
+    let near = sm.simulate(0.5, &[pin]).expect("near");
+    let warm = sm
+        .simulate_from(0.55, &[pin], Some(&near.positions))
+        .expect("warm");
+    assert!(
+        warm.iterations < cold.iterations,
+        "{} vs {}",
+        warm.iterations,
+        cold.iterations
+    );
+    let d = cold
+        .positions
+        .iter()
+        .zip(&warm.positions)
+        .map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f64>().sqrt())
+        .fold(0.0, f64::max);
+    assert!(d < 1e-6, "cold and warm differ by {d} m");
+    assert!(
+        sm.simulate_from(0.5, &[pin], Some(&near.positions[1..]))
+            .is_err()
+    );
+}
+
+#[test]
 fn recovers_its_own_beta_under_1mm_noise() {
     // Literal quadratic (the default): E(β) is steep enough for 1 mm of z noise on every point.
     let grid = common::flat(0.2, 21);
