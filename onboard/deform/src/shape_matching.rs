@@ -14,10 +14,14 @@
 //!   directly. For fixed cluster rotations R_j the blended goal is *linear* in the positions
 //!   (t and A are least-squares fits, [`crate::cluster`]), and the same scalar weights act on x,
 //!   y and z; so each iteration computes all R_j (SVD) and then solves the banded linear system
-//!   M_i p_i − Σ_j Σ_k C^j_ik p_k = Σ_j ((1−β) R_j s_i + β R_j v_i) exactly (one LU per β,
-//!   [`crate::banded`]). This is the local-global alternation of projective dynamics applied to
-//!   PBD's fixed point; it stops when no particle moves more than the tolerance, and the PBD
-//!   residual max‖g_i − p_i‖ is reported.
+//!   M_i p_i − Σ_j Σ_k C^j_ik p_k = Σ_j ((1−β) R_j s_i + β R_j v_i) exactly (one banded LU
+//!   without pivoting per β). This is the local-global alternation of projective dynamics
+//!   applied to PBD's fixed point, with Anderson acceleration; it stops when no particle moves
+//!   more than the tolerance, and the PBD residual max‖g_i − p_i‖ is reported. A test checks
+//!   that 20 000 plain PBD steps end at the same state (within 1 µm).
+//!
+//! The pure-PBD stiffness α only sets the speed of approach, not the fixed point, so the
+//! estimator has no stiffness parameter.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
