@@ -11,6 +11,20 @@
 //! (fig. 8b).
 //!
 //! f64, SI units, x and y horizontal, z up.
+//!
+//! ```
+//! use deform::{BetaConfig, HeightGrid, Push, ShapeMatching, estimate_beta, pushed_pin};
+//!
+//! // A flat 10 × 10 cm patch at 1 cm, pushed 5 mm down in its middle.
+//! let before = HeightGrid::from_fn([0.0, 0.0], 0.01, 11, 11, |_, _| 0.0)?;
+//! let push = Push { xy: [0.05, 0.05], depth_m: 0.005 };
+//! // An observation: here the simulator's own dent for β = 0.4.
+//! let cfg = BetaConfig { samples: 10, ..BetaConfig::default() };
+//! let sim = ShapeMatching::new(&before, cfg.sim)?.simulate(0.4, &[pushed_pin(&before, &push)?])?;
+//! let estimate = estimate_beta(&before, push, &sim.positions, &cfg)?;
+//! assert!((estimate.beta - 0.4).abs() < 1e-9);
+//! # Ok::<(), deform::DeformError>(())
+//! ```
 
 pub(crate) mod banded;
 pub mod cluster;
