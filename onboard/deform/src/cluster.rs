@@ -194,13 +194,13 @@ impl ClusterModel {
     }
 
     /// Goal positions g_i (eq. 10) for the current positions `p` and deformability β, written
-    /// to `out` (`p.len() == out.len() == K`).
+    /// to `out` (`p.len() == out.len() == K`; beyond K, entries are ignored).
     pub fn goals_into(&self, p: &[Vector3<f64>], beta: f64, out: &mut [Vector3<f64>]) {
         let Fit { t, r } = self.fit(p);
         let k = self.s.len();
         for (i, g) in out.iter_mut().enumerate().take(k) {
             let mut fitted = r * self.v[i];
-            for (kk, pk) in p.iter().enumerate() {
+            for (kk, pk) in p.iter().enumerate().take(k) {
                 fitted += (pk - t) * self.w[kk * k + i];
             }
             *g = t + r * self.s[i] * (1.0 - beta) + fitted * beta;
