@@ -14,10 +14,14 @@
 //!   directly. For fixed cluster rotations R_j the blended goal is *linear* in the positions
 //!   (t and A are least-squares fits, [`crate::cluster`]), and the same scalar weights act on x,
 //!   y and z; so each iteration computes all R_j (SVD) and then solves the banded linear system
-//!   M_i p_i − Σ_j Σ_k C^j_ik p_k = Σ_j ((1−β) R_j s_i + β R_j v_i) exactly (one LU per β,
-//!   [`crate::banded`]). This is the local-global alternation of projective dynamics applied to
-//!   PBD's fixed point; it stops when no particle moves more than the tolerance, and the PBD
-//!   residual max‖g_i − p_i‖ is reported.
+//!   M_i p_i − Σ_j Σ_k C^j_ik p_k = Σ_j ((1−β) R_j s_i + β R_j v_i) exactly (one banded LU
+//!   without pivoting per β). This is the local-global alternation of projective dynamics
+//!   applied to PBD's fixed point, with Anderson acceleration; it stops when no particle moves
+//!   more than the tolerance, and the PBD residual max‖g_i − p_i‖ is reported. A test checks
+//!   that 20 000 plain PBD steps end at the same state (within 1 µm).
+//!
+//! The pure-PBD stiffness α only sets the speed of approach, not the fixed point, so the
+//! estimator has no stiffness parameter.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -309,11 +313,35 @@ impl ShapeMatching {
     /// 2018): its fixed point is the same, reached in tens instead of hundreds of iterations at
     /// small β.
     pub fn simulate(&self, beta: f64, pins: &[Pin]) -> Result<Simulation> {
+        self.simulate_from(beta, pins, None)
+    }
+
+    /// [`ShapeMatching::simulate`] started from `start` (e.g. the equilibrium of a nearby β,
+    /// which saves iterations) instead of the rest shape; the fixed nodes are re-imposed.
+    /// `Err` if `start` has the wrong length or non-finite positions.
+    pub fn simulate_from(
+        &self,
+        beta: f64,
+        pins: &[Pin],
+        start: Option<&[[f64; 3]]>,
+    ) -> Result<Simulation> {
         Self::check_beta(beta)?;
         let (fixed, at) = self.constraints(pins)?;
-        let lu = self.system(beta, &fixed)?;
         let n = self.rest.len();
         let mut x = at.clone();
+        if let Some(start) = start {
+            if start.len() != n || !start.iter().flatten().all(|v| v.is_finite()) {
+                return Err(DeformError::Config(
+                    "start: wrong length or not finite".into(),
+                ));
+            }
+            for (xi, (s, &f)) in x.iter_mut().zip(start.iter().zip(&fixed)) {
+                if !f {
+                    *xi = Vector3::from(*s);
+                }
+            }
+        }
+        let lu = self.system(beta, &fixed)?;
         let mut gx = vec![Vector3::zeros(); n];
         let mut rhs = vec![[0.0; 3]; n];
         let mut anderson = Anderson::new(ANDERSON_DEPTH);
