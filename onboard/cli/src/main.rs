@@ -233,6 +233,32 @@ enum Command {
         #[arg(long)]
         ns: String,
     },
+    /// The exploration planner process of an explore mission (started by `sim` when the
+    /// mission's `[explore] planner_process = true`).
+    #[command(hide = true, after_help = EXIT_CODES)]
+    ExplorePlanner {
+        /// The mission file.
+        mission: PathBuf,
+        /// iceoryx2 namespace of the run.
+        #[arg(long)]
+        ns: String,
+        /// Write each region query's iso-surface as `DIR/iso_q<seq>.ply`.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The iso-surface's grid cell, m.
+        #[arg(long, default_value_t = 0.01)]
+        cell: f64,
+    },
+    /// The β-field planner process of a deform mission (started by `sim` when the mission's
+    /// `[deform] planner_process = true`).
+    #[command(hide = true, after_help = EXIT_CODES)]
+    DeformPlanner {
+        /// The mission file.
+        mission: PathBuf,
+        /// iceoryx2 namespace of the run.
+        #[arg(long)]
+        ns: String,
+    },
     /// The simulated CAN bus and track drives of a robot file in real time, bridged over
     /// iceoryx2 for `onboard run` with `devices.canopen.transport = "hil"`, until SIGTERM.
     #[command(hide = true)]
@@ -567,6 +593,20 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
         Command::XviewPlanner { mission, ns } => {
             outcome(missions::children::planner_main(&mission, &ns, |a| {
                 planners::mains::xview_planner(a)
+            }))
+        }
+        Command::ExplorePlanner {
+            mission,
+            ns,
+            out,
+            cell,
+        } => outcome(missions::children::planner_main(&mission, &ns, |a| {
+            let meshes = out.map(|dir| planners::explore_service::MeshOutput { dir, cell_m: cell });
+            planners::mains::explore_planner(a, meshes)
+        })),
+        Command::DeformPlanner { mission, ns } => {
+            outcome(missions::children::planner_main(&mission, &ns, |a| {
+                planners::mains::deform_planner(a)
             }))
         }
         Command::World { mission, ns } => outcome(missions::hil::world_main(&mission, &ns)),

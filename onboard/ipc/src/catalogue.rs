@@ -15,6 +15,7 @@ use serde::de::DeserializeOwned;
 use crate::messages::*;
 use crate::node::{IpcError, IpcNode, Transport, open_port_factory};
 use crate::radio_messages::{DoaReport, RadioSample};
+use crate::tactile_messages::{PointCloudMsg, RegionQueryMsg, TactilePlan, TouchReportMsg};
 use crate::xview_messages::{SemanticGraphMsg, XviewEstimate, graph_role};
 use crate::{FormationPlan, FormationPlanRequest};
 
@@ -101,6 +102,30 @@ impl Message for SemanticGraphMsg {
 }
 
 impl Message for XviewEstimate {
+    fn answers(&self) -> Option<u64> {
+        Some(self.request_seq)
+    }
+}
+
+impl Message for PointCloudMsg {
+    fn request_id(&self) -> Option<u64> {
+        Some(self.seq)
+    }
+}
+
+impl Message for TouchReportMsg {
+    fn request_id(&self) -> Option<u64> {
+        Some(self.seq)
+    }
+}
+
+impl Message for RegionQueryMsg {
+    fn request_id(&self) -> Option<u64> {
+        Some(self.seq)
+    }
+}
+
+impl Message for TactilePlan {
     fn answers(&self) -> Option<u64> {
         Some(self.request_seq)
     }
@@ -237,6 +262,55 @@ pub const XVIEW_PING: Service<Ping> =
 /// Liveness answers, the X-View planner ->.
 pub const XVIEW_PONG: Service<Pong> = Service::new("xview_pong", "xview/pong/v1", 8);
 
+// The tactile planners' services (§1.3.2). Clouds and touches go from the robot's perception
+// and its touch sequencer to a planner and plans come back; the control loop carries none of
+// them (a cloud is 384 KiB), so they are not in `visit` or `NAMES`, which list the loop's ports.
+
+/// Depth clouds of the reachable surface -> the exploration planner (annex D).
+pub const EXPLORE_CLOUD: Service<PointCloudMsg> =
+    Service::new("explore_cloud", "explore/cloud/v1", 2).replied_by("explore_plan");
+/// One touch's measurements -> the exploration planner.
+pub const EXPLORE_TOUCH: Service<TouchReportMsg> =
+    Service::new("explore_touch", "explore/touch/v1", 4).replied_by("explore_plan");
+/// Regions to classify -> the exploration planner.
+pub const EXPLORE_QUERY: Service<RegionQueryMsg> =
+    Service::new("explore_query", "explore/query/v1", 4).replied_by("explore_plan");
+/// Targets, acknowledgements and labels, the exploration planner ->.
+pub const EXPLORE_PLAN: Service<TactilePlan> = Service::new("explore_plan", "explore/plan/v1", 8);
+/// Liveness probes -> the exploration planner.
+pub const EXPLORE_PING: Service<Ping> =
+    Service::new("explore_ping", "explore/ping/v1", 8).replied_by("explore_pong");
+/// Liveness answers, the exploration planner ->.
+pub const EXPLORE_PONG: Service<Pong> = Service::new("explore_pong", "explore/pong/v1", 8);
+/// Depth clouds (the surface, then each dent) -> the β-field planner (annex E).
+pub const DEFORM_CLOUD: Service<PointCloudMsg> =
+    Service::new("deform_cloud", "deform/cloud/v1", 2).replied_by("deform_plan");
+/// One push's measurements -> the β-field planner.
+pub const DEFORM_TOUCH: Service<TouchReportMsg> =
+    Service::new("deform_touch", "deform/touch/v1", 4);
+/// The next push and the β of the last, the β-field planner ->.
+pub const DEFORM_PLAN: Service<TactilePlan> = Service::new("deform_plan", "deform/plan/v1", 8);
+/// Liveness probes -> the β-field planner.
+pub const DEFORM_PING: Service<Ping> =
+    Service::new("deform_ping", "deform/ping/v1", 8).replied_by("deform_pong");
+/// Liveness answers, the β-field planner ->.
+pub const DEFORM_PONG: Service<Pong> = Service::new("deform_pong", "deform/pong/v1", 8);
+
+/// The tactile planners' topics, for the test that they are distinct from the loop's.
+pub const TACTILE_TOPICS: [&str; 11] = [
+    EXPLORE_CLOUD.topic,
+    EXPLORE_TOUCH.topic,
+    EXPLORE_QUERY.topic,
+    EXPLORE_PLAN.topic,
+    EXPLORE_PING.topic,
+    EXPLORE_PONG.topic,
+    DEFORM_CLOUD.topic,
+    DEFORM_TOUCH.topic,
+    DEFORM_PLAN.topic,
+    DEFORM_PING.topic,
+    DEFORM_PONG.topic,
+];
+
 /// Something done with a service found by name: the runtime builds typed ports this way.
 pub trait ServiceVisitor {
     /// What the visit gives.
@@ -331,9 +405,13 @@ mod tests {
             }
             topics.push(topic);
         }
+        for t in TACTILE_TOPICS {
+            service_name("test", "ugv1", t).expect("valid name");
+            topics.push(t);
+        }
         topics.sort();
         topics.dedup();
-        assert_eq!(topics.len(), NAMES.len());
+        assert_eq!(topics.len(), NAMES.len() + TACTILE_TOPICS.len());
         assert!(visit("no_such_service", Topic).is_none());
     }
 

@@ -14,6 +14,7 @@ pub mod node;
 pub mod outbox;
 pub mod radio_messages;
 pub mod safe;
+pub mod tactile_messages;
 pub mod xview_messages;
 
 pub use catalogue::{Message, Service};
@@ -22,4 +23,5 @@ pub use messages::*;
 pub use node::{IpcError, IpcNode, Transport, open_node, quiet_iceoryx2_log};
 pub use radio_messages::*;
 pub use safe::{SafeReason, SafeReasons};
+pub use tactile_messages::*;
 pub use xview_messages::*;

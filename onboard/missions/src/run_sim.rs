@@ -8,7 +8,7 @@ use settings::mission::MissionKind;
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, kind_name};
 use crate::kinds::{
-    arm_touch, doa_eval, formation_carry, mav_pick, navigation, rcamp, registration, xview,
+    arm_touch, doa_eval, formation_carry, mav_pick, navigation, rcamp, registration, tactile, xview,
 };
 
 /// What `onboard sim` was asked for besides the mission.
@@ -63,12 +63,16 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
     if o.out.is_some()
         && !matches!(
             kind,
-            MissionKind::Rcamp | MissionKind::Xview | MissionKind::Registration
+            MissionKind::Rcamp
+                | MissionKind::Xview
+                | MissionKind::Registration
+                | MissionKind::Explore
+                | MissionKind::Deform
         )
     {
         return Err(MissionError::Usage(format!(
-            "--out: only rcamp, xview and registration missions write pictures and logs to a \
-             folder; {} is of kind {}",
+            "--out: only rcamp, xview, registration, explore and deform missions write \
+             pictures and logs to a folder; {} is of kind {}",
             mission_path.display(),
             kind_name(kind)
         )));
@@ -80,6 +84,8 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
                 | MissionKind::MavPick
                 | MissionKind::Xview
                 | MissionKind::Registration
+                | MissionKind::Explore
+                | MissionKind::Deform
         )
     {
         return Err(MissionError::Usage(format!(
@@ -106,6 +112,8 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
         MissionKind::Rcamp => rcamp::run(&files, o, picture.as_ref()),
         MissionKind::FormationCarry => formation_carry::run(&files, o, picture.as_ref()),
         MissionKind::ArmTouch => arm_touch::run(&files, o),
+        MissionKind::Explore => tactile::explore::run(&files, o),
+        MissionKind::Deform => tactile::deform::run(&files, o),
         MissionKind::MavPick => mav_pick::run(&files, o),
         MissionKind::Xview => {
             if o.record.is_some() {

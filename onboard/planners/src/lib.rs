@@ -12,13 +12,19 @@
 //!   section ([`formation_mission`]), timed and smoothed.
 //! - [`xview_service`]: X-View (annex G): a database graph in, query graphs answered with the
 //!   query robot's pose in the database frame and a consistency score.
+//! - [`explore_service`]: active tactile exploration (annex D): a surface cloud in, touch
+//!   targets out, each touch's measurements learned, regions classified.
+//! - [`deform_service`]: deformability (annex E): the surface in, each push's dent turned into
+//!   a β by shape matching, the β-field learned, the next push where it is uncertain.
 //! - [`endpoints`]: liveness and plan-protocol endpoints the services share.
 #![warn(missing_docs)]
 
 pub mod astar;
 pub mod astar_service;
+pub mod deform_service;
 pub mod endpoints;
 pub mod error;
+pub mod explore_service;
 pub mod formation_mission;
 pub mod formation_service;
 pub mod grid;

@@ -7,7 +7,9 @@ use std::sync::atomic::AtomicBool;
 use ipc::{IpcError, IpcNode};
 
 use crate::astar_service::{AstarService, PlannerState};
+use crate::deform_service::{DeformService, DeformState};
 use crate::error::PlannersError;
+use crate::explore_service::{ExploreService, ExploreState, MeshOutput, explore_config};
 use crate::formation_mission::{mission_world, plan_config};
 use crate::formation_service::FormationService;
 use crate::grid::OccupancyGrid;
@@ -161,6 +163,39 @@ pub fn xview_planner(args: &ProcessArgs) -> Result<(), PlannersError> {
         xview::XView::new(estimator_config(m).map_err(build)?).map_err(|e| build(e.to_string()))?;
     let node = args.open_node("xview-planner")?;
     let mut service = XviewService::open(&node, args.namespace, &robot.name, XviewState::new(xv))?;
+    serve(&mut service, args.stop);
+    Ok(())
+}
+
+/// The exploration planner process of an `explore` mission (`onboard explore-planner`):
+/// annex D's planner with the mission's `[explore.planner]`; with `meshes`, each region query
+/// also writes the iso-surface.
+pub fn explore_planner(
+    args: &ProcessArgs,
+    meshes: Option<MeshOutput>,
+) -> Result<(), PlannersError> {
+    let (mission, robot) = settings::load_mission(args.mission)?;
+    let m = needed(
+        args,
+        mission.explore.as_ref(),
+        "explore",
+        "exploration planner",
+    )?;
+    let state = ExploreState::new(explore_config(&m.planner, m.probe.contact_n));
+    let node = args.open_node("explore-planner")?;
+    let mut service = ExploreService::open(&node, args.namespace, &robot.name, state, meshes)?;
+    serve(&mut service, args.stop);
+    Ok(())
+}
+
+/// The β-field planner process of a `deform` mission (`onboard deform-planner`): annex E's
+/// planner with the mission's `[deform.planner]` and seed.
+pub fn deform_planner(args: &ProcessArgs) -> Result<(), PlannersError> {
+    let (mission, robot) = settings::load_mission(args.mission)?;
+    let m = needed(args, mission.deform.as_ref(), "deform", "β-field planner")?;
+    let state = DeformState::new(m.planner, mission.seed);
+    let node = args.open_node("deform-planner")?;
+    let mut service = DeformService::open(&node, args.namespace, &robot.name, state)?;
     serve(&mut service, args.stop);
     Ok(())
 }

@@ -23,6 +23,10 @@ pub struct ArmTouchMission {
     pub standoff_m: f64,
     /// Approach speed, m/s.
     pub approach_speed_mps: f64,
+    /// No contact this far beyond the target: the approach gives up and holds, m (default: the
+    /// standoff).
+    #[serde(default)]
+    pub overtravel_m: Option<f64>,
     /// How long the force is held after contact before the mission ends, s.
     pub hold_s: f64,
     /// The force controller.
@@ -171,6 +175,9 @@ impl ArmTouchMission {
             "arm_touch.approach_speed_mps",
             within(self.approach_speed_mps, 1e-4, 0.5),
         );
+        if let Some(o) = self.overtravel_m {
+            v.check("arm_touch.overtravel_m", within(o, 0.001, 0.5));
+        }
         v.check("arm_touch.hold_s", positive(self.hold_s));
         let c = &self.control;
         v.check(

@@ -18,6 +18,7 @@ pub mod radio;
 pub mod rcamp;
 pub mod registration;
 pub mod robot;
+pub mod tactile;
 pub mod wifi_devices;
 pub mod world;
 pub mod xview;

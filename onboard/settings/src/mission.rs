@@ -64,6 +64,12 @@ pub struct MissionConfig {
     /// UAV–UGV map registration trials, for the `registration` kind.
     #[serde(default)]
     pub registration: Option<crate::registration::RegistrationMission>,
+    /// Active tactile exploration, for the `explore` kind.
+    #[serde(default)]
+    pub explore: Option<crate::tactile::ExploreMission>,
+    /// Deformability mapping, for the `deform` kind.
+    #[serde(default)]
+    pub deform: Option<crate::tactile::DeformMission>,
 }
 
 /// The kinds of mission (`kind = "..."`); the robot file's task graph must fit the kind.
@@ -91,6 +97,12 @@ pub enum MissionKind {
     /// UAV–UGV map registration (annex F), trial after trial, offline on the simulated site;
     /// needs `[registration]`.
     Registration,
+    /// Active tactile exploration of a table (annex D): the arm touches where the camera's
+    /// cloud is uncertain, over CAN, case after case; needs `[explore]`.
+    Explore,
+    /// Deformability mapping (annex E): the arm pushes foams and the β-field is learned, case
+    /// after case; needs `[deform]`.
+    Deform,
 }
 
 /// A planar pose.
@@ -443,6 +455,33 @@ impl MissionConfig {
                 "registration",
                 Err("a [registration] section belongs to a mission of kind registration".into()),
             );
+        }
+        for (kind, present, section) in [
+            (MissionKind::Explore, self.explore.is_some(), "explore"),
+            (MissionKind::Deform, self.deform.is_some(), "deform"),
+        ] {
+            if self.kind == kind && !present {
+                v.check(
+                    section,
+                    Err(format!(
+                        "a mission of kind {section} needs a [{section}] section"
+                    )),
+                );
+            }
+            if self.kind != kind && present {
+                v.check(
+                    section,
+                    Err(format!(
+                        "a [{section}] section belongs to a mission of kind {section}"
+                    )),
+                );
+            }
+        }
+        if let Some(e) = &self.explore {
+            e.validate(&mut v);
+        }
+        if let Some(d) = &self.deform {
+            d.validate(&mut v);
         }
         if self.kind == MissionKind::ArmTouch && self.arm_touch.is_none() {
             v.check(

@@ -9,5 +9,6 @@ pub mod mav_pick;
 pub mod navigation;
 pub mod rcamp;
 pub mod registration;
+pub mod tactile;
 pub mod ugv;
 pub mod xview;

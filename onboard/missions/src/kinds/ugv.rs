@@ -22,6 +22,7 @@ use crate::report::{RunFacts, SafeStateLog};
 use crate::sim::{SharedWifi, UgvDevices};
 
 /// A mission file with its robot file, and where the run's services live.
+#[derive(Debug, Clone)]
 pub struct MissionFiles {
     /// The mission file.
     pub mission_path: PathBuf,
@@ -284,6 +285,8 @@ pub fn kind_name(k: settings::mission::MissionKind) -> &'static str {
         MavPick => "mav_pick",
         Xview => "xview",
         Registration => "registration",
+        Explore => "explore",
+        Deform => "deform",
     }
 }
 

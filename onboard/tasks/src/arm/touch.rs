@@ -161,8 +161,8 @@ impl Task for ArmTouch {
             max_force_speed_mps: k.max_force_speed_mps,
             retract_m: k.retract_m,
             damping: arm.ik_damping,
-            // Our choice: as far past the target as the standoff before it.
-            overtravel_m: m.standoff_m,
+            // By default (our choice) as far past the target as the standoff before it.
+            overtravel_m: m.overtravel_m.unwrap_or(m.standoff_m),
         });
         c.standoff_m = m.standoff_m;
         c.period_s = ctx.period_ns as f64 * 1e-9;

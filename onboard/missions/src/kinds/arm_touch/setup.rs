@@ -118,6 +118,19 @@ pub fn world(
     sim: &TouchSim,
     seed: u64,
 ) -> Result<ArmLockstep, String> {
+    let spec = arm_spec(arm, fs, sim, surface(m, sim), seed);
+    Ok(ArmLockstep::new(ArmWorld::new(spec)?))
+}
+
+/// The simulated arm of `seed`: the robot file's arm with `sim`'s calibration errors and
+/// sensor, touching `surface` (unless the world is built with another contact model).
+pub fn arm_spec(
+    arm: &ArmSettings,
+    fs: &ForceSensorSettings,
+    sim: &TouchSim,
+    surface: Surface,
+    seed: u64,
+) -> ArmSpec {
     // The true arm is not the robot file's: its DH parameters are off by a seeded calibration
     // error within the mission's bounds.
     let mut cal = ChaCha8Rng::seed_from_u64(seed.wrapping_add(3));
@@ -145,7 +158,7 @@ pub fn world(
     // A zero offset of the unloaded sensor, what its tare removes (our choice: up to ±1 N).
     let offset_n: [f64; 3] = core::array::from_fn(|_| 2.0 * rng.random::<f64>() - 1.0);
     let e = sim.sensitivity_error;
-    let spec = ArmSpec {
+    ArmSpec {
         dh,
         tool_z_m: arm.tool_z_m,
         drives,
@@ -158,13 +171,12 @@ pub fn world(
             offset_n,
             seed: seed.wrapping_add(1),
         },
-        surface: surface(m, sim),
+        surface,
         bus: BusConfig {
             seed: seed.wrapping_add(2),
             ..BusConfig::default()
         },
-    };
-    Ok(ArmLockstep::new(ArmWorld::new(spec)?))
+    }
 }
 
 /// The devices of a simulated arm: the real drivers on the simulated bus.

@@ -1,0 +1,112 @@
+//! Replays an explore run's cloud and touches through the exploration planner and shows why a
+//! region got its label: the implicit surface's values down a column at the region's centre,
+//! and the touches' tactile points near it.
+//!
+//! `cargo run -p planners --example explore_replay -- RUN_DIR TAG X Y RADIUS`
+//! with the files an explore mission writes with `--out` (`TAG_cloud.ply`, `TAG_touchK.json`).
+
+use std::path::Path;
+
+use ipc::{PointCloudMsg, QueryRegion, RegionQueryMsg, TouchReportMsg, cloud_role};
+use planners::explore_service::{ExploreState, explore_config};
+use settings::tactile::ExplorePlanner;
+
+fn read_ply(path: &Path) -> Result<Vec<[f32; 3]>, String> {
+    let b = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let end = b"end_header\n";
+    let i = b
+        .windows(end.len())
+        .position(|w| w == end)
+        .ok_or("no PLY header")?
+        + end.len();
+    let header = String::from_utf8_lossy(&b[..i]);
+    let n: usize = header
+        .lines()
+        .find_map(|l| l.strip_prefix("element vertex "))
+        .and_then(|v| v.trim().parse().ok())
+        .ok_or("no vertex count")?;
+    let f = |k: usize| f32::from_le_bytes([b[k], b[k + 1], b[k + 2], b[k + 3]]);
+    Ok((0..n)
+        .map(|v| {
+            let k = i + 12 * v;
+            [f(k), f(k + 4), f(k + 8)]
+        })
+        .collect())
+}
+
+fn main() -> Result<(), String> {
+    let a: Vec<String> = std::env::args().collect();
+    if a.len() != 6 {
+        return Err("usage: explore_replay RUN_DIR TAG X Y RADIUS".into());
+    }
+    let dir = Path::new(&a[1]);
+    let tag = &a[2];
+    let num = |s: &str| s.parse::<f64>().map_err(|e| format!("{s}: {e}"));
+    let (x, y, r) = (num(&a[3])?, num(&a[4])?, num(&a[5])?);
+    let planner = ExplorePlanner {
+        min_area_m2: 0.0002,
+        max_targets: 4,
+        min_separation_m: 0.04,
+        classifier_threshold_m: 0.02,
+        iso_spacing_m: 0.01,
+    };
+    let mut state = ExploreState::new(explore_config(&planner, 0.5));
+    let cloud = read_ply(&dir.join(format!("{tag}_cloud.ply")))?;
+    let mut m = Box::<PointCloudMsg>::default();
+    m.seq = 1;
+    m.role = cloud_role::SURFACE;
+    m.fill(&cloud)?;
+    let plan = state.cloud(&m);
+    println!("surface: {} points, status {}", cloud.len(), plan.status);
+    for t in plan.targets() {
+        println!(
+            "  target {:?} approach {:?} var {:.2e}",
+            t.point, t.approach, t.variance
+        );
+    }
+    for k in 0.. {
+        let p = dir.join(format!("{tag}_touch{k}.json"));
+        let Ok(text) = std::fs::read_to_string(&p) else {
+            break;
+        };
+        let t: TouchReportMsg = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+        let near = t
+            .samples()
+            .iter()
+            .filter(|s| (s.tip[0] - x).hypot(s.tip[1] - y) < r + 0.02)
+            .count();
+        let ack = state.touch(&t);
+        let last = t.samples().last().copied().unwrap_or_default();
+        println!(
+            "touch {k}: end {}, {} samples ({near} near the region), last tip {:?} force {:?}, status {}",
+            t.end,
+            t.samples().len(),
+            last.tip,
+            last.force_n,
+            ack.status
+        );
+    }
+    let model = state.model().ok_or("no model")?;
+    let reference = model.reference_m();
+    println!(
+        "reference height {reference:.4} m; GRF at the centre {:?}",
+        model.grf().mean_var(x, y)
+    );
+    for i in -15..=10 {
+        let z = reference + 0.01 * f64::from(i);
+        let p = model.gpis().predict(&[x, y, z]);
+        println!("  z {z:.3}: GPIS mean {:+.3} var {:.3}", p.mean, p.var);
+    }
+    let q = RegionQueryMsg {
+        seq: 9,
+        len: 1,
+        regions: {
+            let mut r0 = [QueryRegion::default(); ipc::MAX_QUERY_REGIONS];
+            r0[0] = QueryRegion { x, y, radius_m: r };
+            r0
+        },
+        ..RegionQueryMsg::default()
+    };
+    println!("label {:?}", state.query(&q).labels());
+    Ok(())
+}
