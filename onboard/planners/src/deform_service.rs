@@ -34,12 +34,12 @@ use crate::endpoints::Liveness;
 use crate::serve::Service;
 
 /// The arm's removal from a cloud (annex E: a convex hull from the arm's own kinematics): the
-/// points within this distance of the stick's axis, from the tip back along the approach for
-/// `ARM_LENGTH_M`, are the arm's. Our choice: the 10 cm stick, the hand behind it (5 cm
-/// across) and 1 cm of margin.
-const ARM_RADIUS_M: f64 = 0.035;
-/// See [`ARM_RADIUS_M`].
-const ARM_LENGTH_M: f64 = 0.3;
+/// robot's model of its stick and hand as two cylinders along the approach from the tip, each
+/// with 1.5 cm of margin. Our numbers: the 10 cm stick (6 mm across), then the Jaco2's hand,
+/// taken as 5 cm in radius and 15 cm long.
+const STICK: (f64, f64) = (0.10, 0.006 + 0.015);
+/// See [`STICK`]: the hand's length and radius, m.
+const HAND: (f64, f64) = (0.15 + 0.015, 0.05 + 0.015);
 /// The Optoforce's sphere at the stick's tip, m (its 8 mm): the virtual tactile points lie on
 /// its lower cap.
 const TIP_RADIUS_M: f64 = 0.004;
@@ -47,6 +47,10 @@ const TIP_RADIUS_M: f64 = 0.004;
 /// choice: a push on the edge tells nothing about the surface and the world model is weak
 /// there).
 const EDGE_MARGIN_M: f64 = 0.03;
+
+/// No push is planned this close to one the arm could not make, m (our choice: the arm's
+/// reach ends within centimetres of an unreachable target).
+const EXCLUDED_RADIUS_M: f64 = 0.05;
 
 /// What a push found.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,6 +78,8 @@ pub struct DeformState {
     surface: Option<Surface>,
     pushes: Vec<PushResult>,
     pending: Option<TouchReportMsg>,
+    /// Targets the arm could not push (out of reach): no push is planned near them again.
+    excluded: Vec<[f64; 2]>,
     seed: u64,
     rng: ChaCha8Rng,
 }
@@ -111,6 +117,7 @@ impl DeformState {
             surface: None,
             pushes: Vec::new(),
             pending: None,
+            excluded: Vec::new(),
             seed,
             rng: ChaCha8Rng::seed_from_u64(seed),
         }
@@ -133,15 +140,25 @@ impl DeformState {
         }
     }
 
-    /// A push's measurements: kept until the cloud observed during it arrives.
-    pub fn touch(&mut self, m: &TouchReportMsg) {
-        self.pending = Some(*m);
+    /// A push's measurements: a held push is kept until the cloud observed during it arrives
+    /// (`None`); a push that could not be made is answered at once with another target, away
+    /// from it.
+    pub fn touch(&mut self, m: &TouchReportMsg) -> Option<TactilePlan> {
+        if m.end == touch_end::HELD {
+            self.pending = Some(*m);
+            return None;
+        }
+        self.excluded.push([m.target_point[0], m.target_point[1]]);
+        let mut out = plan(m.seq, tactile_status::OK);
+        self.next_target(&mut out);
+        Some(out)
     }
 
     fn surface_cloud(&mut self, m: &PointCloudMsg) -> TactilePlan {
         let t = Instant::now();
         self.pushes.clear();
         self.pending = None;
+        self.excluded.clear();
         self.rng = ChaCha8Rng::seed_from_u64(self.seed ^ m.seq.rotate_left(32));
         let points = finite_points(m);
         let world = match TerrainGrf::fit(&points, &GrfConfig::default()) {
@@ -281,15 +298,30 @@ impl DeformState {
         };
         let max = var.iter().copied().fold(0.0, f64::max);
         out.max_variance = max;
-        let above: Vec<usize> = (0..var.len())
-            .filter(|&i| var[i] > self.p.variance_threshold)
-            .collect();
-        if above.is_empty() || self.pushes.len() >= self.p.max_pushes as usize {
+        if max <= self.p.variance_threshold
+            || self.pushes.len() + self.excluded.len() >= self.p.max_pushes as usize
+        {
             out.done = 1;
             return;
         }
-        // Annex E: a randomly selected point among the regions of highest uncertainty.
-        let i = above[self.rng.random_range(0..above.len())];
+        // Annex E: a point drawn at random "among the regions carrying higher uncertainty":
+        // those above the threshold and within the top tenth of the variance's span above it
+        // (our reading), away from pushes the arm could not make.
+        let floor = max - 0.1 * (max - self.p.variance_threshold);
+        let candidates: Vec<usize> = (0..var.len())
+            .filter(|&i| var[i] >= floor && var[i] > self.p.variance_threshold)
+            .filter(|&i| {
+                let [x, y, _] = grid.node(i);
+                self.excluded
+                    .iter()
+                    .all(|e| (e[0] - x).hypot(e[1] - y) > EXCLUDED_RADIUS_M)
+            })
+            .collect();
+        if candidates.is_empty() {
+            out.done = 1;
+            return;
+        }
+        let i = candidates[self.rng.random_range(0..candidates.len())];
         let [x, y, _] = grid.node(i);
         out.targets[0] = self.target_at([x, y], var[i]);
         out.targets_len = 1;
@@ -320,13 +352,16 @@ impl DeformState {
                 let d = [q[0] - tip[0], q[1] - tip[1], q[2] - tip[2]];
                 let along = -(d[0] * a[0] + d[1] * a[1] + d[2] * a[2]);
                 let r2 = d.iter().map(|c| c * c).sum::<f64>() - along * along;
-                !(along > -TIP_RADIUS_M && along < ARM_LENGTH_M && r2 < ARM_RADIUS_M.powi(2))
+                let on_stick = along > -TIP_RADIUS_M && along < STICK.0 && r2 < STICK.1.powi(2);
+                let on_hand = along >= STICK.0 && along < STICK.0 + HAND.0 && r2 < HAND.1.powi(2);
+                !(on_stick || on_hand)
             })
             .filter(|q| {
                 (q[0] - tip[0]).abs() <= p.roi_half_m && (q[1] - tip[1]).abs() <= p.roi_half_m
             })
             .collect();
         times[1] = ms(t1);
+        let n_roi = points.len();
         // GPR-touch: the cropped dent and the virtual tactile points on the sensor's lower cap
         // (its lowest point and rings around it), where the arm hides the surface.
         let t0 = Instant::now();
@@ -392,6 +427,15 @@ impl DeformState {
         )
         .map_err(|e| e.to_string())?;
         times[3] = ms(t3);
+        log::debug!(
+            "push {}: observed {} points in the ROI, E(β) {:?}",
+            report.seq,
+            n_roi,
+            est.curve
+                .iter()
+                .map(|(b, e)| (*b, (e * 1e4).round() / 10.0))
+                .collect::<Vec<_>>()
+        );
         log::info!(
             "push {} at ({:.3}, {:.3}): dent {:.1} mm, β {:.2} (E {:.2} mm)",
             report.seq,
@@ -443,24 +487,37 @@ impl DeformService {
     }
 }
 
+impl DeformService {
+    fn send(&self, p: TactilePlan) {
+        if let Err(e) = self.plans.send_copy(p) {
+            log::warn!("plan for {} not sent: {e:?}", p.request_seq);
+        }
+    }
+
+    /// Takes every push report in, answering those that need no cloud; true if any came.
+    fn take_touches(&mut self) -> bool {
+        let mut any = false;
+        while let Ok(Some(touch)) = self.touches.receive() {
+            any = true;
+            if let Some(p) = self.state.touch(&touch) {
+                self.send(p);
+            }
+        }
+        any
+    }
+}
+
 impl Service for DeformService {
     fn poll(&mut self) -> bool {
         let mut busy = self.liveness.answer_pings(0);
         // A push's measurements come before the cloud observed during it.
-        while let Ok(Some(sample)) = self.touches.receive() {
-            busy = true;
-            self.state.touch(&sample);
-        }
+        busy |= self.take_touches();
         while let Ok(Some(sample)) = self.clouds.receive() {
             busy = true;
             // A push sent before this cloud is delivered by now (iceoryx2 delivers on send).
-            while let Ok(Some(touch)) = self.touches.receive() {
-                self.state.touch(&touch);
-            }
+            self.take_touches();
             let p = self.state.cloud(&sample);
-            if let Err(e) = self.plans.send_copy(p) {
-                log::warn!("plan for {} not sent: {e:?}", p.request_seq);
-            }
+            self.send(p);
         }
         busy
     }

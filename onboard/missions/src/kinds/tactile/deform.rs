@@ -284,10 +284,19 @@ fn run_once(
             hardness_n,
             region,
         };
-        if result.end == TouchEnd::Unreachable {
-            log::warn!("{tag} push {k}: out of the arm's reach");
+        if result.end != TouchEnd::Held {
+            // Out of reach, or no contact held: the planner is told and plans another.
+            log::warn!("{tag} push {k}: {}", figure.end);
             run.pushes.push(figure);
-            break;
+            *seq += 1;
+            let mut report = Box::<TouchReportMsg>::default();
+            report.seq = *seq;
+            report.target = (k - 1) as u32;
+            report.end = touch_end::ABORTED;
+            report.target_point = t.point;
+            report.approach = t.approach;
+            plan = link.push_failed(&report)?;
+            continue;
         }
         // The camera sees the dent while the tip holds the force, the stick and hand in view.
         let scene = match truth.contact_point {
@@ -311,11 +320,7 @@ fn run_once(
         let mut report = Box::<TouchReportMsg>::default();
         report.seq = *seq;
         report.target = (k - 1) as u32;
-        report.end = match result.end {
-            TouchEnd::Held => touch_end::HELD,
-            TouchEnd::NoContact => touch_end::NO_CONTACT,
-            _ => touch_end::ABORTED,
-        };
+        report.end = touch_end::HELD;
         report.target_point = t.point;
         report.approach = t.approach;
         let samples: Vec<TouchSampleMsg> = result

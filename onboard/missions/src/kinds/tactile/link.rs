@@ -189,12 +189,34 @@ impl DeformLink {
         touch: &TouchReportMsg,
         cloud: &PointCloudMsg,
     ) -> Result<TactilePlan, MissionError> {
-        match self {
-            Self::Local(s) => {
-                s.touch(touch);
-                Ok(s.cloud(cloud))
+        self.push_report(touch, Some(cloud))
+    }
+
+    /// Tells the planner a push could not be made; the answer holds another push, or done.
+    pub fn push_failed(&mut self, touch: &TouchReportMsg) -> Result<TactilePlan, MissionError> {
+        self.push_report(touch, None)
+    }
+
+    fn push_report(
+        &mut self,
+        touch: &TouchReportMsg,
+        cloud: Option<&PointCloudMsg>,
+    ) -> Result<TactilePlan, MissionError> {
+        match (self, cloud) {
+            (Self::Local(s), cloud) => match (s.touch(touch), cloud) {
+                (Some(p), _) => Ok(p),
+                (None, Some(c)) => Ok(s.cloud(c)),
+                (None, None) => Err(MissionError::Runtime(
+                    "a held push needs the cloud observed during it".into(),
+                )),
+            },
+            (Self::Process(p), None) => {
+                p.touches
+                    .send_copy(*touch)
+                    .map_err(|e| not_sent("push", touch.seq, e))?;
+                p.wait(touch.seq)
             }
-            Self::Process(p) => {
+            (Self::Process(p), Some(cloud)) => {
                 p.touches
                     .send_copy(*touch)
                     .map_err(|e| not_sent("push", touch.seq, e))?;

@@ -315,6 +315,16 @@ pub struct DeformRun {
     pub interrupted: bool,
 }
 
+impl DeformRun {
+    /// Pushes the arm made (an unreachable target is none).
+    pub fn interactions(&self) -> usize {
+        self.pushes
+            .iter()
+            .filter(|p| p.end != "unreachable")
+            .count()
+    }
+}
+
 /// One push.
 #[derive(Debug, Clone, Serialize)]
 pub struct PushFigure {
@@ -375,7 +385,7 @@ impl DeformCase {
             .iter()
             .filter(|r| r.regions_found == r.regions_true)
             .count();
-        let pushes: Vec<usize> = runs.iter().map(|r| r.pushes.len()).collect();
+        let pushes: Vec<usize> = runs.iter().map(DeformRun::interactions).collect();
         let mut steps: Vec<f64> = runs.iter().flat_map(|r| r.step_ms.clone()).collect();
         let compute_max_ms = steps.iter().copied().fold(0.0, f64::max);
         let ordered = runs.iter().filter(|r| r.beta_ordered).count();
