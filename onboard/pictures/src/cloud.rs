@@ -34,6 +34,8 @@ pub struct CloudPicture {
     pub axes: (String, String),
     /// Largest plotting area, px; the extent's aspect decides the rest.
     pub max_plot_px: (u32, u32),
+    /// The least room around the clouds' extent, m (a site's 0.5 m; a table's centimetres).
+    pub min_margin_m: f64,
 }
 
 impl CloudPicture {
@@ -44,6 +46,7 @@ impl CloudPicture {
             layers,
             axes: (axes.0.into(), axes.1.into()),
             max_plot_px: (900, 700),
+            min_margin_m: 0.5,
         }
     }
 
@@ -67,7 +70,7 @@ impl CloudPicture {
             (y0, y1) = (y0.min(p[1]), y1.max(p[1]));
         }
         let pad = |a: f64, b: f64| {
-            let r = ((b - a) * 0.02).max(0.5);
+            let r = ((b - a) * 0.02).max(self.min_margin_m);
             (a - r, b + r)
         };
         (pad(x0, x1), pad(y0, y1))

@@ -47,7 +47,7 @@ pub use cloud::{CloudLayer, CloudPicture};
 pub use formation_plan::{FormationPictureOptions, formation_plan_picture};
 pub use mission::{MissionTrace, carry_picture, mission_picture};
 pub use output::{DrawError, Format, render_rgb, render_svg, write};
-pub use radio_map::{HeatGrid, RadioMapPicture};
+pub use radio_map::{FieldLabels, HeatGrid, RadioMapPicture};
 pub use series::{Series, SeriesPicture};
 pub use style::{PALETTE, Rgb, palette};
 pub use world::{Disc, Marker, MarkerKind, NamedPath, PathStyle, Polygon, WorldPicture};

@@ -77,6 +77,37 @@ pub struct RadioMapPicture {
     pub buildings: Vec<Vec<Point>>,
     /// Walls as segments, m.
     pub walls: Vec<[Point; 2]>,
+    /// The panels' captions and units and the markers' legend (the radio map's by default; a
+    /// β-field names its own).
+    pub labels: FieldLabels,
+}
+
+/// What a two-panel field picture calls its panels and markers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldLabels {
+    /// The mean panel's caption.
+    pub mean_caption: String,
+    /// Its colour bar's unit.
+    pub mean_unit: String,
+    /// The variance panel's caption.
+    pub var_caption: String,
+    /// Its colour bar's unit.
+    pub var_unit: String,
+    /// The markers' (`aps`) legend text.
+    pub marker: String,
+}
+
+impl Default for FieldLabels {
+    /// The radio map's: RSS in dBm, access points.
+    fn default() -> Self {
+        Self {
+            mean_caption: "predicted RSS mean".into(),
+            mean_unit: "mean (dBm)".into(),
+            var_caption: "variance".into(),
+            var_unit: "variance (dB²)".into(),
+            marker: AP_LABEL.into(),
+        }
+    }
 }
 
 /// Largest plotting area of one panel, px. Chosen: two panels, their colour bars and the legend
@@ -95,8 +126,8 @@ const BUILDING_LABEL: &str = "building";
 const WALL_LABEL: &str = "wall";
 
 struct Panel<'a> {
-    caption: &'static str,
-    unit: &'static str,
+    caption: &'a str,
+    unit: &'a str,
     values: &'a [f64],
     colours: Colours,
 }
@@ -113,6 +144,7 @@ impl RadioMapPicture {
             aps: Vec::new(),
             buildings: Vec::new(),
             walls: Vec::new(),
+            labels: FieldLabels::default(),
         }
     }
 
@@ -123,7 +155,7 @@ impl RadioMapPicture {
             (!self.buildings.is_empty()).then_some(BUILDING_LABEL),
             (!self.walls.is_empty()).then_some(WALL_LABEL),
         ];
-        let ap = (!self.aps.is_empty()).then_some(AP_LABEL);
+        let ap = (!self.aps.is_empty()).then_some(self.labels.marker.as_str());
         fixed
             .into_iter()
             .flatten()
@@ -143,8 +175,11 @@ impl RadioMapPicture {
             right,
         };
         [
-            frame(MEAN_CAPTION, BAR_SPACE),
-            frame(VAR_CAPTION, BAR_SPACE + column_width(&self.legend_labels())),
+            frame(&self.labels.mean_caption, BAR_SPACE),
+            frame(
+                &self.labels.var_caption,
+                BAR_SPACE + column_width(&self.legend_labels()),
+            ),
         ]
     }
 
@@ -186,14 +221,11 @@ impl RadioMapPicture {
             p.draw(chart, legend)?;
         }
         for ap in &self.aps {
-            Marker::new(MarkerKind::AccessPoint, *ap, AP_LABEL).draw(chart, legend)?;
+            Marker::new(MarkerKind::AccessPoint, *ap, &self.labels.marker).draw(chart, legend)?;
         }
         Ok(())
     }
 }
-
-const MEAN_CAPTION: &str = "predicted RSS mean";
-const VAR_CAPTION: &str = "variance";
 
 /// The smallest and largest finite value, widened to a non-empty range.
 fn finite_range(v: &[f64]) -> (f64, f64) {
@@ -267,14 +299,14 @@ impl Picture for RadioMapPicture {
         let top = self.title_height();
         let panels = [
             Panel {
-                caption: MEAN_CAPTION,
-                unit: "mean (dBm)",
+                caption: &self.labels.mean_caption,
+                unit: &self.labels.mean_unit,
                 values: &self.mean,
                 colours: Colours::viridis(),
             },
             Panel {
-                caption: VAR_CAPTION,
-                unit: "variance (dB²)",
+                caption: &self.labels.var_caption,
+                unit: &self.labels.var_unit,
                 values: &self.var,
                 colours: Colours::inferno(),
             },

@@ -72,6 +72,62 @@ struct Surface {
     hi: [f64; 2],
 }
 
+/// The β-field grid's bounds for a surface cloud: its points' xy bounds, [`EDGE_MARGIN_M`]
+/// inside; `None` when that leaves nothing.
+pub fn grid_bounds(points: &[[f64; 3]]) -> Option<[[f64; 2]; 2]> {
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for p in points.iter().filter(|p| p.iter().all(|c| c.is_finite())) {
+        for d in 0..2 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    let lo = [lo[0] + EDGE_MARGIN_M, lo[1] + EDGE_MARGIN_M];
+    let hi = [hi[0] - EDGE_MARGIN_M, hi[1] - EDGE_MARGIN_M];
+    (hi[0] > lo[0] && hi[1] > lo[1]).then_some([lo, hi])
+}
+
+/// The β-field of `pushes` (eq. 3-5 over their xy, the mission's kernel, the pushes' mean β as
+/// the prior mean) on a grid of `p.grid_m` over `bounds`: (grid, mean, variance), row-major in
+/// x; with no push the mean is NaN and the variance the prior's.
+pub fn beta_grid(
+    p: &DeformPlanner,
+    bounds: [[f64; 2]; 2],
+    pushes: &[PushResult],
+) -> Option<(HeightGrid, Vec<f64>, Vec<f64>)> {
+    let [lo, hi] = bounds;
+    let g = p.grid_m;
+    let nx = ((hi[0] - lo[0]) / g).floor() as usize + 1;
+    let ny = ((hi[1] - lo[1]) / g).floor() as usize + 1;
+    let grid = HeightGrid::from_fn(lo, g, nx, ny, |_, _| 0.0).ok()?;
+    let xy: Vec<[f64; 2]> = (0..grid.len())
+        .map(|i| {
+            let [x, y, _] = grid.node(i);
+            [x, y]
+        })
+        .collect();
+    let prior = p.beta_prior_sd.powi(2);
+    let field = (!pushes.is_empty())
+        .then(|| {
+            let at: Vec<[f64; 2]> = pushes.iter().map(|q| q.xy).collect();
+            let beta: Vec<f64> = pushes.iter().map(|q| q.beta).collect();
+            let mean = beta.iter().sum::<f64>() / beta.len() as f64;
+            let kernel = SeKernel {
+                sigma_c: p.beta_prior_sd,
+                length_m: p.beta_length_m,
+                noise: p.beta_noise_sd,
+            };
+            ExactGp::new(&at, &beta, mean, kernel).ok()
+        })
+        .flatten();
+    let (mean, var) = match field {
+        Some(f) => f.predict_many(&xy).iter().map(|q| (q.mean, q.var)).unzip(),
+        None => (vec![f64::NAN; xy.len()], vec![prior; xy.len()]),
+    };
+    Some((grid, mean, var))
+}
+
 /// The β-field planner's state.
 pub struct DeformState {
     p: DeformPlanner,
@@ -169,14 +225,10 @@ impl DeformState {
                 return plan(m.seq, tactile_status::FAILED);
             }
         };
-        let [lo, hi] = world.bounds();
-        let inner = |a: f64, b: f64| (a + EDGE_MARGIN_M, b - EDGE_MARGIN_M);
-        let (x0, x1) = inner(lo[0], hi[0]);
-        let (y0, y1) = inner(lo[1], hi[1]);
-        if !(x1 > x0 && y1 > y0) {
+        let Some([[x0, y0], [x1, y1]]) = grid_bounds(&points) else {
             self.surface = None;
             return plan(m.seq, tactile_status::FAILED);
-        }
+        };
         self.surface = Some(Surface {
             world,
             lo: [x0, y0],
@@ -217,42 +269,10 @@ impl DeformState {
         }
     }
 
-    fn beta_field(&self) -> Option<ExactGp<2>> {
-        if self.pushes.is_empty() {
-            return None;
-        }
-        let xy: Vec<[f64; 2]> = self.pushes.iter().map(|p| p.xy).collect();
-        let beta: Vec<f64> = self.pushes.iter().map(|p| p.beta).collect();
-        let mean = beta.iter().sum::<f64>() / beta.len() as f64;
-        let kernel = SeKernel {
-            sigma_c: self.p.beta_prior_sd,
-            length_m: self.p.beta_length_m,
-            noise: self.p.beta_noise_sd,
-        };
-        ExactGp::new(&xy, &beta, mean, kernel).ok()
-    }
-
     /// The β-field's mean and variance on its grid: (grid, mean, variance), row-major in x.
     pub fn beta_grid(&self) -> Option<(HeightGrid, Vec<f64>, Vec<f64>)> {
         let s = self.surface.as_ref()?;
-        let g = self.p.grid_m;
-        let nx = ((s.hi[0] - s.lo[0]) / g).floor() as usize + 1;
-        let ny = ((s.hi[1] - s.lo[1]) / g).floor() as usize + 1;
-        let grid = HeightGrid::from_fn(s.lo, g, nx, ny, |_, _| 0.0).ok()?;
-        let xy: Vec<[f64; 2]> = (0..grid.len())
-            .map(|i| {
-                let [x, y, _] = grid.node(i);
-                [x, y]
-            })
-            .collect();
-        let (mean, var) = match self.beta_field() {
-            Some(f) => f.predict_many(&xy).iter().map(|p| (p.mean, p.var)).unzip(),
-            None => (
-                vec![f64::NAN; xy.len()],
-                vec![self.p.beta_prior_sd.powi(2); xy.len()],
-            ),
-        };
-        Some((grid, mean, var))
+        beta_grid(&self.p, [s.lo, s.hi], &self.pushes)
     }
 
     fn deformed_cloud(&mut self, m: &PointCloudMsg) -> TactilePlan {

@@ -263,6 +263,14 @@ fn check_cases(v: &mut Validator, key: &str, cases: &[u32], max: u32) {
 }
 
 impl ExploreMission {
+    /// The table's name for titles ("annex D table I").
+    pub fn table_name(&self) -> &'static str {
+        match self.table {
+            ExploreTable::Table1 => "annex D table I",
+            ExploreTable::Table2 => "annex D table II",
+        }
+    }
+
     pub(crate) fn validate(&self, v: &mut Validator) {
         check_cases(v, "explore", &self.cases, self.table.cases());
         v.check("explore.voxel_m", within(self.voxel_m, 0.0, 0.05));

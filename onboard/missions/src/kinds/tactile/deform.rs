@@ -13,7 +13,7 @@ use std::rc::Rc;
 use std::time::Instant;
 
 use ipc::{PointCloudMsg, TouchReportMsg, TouchSampleMsg, cloud_role, tactile_status, touch_end};
-use planners::deform_service::DeformState;
+use planners::deform_service::{DeformState, PushResult};
 use settings::tactile::DeformMission;
 use sim_hal::arm::{ArmLockstep, ArmTruth, ArmWorld, Surface};
 use sim_hal::tabletop::scenarios::{DEFAULT_TABLE_Z, annex_e_camera};
@@ -283,6 +283,7 @@ fn run_once(
             error_m: None,
             hardness_n,
             region,
+            at: result.samples.last().map(|s| [s.tip[0], s.tip[1]]),
         };
         if result.end != TouchEnd::Held {
             // Out of reach, or no contact held: the planner is told and plans another.
@@ -346,6 +347,27 @@ fn run_once(
             log::warn!("{tag} push {k}: no β (status {})", plan.status);
         }
         run.pushes.push(figure);
+    }
+    if let Some(d) = out {
+        let pushes: Vec<PushResult> = run
+            .pushes
+            .iter()
+            .filter_map(|p| {
+                Some(PushResult {
+                    xy: p.at?,
+                    depth_m: f64::NAN,
+                    beta: p.beta?,
+                    error_m: p.error_m?,
+                })
+            })
+            .collect();
+        super::pictures::beta_field(
+            &d.join(format!("{tag}_beta.png")),
+            &format!("annex E table I case {case}, seed {seed}: β-field"),
+            &m.planner,
+            &cloud,
+            &pushes,
+        )?;
     }
     let betas: Vec<f64> = run.pushes.iter().filter_map(|p| p.beta).collect();
     run.regions_found = count_regions(&betas, m.planner.region_gap);

@@ -354,6 +354,33 @@ fn run_once(
                 })?;
             }
         }
+        let vertices = super::pictures::read_ply_vertices(&path)?;
+        let table_m = answer
+            .labels()
+            .first()
+            .map_or(sc.scene.table.z, |l| l.table_m);
+        let title = format!("{} case {case}, seed {seed}", m.table_name());
+        super::pictures::iso_surface(
+            &d.join(format!("{tag}_iso.png")),
+            &d.join(format!("{tag}_iso_side.png")),
+            &title,
+            &vertices,
+            table_m,
+            m.planner.classifier_threshold_m,
+        )?;
+        let ends: Vec<[f64; 3]> = run
+            .touches
+            .iter()
+            .filter_map(|t| t.end_tip)
+            .collect();
+        let targets: Vec<[f64; 3]> = plan.targets().iter().map(|t| t.point).collect();
+        super::pictures::targets(
+            &d.join(format!("{tag}_targets.png")),
+            &format!("{title}: targets and touches"),
+            &cloud,
+            &targets,
+            &ends,
+        )?;
         run.mesh = Some(path);
     }
     Ok(run)

@@ -7,5 +7,6 @@ pub mod cloud;
 pub mod deform;
 pub mod explore;
 pub mod link;
+pub mod pictures;
 pub mod probe;
 pub mod report;

@@ -24,6 +24,8 @@ pub struct TouchFigure {
     /// The tip's height at the end (the contact, or the deepest point of a miss), m, from the
     /// measured joints.
     pub end_z_m: Option<f64>,
+    /// The tip at the end, m.
+    pub end_tip: Option<[f64; 3]>,
 }
 
 fn end_name(e: TouchEnd) -> &'static str {
@@ -45,6 +47,7 @@ impl TouchFigure {
             samples: t.samples.len(),
             duration_s: t.duration_s,
             end_z_m: t.samples.last().map(|s| s.tip[2]),
+            end_tip: t.samples.last().map(|s| s.tip),
         }
     }
 
@@ -340,6 +343,8 @@ pub struct PushFigure {
     pub hardness_n: Option<f64>,
     /// The truth: the region (foam slab) pushed.
     pub region: Option<usize>,
+    /// The tip's xy at the end of the push (held), m, from the measured joints.
+    pub at: Option<[f64; 2]>,
 }
 
 /// One deformability case's figures.
