@@ -41,15 +41,15 @@ fn camera_e(decimation: u32, noise: DepthNoise) -> DepthCamera {
 fn point_counts_are_realistic() {
     let mut counts = Vec::new();
     for dec in [1, 2, 3] {
-        let s = explore_table1(1, 0, Z).expect("case");
+        let s = explore_table1(1, 0).expect("case");
         let n1 = camera_d(dec)
             .capture(&s.scene, None, Some(&s.crop()), 1)
             .len();
-        let s = explore_table2(1, 0, Z).expect("case");
+        let s = explore_table2(1, 0).expect("case");
         let n2 = camera_d(dec)
             .capture(&s.scene, None, Some(&s.crop()), 1)
             .len();
-        let s = deform_table1(3, 0, Z).expect("case");
+        let s = deform_table1(3, 0).expect("case");
         let n3 = camera_e(dec, DepthNoise::PRIMESENSE)
             .capture(&s.scene, None, Some(&s.crop()), 1)
             .len();
@@ -69,7 +69,7 @@ fn point_counts_are_realistic() {
 
 #[test]
 fn reflective_patches_return_nothing() {
-    let s = explore_table1(4, 3, Z).expect("RS1, RS2");
+    let s = explore_table1(4, 3).expect("RS1, RS2");
     let cam = camera_d(1);
     let returns = cam.capture_returns(&s.scene, None, Some(&s.crop()), 5);
     for r in &s.scene.reflective {
@@ -105,7 +105,7 @@ fn reflective_patches_return_nothing() {
 fn a_box_casts_a_shadow_and_hides_the_ball() {
     for seed in 0..4 {
         for case in [1u8, 2] {
-            let s = explore_table2(case, seed, Z).expect("case");
+            let s = explore_table2(case, seed).expect("case");
             let behind = &s.regions[1];
             let returns = camera_d(2).capture_returns(&s.scene, None, Some(&s.crop()), seed);
             // Nothing of the table is seen in the shadow (1 cm in from its edges).
@@ -141,7 +141,7 @@ fn a_box_casts_a_shadow_and_hides_the_ball() {
 
 #[test]
 fn the_open_box_shows_its_outside_only() {
-    let s = explore_table2(3, 1, Z).expect("case");
+    let s = explore_table2(3, 1).expect("case");
     let returns = camera_d(2).capture_returns(&s.scene, None, Some(&s.crop()), 1);
     // The camera sees the box's front and top; the inner face of its rear... is not there
     // (open), and the inside's bottom board is hidden under the top.
@@ -196,7 +196,7 @@ fn noise_grows_with_range_and_is_seeded() {
 
 #[test]
 fn the_arm_is_seen_and_the_ply_is_written() {
-    let s = deform_table1(1, 0, Z).expect("case");
+    let s = deform_table1(1, 0).expect("case");
     let top = Z + s.scene.foams[0].thickness_m;
     let arm = ArmOccluder::annex_e([0.0, -0.5, top + 0.01], [0.0, 0.0, 1.0]);
     let returns = camera_e(2, DepthNoise::PRIMESENSE).capture_returns(
@@ -215,17 +215,26 @@ fn the_arm_is_seen_and_the_ply_is_written() {
     let path = dir.join("foam.ply");
     let pts: Vec<[f32; 3]> = returns.iter().map(|q| q.point).collect();
     write_ply(&path, &pts).expect("ply");
-    let bytes = std::fs::read(&path).expect("read");
-    let header = format!("element vertex {}\n", pts.len());
-    assert!(String::from_utf8_lossy(&bytes[..200.min(bytes.len())]).contains(&header));
-    assert!(bytes.len() > 12 * pts.len());
+    // ply-rs-bw (what onboard/registration reads with) reads back the same points.
+    let parser = ply_rs_bw::parser::Parser::<ply_rs_bw::ply::DefaultElement>::new();
+    let mut f = std::io::BufReader::new(std::fs::File::open(&path).expect("open"));
+    let ply = parser.read_ply(&mut f).expect("parse");
+    let rows = ply.payload.get("vertex").expect("vertex");
+    assert_eq!(rows.len(), pts.len());
+    let get = |r: &ply_rs_bw::ply::DefaultElement, k: &str| match r.get(k) {
+        Some(ply_rs_bw::ply::Property::Float(v)) => *v,
+        other => panic!("{k}: {other:?}"),
+    };
+    for (r, p) in rows.iter().zip(&pts).step_by(97) {
+        assert_eq!([get(r, "x"), get(r, "y"), get(r, "z")], *p);
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The foam pushed with `force` N at (x, y): the contact and the noiseless clouds before and
 /// during the push.
 fn push(case: u8, x: f64, y: f64, force: f64) -> (f64, f64, Vec<[f32; 3]>, f64) {
-    let s = deform_table1(case, 4, Z).expect("case");
+    let s = deform_table1(case, 4).expect("case");
     let r = OPTOFORCE_TIP_RADIUS_M;
     let i = s.scene.foam_at(x, y).expect("a foam");
     let m = s.scene.foams[i].mechanics().expect("not rigid");

@@ -157,7 +157,8 @@ impl CameraPose {
 }
 
 /// The arm seen by the camera: a stick of `stick_radius_m` from the tool tip along `axis` for
-/// `stick_length_m`, then the hand, a cylinder of `hand_radius_m` for `hand_length_m`.
+/// `stick_length_m`, its end at the tip rounded (the sensor's dome, a sphere of the stick's
+/// radius), then the hand, a cylinder of `hand_radius_m` for `hand_length_m`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArmOccluder {
     /// The tool tip, m.
@@ -194,10 +195,15 @@ impl ArmOccluder {
         let hand_base = at(self.tip, a, self.stick_length_m);
         let s = ray_cylinder(o, d, self.tip, a, self.stick_length_m, self.stick_radius_m);
         let h = ray_cylinder(o, d, hand_base, a, self.hand_length_m, self.hand_radius_m);
-        let best = match (s, h) {
-            (Some(x), Some(y)) => Some(if x.0 < y.0 { x } else { y }),
-            (x, y) => x.or(y),
-        };
+        let dome = super::scene::Solid::Ball {
+            centre: self.tip,
+            radius: self.stick_radius_m,
+        }
+        .raycast(o, d);
+        let best = [s, h, dome]
+            .into_iter()
+            .flatten()
+            .min_by(|x, y| x.0.total_cmp(&y.0));
         best.map(|(t, n)| Hit {
             t,
             point: at(o, d, t),

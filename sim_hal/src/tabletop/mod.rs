@@ -18,13 +18,14 @@ pub mod scenarios;
 pub mod scene;
 mod vec;
 
+pub use crate::arm::Contact;
 pub use camera::{
     ArmOccluder, CameraConfig, CameraPose, CropBox, DepthCamera, DepthNoise, write_ply,
 };
 pub use foam::FoamMechanics;
 pub use scenarios::{
     DeformScenario, ExploreScenario, FoamRegion, NoSuchCase, Region, TerrainLabel, deform_table1,
-    explore_table1, explore_table2,
+    deform_table1_at, explore_table1, explore_table1_at, explore_table2, explore_table2_at,
 };
 
 pub use scene::{

@@ -166,7 +166,12 @@ pub fn annex_e_camera(table_z: f64) -> Option<CameraPose> {
 }
 
 /// Annex D table I, case 1..=5: (RS1, H1), (RS2, H2), (RS3, H3), (RS1, RS2), (H1, H2).
-pub fn explore_table1(case: u8, seed: u64, table_z: f64) -> Result<ExploreScenario, NoSuchCase> {
+pub fn explore_table1(case: u8, seed: u64) -> Result<ExploreScenario, NoSuchCase> {
+    explore_table1_at(case, seed, DEFAULT_TABLE_Z)
+}
+
+/// As [`explore_table1`], the table top at `table_z` (base frame, m).
+pub fn explore_table1_at(case: u8, seed: u64, table_z: f64) -> Result<ExploreScenario, NoSuchCase> {
     // (is a hole, shape) of the first and the second region.
     let pair = match case {
         1 => [(false, 1), (true, 1)],
@@ -212,7 +217,12 @@ pub fn explore_table1(case: u8, seed: u64, table_z: f64) -> Result<ExploreScenar
 
 /// Annex D table II, case 1..=3: a full box; a box hiding a ball; an empty box open away from
 /// the camera. Regions: the box (Object) and the area it occludes (Flat, Object, Flat).
-pub fn explore_table2(case: u8, seed: u64, table_z: f64) -> Result<ExploreScenario, NoSuchCase> {
+pub fn explore_table2(case: u8, seed: u64) -> Result<ExploreScenario, NoSuchCase> {
+    explore_table2_at(case, seed, DEFAULT_TABLE_Z)
+}
+
+/// As [`explore_table2`], the table top at `table_z` (base frame, m).
+pub fn explore_table2_at(case: u8, seed: u64, table_z: f64) -> Result<ExploreScenario, NoSuchCase> {
     if !(1..=3).contains(&case) {
         return Err(NoSuchCase(case));
     }
@@ -290,7 +300,12 @@ pub fn explore_table2(case: u8, seed: u64, table_z: f64) -> Result<ExploreScenar
 
 /// Annex E table I, case 1..=6: homogeneous 60; homogeneous 110; 60/150; 110/150;
 /// 150/rigid; 60/110/rigid (hardness in N).
-pub fn deform_table1(case: u8, seed: u64, table_z: f64) -> Result<DeformScenario, NoSuchCase> {
+pub fn deform_table1(case: u8, seed: u64) -> Result<DeformScenario, NoSuchCase> {
+    deform_table1_at(case, seed, DEFAULT_TABLE_Z)
+}
+
+/// As [`deform_table1`], the table top at `table_z` (base frame, m).
+pub fn deform_table1_at(case: u8, seed: u64, table_z: f64) -> Result<DeformScenario, NoSuchCase> {
     let list: &[Option<f64>] = match case {
         1 => &[Some(60.0)],
         2 => &[Some(110.0)],
@@ -349,6 +364,11 @@ pub fn deform_table1(case: u8, seed: u64, table_z: f64) -> Result<DeformScenario
 }
 
 impl ExploreScenario {
+    /// Annex D's camera pose over this scene (60 cm above the table, 35°).
+    pub fn camera_pose(&self) -> Option<CameraPose> {
+        annex_d_camera(self.scene.table.z)
+    }
+
     /// The crop of the visible reachable surface: over the table, 15 cm below to 45 cm above.
     pub fn crop(&self) -> CropBox {
         CropBox::over_table(&self.scene)
@@ -356,6 +376,11 @@ impl ExploreScenario {
 }
 
 impl DeformScenario {
+    /// Annex E's camera pose over this scene (80 cm above the table, 45°).
+    pub fn camera_pose(&self) -> Option<CameraPose> {
+        annex_e_camera(self.scene.table.z)
+    }
+
     /// The crop of the analysed surface: over the foams' 60 × 40 cm, 10 cm below the table
     /// top to 30 cm above it (our choice).
     pub fn crop(&self) -> CropBox {
@@ -399,7 +424,7 @@ mod tests {
         ];
         for case in 1..=5u8 {
             for seed in 0..50 {
-                let s = explore_table1(case, seed, DEFAULT_TABLE_Z).expect("case");
+                let s = explore_table1_at(case, seed, DEFAULT_TABLE_Z).expect("case");
                 let (names, labels) = want[usize::from(case - 1)];
                 assert_eq!(s.regions.len(), 2);
                 for (k, r) in s.regions.iter().enumerate() {
@@ -418,11 +443,11 @@ mod tests {
                 }
             }
         }
-        assert_eq!(explore_table1(0, 1, 0.15), Err(NoSuchCase(0)));
-        assert_eq!(explore_table1(6, 1, 0.15), Err(NoSuchCase(6)));
+        assert_eq!(explore_table1_at(0, 1, 0.15), Err(NoSuchCase(0)));
+        assert_eq!(explore_table1_at(6, 1, 0.15), Err(NoSuchCase(6)));
         // Deterministic per seed, different across seeds.
-        assert_eq!(explore_table1(1, 7, 0.15), explore_table1(1, 7, 0.15));
-        assert_ne!(explore_table1(1, 7, 0.15), explore_table1(1, 8, 0.15));
+        assert_eq!(explore_table1_at(1, 7, 0.15), explore_table1_at(1, 7, 0.15));
+        assert_ne!(explore_table1_at(1, 7, 0.15), explore_table1_at(1, 8, 0.15));
     }
 
     #[test]
@@ -430,7 +455,7 @@ mod tests {
         use TerrainLabel::{Flat, Object};
         for case in 1..=3u8 {
             for seed in 0..50 {
-                let s = explore_table2(case, seed, DEFAULT_TABLE_Z).expect("case");
+                let s = explore_table2_at(case, seed, DEFAULT_TABLE_Z).expect("case");
                 let behind = if case == 2 { Object } else { Flat };
                 let labels: Vec<_> = s.regions.iter().map(|r| r.label).collect();
                 assert_eq!(labels, vec![Object, behind]);
@@ -454,7 +479,14 @@ mod tests {
                 }
             }
         }
-        assert!(explore_table2(4, 0, 0.15).is_err());
+        assert!(explore_table2_at(4, 0, 0.15).is_err());
+        // The table's height is the caller's: everything stands on it.
+        let s = explore_table2_at(2, 3, 0.3).expect("case");
+        assert_eq!(s.scene.table.z, 0.3);
+        let super::super::scene::Solid::Ball { centre, radius } = s.scene.solids[1] else {
+            panic!("a ball");
+        };
+        assert!((centre[2] - 0.3 - radius).abs() < 1e-12);
     }
 
     #[test]
@@ -469,7 +501,7 @@ mod tests {
         ];
         for case in 1..=6u8 {
             for seed in 0..50 {
-                let s = deform_table1(case, seed, DEFAULT_TABLE_Z).expect("case");
+                let s = deform_table1_at(case, seed, DEFAULT_TABLE_Z).expect("case");
                 assert_eq!(
                     s.distinct_regions,
                     [1, 1, 2, 2, 2, 3][usize::from(case - 1)]
@@ -499,10 +531,10 @@ mod tests {
                 }
             }
         }
-        assert!(deform_table1(7, 0, 0.15).is_err());
+        assert!(deform_table1_at(7, 0, 0.15).is_err());
         let (a, b) = (
-            deform_table1(3, 1, 0.15).expect("a"),
-            deform_table1(3, 2, 0.15).expect("b"),
+            deform_table1_at(3, 1, 0.15).expect("a"),
+            deform_table1_at(3, 2, 0.15).expect("b"),
         );
         assert_ne!(a.regions[0].hardness_n, b.regions[0].hardness_n);
     }

@@ -365,7 +365,8 @@ impl Solid {
         }
     }
 
-    fn raycast(&self, o: V3, d: V3) -> Option<(f64, V3)> {
+    /// The ray's (unit `d`) entry: its parameter and the outward normal there.
+    pub fn raycast(&self, o: V3, d: V3) -> Option<(f64, V3)> {
         match *self {
             Solid::Box {
                 centre,
