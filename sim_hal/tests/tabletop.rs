@@ -10,8 +10,9 @@ use sim_hal::arm::{ArmSpec, ArmWorld, ContactModel, DhRow, SimSensorConfig, Surf
 use sim_hal::can::{BusConfig, SimDriveConfig};
 use sim_hal::tabletop::scenarios::{DEFAULT_TABLE_Z, annex_d_camera, annex_e_camera};
 use sim_hal::tabletop::{
-    ArmOccluder, CameraConfig, DepthCamera, DepthNoise, Hardness, HitKind, OPTOFORCE_TIP_RADIUS_M,
-    Scene, SceneContact, deform_table1, explore_table1, explore_table2, write_ply,
+    ArmOccluder, CameraConfig, DepthCamera, DepthNoise, FoamMechanics, Hardness, HitKind,
+    OPTOFORCE_TIP_RADIUS_M, Scene, SceneContact, deform_table1, explore_table1, explore_table2,
+    write_ply,
 };
 
 const Z: f64 = DEFAULT_TABLE_Z;
@@ -233,7 +234,7 @@ fn the_arm_is_seen_and_the_ply_is_written() {
 
 /// The foam pushed with `force` N at (x, y): the contact and the noiseless clouds before and
 /// during the push.
-fn push(case: u8, x: f64, y: f64, force: f64) -> (f64, f64, Vec<[f32; 3]>, f64) {
+fn push(case: u8, x: f64, y: f64, force: f64) -> (f64, f64, Vec<[f32; 3]>, FoamMechanics) {
     let s = deform_table1(case, 4).expect("case");
     let r = OPTOFORCE_TIP_RADIUS_M;
     let i = s.scene.foam_at(x, y).expect("a foam");
@@ -256,13 +257,14 @@ fn push(case: u8, x: f64, y: f64, force: f64) -> (f64, f64, Vec<[f32; 3]>, f64) 
         .filter(|q| q.hit.kind != HitKind::Arm && q.hit.normal[2] > 0.3)
         .map(|q| q.point)
         .collect();
-    (depth, top, cloud, m.lambda_m)
+    (depth, top, cloud, m)
 }
 
 #[test]
 fn the_camera_sees_the_dent_where_the_tip_pushed() {
     let (x, y) = (0.05, -0.48);
-    let (depth, top, cloud, lambda) = push(1, x, y, 2.0);
+    let (depth, top, cloud, m) = push(1, x, y, 2.0);
+    let lambda = m.lambda_m;
     let deepest = cloud
         .iter()
         .max_by(|a, b| (top - f64::from(a[2])).total_cmp(&(top - f64::from(b[2]))))
@@ -276,6 +278,18 @@ fn the_camera_sees_the_dent_where_the_tip_pushed() {
         "{deepest:?}"
     );
     assert!(seen > 0.6 * depth && seen <= depth + 1e-4, "{seen} {depth}");
+    // Every point seen near the tip is on the model's dent profile.
+    let a = FoamMechanics::contact_radius_m(OPTOFORCE_TIP_RADIUS_M, depth);
+    let mut n = 0;
+    for p in &cloud {
+        let r = (f64::from(p[0]) - x).hypot(f64::from(p[1]) - y);
+        if r < 0.05 {
+            let want = top - m.dent_at(depth, a, r);
+            assert!((f64::from(p[2]) - want).abs() < 2e-4, "{p:?} {want}");
+            n += 1;
+        }
+    }
+    assert!(n > 1000, "{n}");
     // Far from it the foam is flat.
     let far = cloud
         .iter()
