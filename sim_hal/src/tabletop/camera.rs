@@ -189,9 +189,10 @@ impl ArmOccluder {
         }
     }
 
-    /// The ray's first hit on the stick or the hand.
-    pub fn raycast(&self, o: V3, d: V3) -> Option<Hit> {
+    /// The ray's first hit on the stick or the hand (`d` made unit here).
+    pub fn raycast(&self, o: [f64; 3], d: [f64; 3]) -> Option<Hit> {
         let a = unit(self.axis)?;
+        let d = unit(d)?;
         let hand_base = at(self.tip, a, self.stick_length_m);
         let s = ray_cylinder(o, d, self.tip, a, self.stick_length_m, self.stick_radius_m);
         let h = ray_cylinder(o, d, hand_base, a, self.hand_length_m, self.hand_radius_m);

@@ -365,8 +365,9 @@ impl Solid {
         }
     }
 
-    /// The ray's (unit `d`) entry: its parameter and the outward normal there.
-    pub fn raycast(&self, o: V3, d: V3) -> Option<(f64, V3)> {
+    /// The ray's entry: its distance along `d` (made unit here) and the outward normal there.
+    pub fn raycast(&self, o: [f64; 3], d: [f64; 3]) -> Option<(f64, [f64; 3])> {
+        let d = unit(d)?;
         match *self {
             Solid::Box {
                 centre,
