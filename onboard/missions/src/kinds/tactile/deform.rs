@@ -16,7 +16,6 @@ use ipc::{PointCloudMsg, TouchReportMsg, TouchSampleMsg, cloud_role, tactile_sta
 use planners::deform_service::{DeformState, PushResult};
 use settings::tactile::DeformMission;
 use sim_hal::arm::{ArmLockstep, ArmTruth, ArmWorld, Surface};
-use sim_hal::tabletop::scenarios::{DEFAULT_TABLE_Z, annex_e_camera};
 use sim_hal::tabletop::{
     ArmOccluder, CameraConfig, DeformScenario, DepthCamera, OPTOFORCE_TIP_RADIUS_M, SceneContact,
     deform_table1, write_ply,
@@ -89,7 +88,7 @@ pub fn evaluate(files: &MissionFiles, o: &SimOptions) -> Result<DeformReport, Mi
         let mut nominal = Vec::new();
         for i in 0..m.runs {
             let seed = super::explore::run_seed(mission.seed, case, i);
-            let sc = deform_table1(u8::try_from(case).unwrap_or(u8::MAX), seed, DEFAULT_TABLE_Z)
+            let sc = deform_table1(u8::try_from(case).unwrap_or(u8::MAX), seed)
                 .map_err(|e| MissionError::Usage(format!("[deform] cases: {e}")))?;
             if nominal.is_empty() {
                 nominal = sc
@@ -176,7 +175,8 @@ fn run_once(
     mut record: Option<&mut Recording>,
 ) -> Result<DeformRun, MissionError> {
     let (case, seed) = (u32::from(sc.case), sc.seed);
-    let pose = annex_e_camera(sc.scene.table.z)
+    let pose = sc
+        .camera_pose()
         .ok_or_else(|| MissionError::Runtime("annex E's camera pose is degenerate".into()))?;
     let camera = DepthCamera::new(CameraConfig::default(), pose);
     let crop = sc.crop();

@@ -19,7 +19,6 @@ use ipc::{
 use planners::explore_service::{ExploreState, MeshOutput, explore_config};
 use settings::tactile::{ExploreMission, ExploreTable};
 use sim_hal::arm::{ArmLockstep, ArmWorld, Surface};
-use sim_hal::tabletop::scenarios::{DEFAULT_TABLE_Z, annex_d_camera};
 use sim_hal::tabletop::{
     CameraConfig, DepthCamera, ExploreScenario, OPTOFORCE_TIP_RADIUS_M, SceneContact, TerrainLabel,
     explore_table1, explore_table2, write_ply,
@@ -52,8 +51,8 @@ pub fn run_seed(mission_seed: u64, case: u32, i: u32) -> u64 {
 fn scenario(table: ExploreTable, case: u32, seed: u64) -> Result<ExploreScenario, MissionError> {
     let c = u8::try_from(case).unwrap_or(u8::MAX);
     match table {
-        ExploreTable::Table1 => explore_table1(c, seed, DEFAULT_TABLE_Z),
-        ExploreTable::Table2 => explore_table2(c, seed, DEFAULT_TABLE_Z),
+        ExploreTable::Table1 => explore_table1(c, seed),
+        ExploreTable::Table2 => explore_table2(c, seed),
     }
     .map_err(|e| MissionError::Usage(format!("[explore] cases: {e}")))
 }
@@ -177,7 +176,8 @@ fn run_once(
     mut record: Option<&mut Recording>,
 ) -> Result<ExploreRun, MissionError> {
     let sc = scenario(m.table, case, seed)?;
-    let pose = annex_d_camera(sc.scene.table.z)
+    let pose = sc
+        .camera_pose()
         .ok_or_else(|| MissionError::Runtime("annex D's camera pose is degenerate".into()))?;
     let camera = DepthCamera::new(CameraConfig::default(), pose);
     let crop = sc.crop();
@@ -368,11 +368,7 @@ fn run_once(
             table_m,
             m.planner.classifier_threshold_m,
         )?;
-        let ends: Vec<[f64; 3]> = run
-            .touches
-            .iter()
-            .filter_map(|t| t.end_tip)
-            .collect();
+        let ends: Vec<[f64; 3]> = run.touches.iter().filter_map(|t| t.end_tip).collect();
         let targets: Vec<[f64; 3]> = plan.targets().iter().map(|t| t.point).collect();
         super::pictures::targets(
             &d.join(format!("{tag}_targets.png")),

@@ -57,9 +57,17 @@ pub fn targets(
             [213, 94, 0],
             6,
         ),
-        layer("touch's end", ends.iter().map(xy).collect(), [0, 114, 178], 4),
+        layer(
+            "touch's end",
+            ends.iter().map(xy).collect(),
+            [0, 114, 178],
+            4,
+        ),
     ];
-    write(path, &table_picture(title.into(), layers, ("x (m)", "y (m)")))
+    write(
+        path,
+        &table_picture(title.into(), layers, ("x (m)", "y (m)")),
+    )
 }
 
 /// The iso-surface's vertices from above (`top`) and from the side (`side`), below the table
@@ -80,9 +88,21 @@ pub fn iso_surface(
             .collect()
     };
     let bands = [
-        ("below the table (hole)", band(f64::NEG_INFINITY, -threshold_m), [0, 114, 178]),
-        ("at the table", band(-threshold_m, threshold_m), [170, 170, 170]),
-        ("above the table (object)", band(threshold_m, f64::INFINITY), [213, 94, 0]),
+        (
+            "below the table (hole)",
+            band(f64::NEG_INFINITY, -threshold_m),
+            [0, 114, 178],
+        ),
+        (
+            "at the table",
+            band(-threshold_m, threshold_m),
+            [170, 170, 170],
+        ),
+        (
+            "above the table (object)",
+            band(threshold_m, f64::INFINITY),
+            [213, 94, 0],
+        ),
     ];
     let layers = |f: fn(&[f64; 3]) -> [f64; 2]| -> Vec<CloudLayer> {
         bands
