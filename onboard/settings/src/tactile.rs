@@ -361,3 +361,81 @@ impl DeformMission {
         v.check("deform.targets.step_compute_s", positive(t.step_compute_s));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(path: &str) -> crate::MissionConfig {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/missions")
+            .join(path);
+        crate::load_mission(&p).expect("the mission loads").0
+    }
+
+    fn first_error(check: impl FnOnce(&mut Validator)) -> Option<String> {
+        let mut v = Validator::new();
+        check(&mut v);
+        v.finish().err().map(|(key, _)| key)
+    }
+
+    #[test]
+    fn the_explore_missions_load_and_their_cases_must_be_the_tables() {
+        let m = load("explore_table1.toml").explore.expect("[explore]");
+        assert_eq!(
+            (m.table, m.cases.len(), m.runs),
+            (ExploreTable::Table1, 5, 10)
+        );
+        assert_eq!(first_error(|v| m.validate(v)), None);
+        let mut bad = m.clone();
+        bad.cases = vec![1, 6];
+        assert_eq!(
+            first_error(|v| bad.validate(v)).as_deref(),
+            Some("explore.cases[1]")
+        );
+        let mut bad = m.clone();
+        bad.targets.interactions.pop();
+        assert_eq!(
+            first_error(|v| bad.validate(v)).as_deref(),
+            Some("explore.targets.interactions")
+        );
+        let mut bad = m;
+        bad.probe.contact_n = bad.probe.force_n;
+        assert_eq!(
+            first_error(|v| bad.validate(v)).as_deref(),
+            Some("explore.probe.contact_n")
+        );
+        let t2 = load("explore_table2.toml").explore.expect("[explore]");
+        assert_eq!(
+            (t2.table, t2.targets.interactions),
+            (ExploreTable::Table2, vec![4, 4, 4])
+        );
+    }
+
+    #[test]
+    fn a_beta_field_whose_prior_is_below_the_threshold_is_refused() {
+        let m = load("deform_table1.toml").deform.expect("[deform]");
+        assert_eq!(first_error(|v| m.validate(v)), None);
+        assert_eq!(m.planner.variance_threshold, 0.06);
+        let mut bad = m.clone();
+        bad.planner.beta_prior_sd = 0.2;
+        assert_eq!(
+            first_error(|v| bad.validate(v)).as_deref(),
+            Some("deform.planner.beta_prior_sd")
+        );
+        let mut bad = m;
+        bad.cases = vec![0];
+        assert_eq!(
+            first_error(|v| bad.validate(v)).as_deref(),
+            Some("deform.cases[0]")
+        );
+    }
+
+    #[test]
+    fn a_section_of_another_kind_is_refused() {
+        let mut m = load("explore_table1.toml");
+        m.deform = load("deform_table1.toml").deform;
+        let (key, reason) = m.validate().expect_err("two sections");
+        assert_eq!(key, "deform", "{reason}");
+    }
+}
