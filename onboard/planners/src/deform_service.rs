@@ -361,7 +361,7 @@ impl DeformState {
         let t1 = Instant::now();
         let a = report.approach;
         let an = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-        if !(an > 1e-9) {
+        if an.is_nan() || an <= 1e-9 {
             return Err("the push's approach is zero".into());
         }
         let a = a.map(|c| c / an);

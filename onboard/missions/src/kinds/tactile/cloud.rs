@@ -10,15 +10,15 @@ use std::collections::BTreeMap;
 /// point.
 pub fn voxel_downsample(points: &[[f32; 3]], voxel_m: f64) -> Vec<[f32; 3]> {
     let finite = points.iter().filter(|p| p.iter().all(|c| c.is_finite()));
-    if !(voxel_m > 0.0) {
+    if voxel_m.is_nan() || voxel_m <= 0.0 {
         return finite.copied().collect();
     }
     let mut cells: BTreeMap<[i64; 3], ([f64; 3], u32)> = BTreeMap::new();
     for p in finite {
         let key = p.map(|c| (f64::from(c) / voxel_m).floor() as i64);
         let e = cells.entry(key).or_insert(([0.0; 3], 0));
-        for k in 0..3 {
-            e.0[k] += f64::from(p[k]);
+        for (sum, c) in e.0.iter_mut().zip(p) {
+            *sum += f64::from(*c);
         }
         e.1 += 1;
     }

@@ -55,7 +55,7 @@ pub fn beta_ordered(pushes: &[(f64, f64)]) -> bool {
     pushes.iter().all(|(h1, b1)| {
         pushes
             .iter()
-            .all(|(h2, b2)| !(h1 < h2) || b1 > b2 || (h1 - h2).abs() < 1e-9)
+            .all(|(h2, b2)| h1 >= h2 || b1 > b2 || (h1 - h2).abs() < 1e-9)
     })
 }
 
