@@ -6,7 +6,8 @@
 
 use mission_tests::{num, offline_report, scratch};
 
-fn explore_run(v: &serde_json::Value) -> &serde_json::Value {
+/// The one run of a short mission's one case.
+fn only_run(v: &serde_json::Value) -> &serde_json::Value {
     let cases = v["cases"].as_array().expect("cases");
     assert_eq!(cases.len(), 1, "{v}");
     let detail = cases[0]["detail"].as_array().expect("runs");
@@ -18,7 +19,7 @@ fn explore_run(v: &serde_json::Value) -> &serde_json::Value {
 fn a_short_explore_mission_touches_over_can_and_labels_both_holes() {
     let v = offline_report("tests/missions/explore_short.toml", "explore_short");
     assert_eq!(num(&v, "alloc_per_cycle_max"), 0.0, "{v}");
-    let r = explore_run(&v);
+    let r = only_run(&v);
     assert!(num(r, "cloud_points") > 5000.0, "{r}");
     let touches = r["touches"].as_array().expect("touches");
     assert!(!touches.is_empty() && touches.len() <= 4, "{r}");
@@ -58,7 +59,7 @@ fn the_exploration_planner_process_gives_the_same_run() {
         "tests/missions/explore_short_process.toml",
         "explore_process",
     );
-    let (a, b) = (explore_run(&local), explore_run(&process));
+    let (a, b) = (only_run(&local), only_run(&process));
     assert_eq!(a["touches"], b["touches"], "same targets and touches");
     assert_eq!(a["regions"], b["regions"], "same labels and heights");
     let dir = scratch("explore_process");
@@ -69,19 +70,11 @@ fn the_exploration_planner_process_gives_the_same_run() {
     );
 }
 
-fn deform_run(v: &serde_json::Value) -> &serde_json::Value {
-    let cases = v["cases"].as_array().expect("cases");
-    assert_eq!(cases.len(), 1, "{v}");
-    let detail = cases[0]["detail"].as_array().expect("runs");
-    assert_eq!(detail.len(), 1, "{v}");
-    &detail[0]
-}
-
 #[test]
 fn a_short_deform_mission_pushes_where_the_beta_field_is_uncertain() {
     let v = offline_report("tests/missions/deform_short.toml", "deform_short");
     assert_eq!(num(&v, "alloc_per_cycle_max"), 0.0, "{v}");
-    let r = deform_run(&v);
+    let r = only_run(&v);
     assert_eq!(num(r, "regions_true"), 2.0, "60/150 N: {r}");
     let pushes = r["pushes"].as_array().expect("pushes");
     assert!(!pushes.is_empty() && pushes.len() <= 8, "{r}");
@@ -116,7 +109,7 @@ fn a_short_deform_mission_pushes_where_the_beta_field_is_uncertain() {
 fn the_beta_field_planner_process_gives_the_same_run() {
     let local = offline_report("tests/missions/deform_short.toml", "deform_local");
     let process = offline_report("tests/missions/deform_short_process.toml", "deform_process");
-    let (a, b) = (deform_run(&local), deform_run(&process));
+    let (a, b) = (only_run(&local), only_run(&process));
     assert_eq!(a["pushes"], b["pushes"], "same pushes and β");
     assert_eq!(a["regions_found"], b["regions_found"]);
 }

@@ -32,6 +32,7 @@ use tactile::{GrfConfig, TerrainGrf};
 
 use crate::endpoints::Liveness;
 use crate::serve::Service;
+use crate::tactile_plan::{empty_plan, finite_points, ms};
 
 /// The arm's removal from a cloud (annex E: a convex hull from the arm's own kinematics): the
 /// robot's model of its stick and hand as two cylinders along the approach from the tip, each
@@ -140,29 +141,6 @@ pub struct DeformState {
     rng: ChaCha8Rng,
 }
 
-fn plan(request_seq: u64, status: u32) -> TactilePlan {
-    TactilePlan {
-        request_seq,
-        status,
-        beta: f64::NAN,
-        beta_error_m: f64::NAN,
-        max_variance: f64::NAN,
-        ..TactilePlan::default()
-    }
-}
-
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
-}
-
-fn finite_points(m: &PointCloudMsg) -> Vec<[f64; 3]> {
-    m.points()
-        .iter()
-        .map(|p| p.map(f64::from))
-        .filter(|p| p.iter().all(|c| c.is_finite()))
-        .collect()
-}
-
 impl DeformState {
     /// A planner with the mission's parameters; `seed` with each surface's message number
     /// draws the pushes after the first (so a run's pushes are the same in the mission's
@@ -191,7 +169,7 @@ impl DeformState {
             cloud_role::DEFORMED => self.deformed_cloud(m),
             r => {
                 log::warn!("cloud {}: unknown role {r}", m.seq);
-                plan(m.seq, tactile_status::BAD_REQUEST)
+                empty_plan(m.seq, tactile_status::BAD_REQUEST)
             }
         }
     }
@@ -205,7 +183,7 @@ impl DeformState {
             return None;
         }
         self.excluded.push([m.target_point[0], m.target_point[1]]);
-        let mut out = plan(m.seq, tactile_status::OK);
+        let mut out = empty_plan(m.seq, tactile_status::OK);
         self.next_target(&mut out);
         Some(out)
     }
@@ -222,12 +200,12 @@ impl DeformState {
             Err(e) => {
                 log::warn!("surface {}: {e}", m.seq);
                 self.surface = None;
-                return plan(m.seq, tactile_status::FAILED);
+                return empty_plan(m.seq, tactile_status::FAILED);
             }
         };
         let Some([[x0, y0], [x1, y1]]) = grid_bounds(&points) else {
             self.surface = None;
-            return plan(m.seq, tactile_status::FAILED);
+            return empty_plan(m.seq, tactile_status::FAILED);
         };
         self.surface = Some(Surface {
             world,
@@ -241,7 +219,7 @@ impl DeformState {
             (centre[0] + self.p.first_push_m[0]).clamp(x0, x1),
             (centre[1] + self.p.first_push_m[1]).clamp(y0, y1),
         ];
-        let mut out = plan(m.seq, tactile_status::OK);
+        let mut out = empty_plan(m.seq, tactile_status::OK);
         out.targets[0] = self.target_at(first, self.p.beta_prior_sd.powi(2));
         out.targets_len = 1;
         out.max_variance = self.p.beta_prior_sd.powi(2);
@@ -279,15 +257,15 @@ impl DeformState {
         let t = Instant::now();
         let Some(report) = self.pending.take() else {
             log::warn!("deformed cloud {} without a push before it", m.seq);
-            return plan(m.seq, tactile_status::BAD_REQUEST);
+            return empty_plan(m.seq, tactile_status::BAD_REQUEST);
         };
         if self.surface.is_none() {
-            return plan(m.seq, tactile_status::NO_SURFACE);
+            return empty_plan(m.seq, tactile_status::NO_SURFACE);
         }
         let Some(last) = report.samples().last().copied() else {
-            return plan(m.seq, tactile_status::BAD_REQUEST);
+            return empty_plan(m.seq, tactile_status::BAD_REQUEST);
         };
-        let mut out = plan(m.seq, tactile_status::OK);
+        let mut out = empty_plan(m.seq, tactile_status::OK);
         if report.end == touch_end::HELD {
             match self.estimate(m, &report, last.tip, &mut out.times_ms) {
                 Ok(r) => {

@@ -28,6 +28,7 @@ use tactile::{ExploreConfig, Mesh, Model, TactileSample, TerrainClass, Volume};
 
 use crate::endpoints::Liveness;
 use crate::serve::Service;
+use crate::tactile_plan::{empty_plan, finite_points, ms};
 
 /// The library's configuration for a mission's `[explore.planner]`: the crate's defaults,
 /// overridden by the mission's keys.
@@ -40,21 +41,6 @@ pub fn explore_config(p: &ExplorePlanner, force_contact_n: f64) -> ExploreConfig
     // A touch is in contact where the controller says it is.
     c.tactile.contact_threshold_n = force_contact_n;
     c
-}
-
-fn plan(request_seq: u64, status: u32) -> TactilePlan {
-    TactilePlan {
-        request_seq,
-        status,
-        beta: f64::NAN,
-        beta_error_m: f64::NAN,
-        max_variance: f64::NAN,
-        ..TactilePlan::default()
-    }
-}
-
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
 }
 
 /// The exploration planner's state: the world model once a surface arrived.
@@ -83,21 +69,16 @@ impl ExploreState {
     pub fn cloud(&mut self, m: &PointCloudMsg) -> TactilePlan {
         if m.role != cloud_role::SURFACE {
             log::warn!("cloud {}: role {} is not a surface", m.seq, m.role);
-            return plan(m.seq, tactile_status::BAD_REQUEST);
+            return empty_plan(m.seq, tactile_status::BAD_REQUEST);
         }
         let t = Instant::now();
-        let points: Vec<[f64; 3]> = m
-            .points()
-            .iter()
-            .map(|p| p.map(f64::from))
-            .filter(|p| p.iter().all(|c| c.is_finite()))
-            .collect();
+        let points = finite_points(m);
         let step = match tactile::explore::plan_step(&points, &self.config) {
             Ok(s) => s,
             Err(e) => {
                 log::warn!("cloud {}: {e}", m.seq);
                 self.model = None;
-                return plan(m.seq, tactile_status::FAILED);
+                return empty_plan(m.seq, tactile_status::FAILED);
             }
         };
         let model = match Model::new(&points, Arc::clone(&step.grf), &self.config) {
@@ -105,10 +86,10 @@ impl ExploreState {
             Err(e) => {
                 log::warn!("cloud {}: {e}", m.seq);
                 self.model = None;
-                return plan(m.seq, tactile_status::FAILED);
+                return empty_plan(m.seq, tactile_status::FAILED);
             }
         };
-        let mut out = plan(m.seq, tactile_status::OK);
+        let mut out = empty_plan(m.seq, tactile_status::OK);
         for (slot, target) in out.targets.iter_mut().zip(&step.targets) {
             *slot = TactileTarget {
                 point: target.point,
@@ -149,7 +130,7 @@ impl ExploreState {
     /// A touch's measurements: the implicit surface learns them.
     pub fn touch(&mut self, m: &TouchReportMsg) -> TactilePlan {
         let Some(model) = self.model.as_mut() else {
-            return plan(m.seq, tactile_status::NO_SURFACE);
+            return empty_plan(m.seq, tactile_status::NO_SURFACE);
         };
         let samples: Vec<TactileSample> = m
             .samples()
@@ -165,12 +146,12 @@ impl ExploreState {
             .iter()
             .any(|s| !(s.tip.iter().chain(&s.force).all(|c| c.is_finite())))
         {
-            return plan(m.seq, tactile_status::BAD_REQUEST);
+            return empty_plan(m.seq, tactile_status::BAD_REQUEST);
         }
         let t = Instant::now();
         match model.touch(&samples) {
             Ok(r) => {
-                let mut out = plan(m.seq, tactile_status::OK);
+                let mut out = empty_plan(m.seq, tactile_status::OK);
                 out.times_ms[0] = ms(t);
                 log::info!(
                     "touch {} (target {}): {} samples, {} tactile points, {:.1} ms",
@@ -184,7 +165,7 @@ impl ExploreState {
             }
             Err(e) => {
                 log::warn!("touch {}: {e}", m.seq);
-                plan(m.seq, tactile_status::FAILED)
+                empty_plan(m.seq, tactile_status::FAILED)
             }
         }
     }
@@ -192,14 +173,14 @@ impl ExploreState {
     /// A region query: each region's label from the model.
     pub fn query(&self, m: &RegionQueryMsg) -> TactilePlan {
         let Some(model) = self.model.as_ref() else {
-            return plan(m.seq, tactile_status::NO_SURFACE);
+            return empty_plan(m.seq, tactile_status::NO_SURFACE);
         };
         let t = Instant::now();
-        let mut out = plan(m.seq, tactile_status::OK);
+        let mut out = empty_plan(m.seq, tactile_status::OK);
         for (slot, r) in out.labels.iter_mut().zip(m.regions()) {
             let finite = [r.x, r.y, r.radius_m].iter().all(|v| v.is_finite());
             if !finite || r.radius_m <= 0.0 {
-                return plan(m.seq, tactile_status::BAD_REQUEST);
+                return empty_plan(m.seq, tactile_status::BAD_REQUEST);
             }
             *slot = match model.classify([r.x, r.y], r.radius_m) {
                 Ok(c) => RegionLabelMsg {

@@ -32,6 +32,7 @@ pub mod mains;
 pub mod radio_dump;
 pub mod radio_service;
 pub mod serve;
+pub mod tactile_plan;
 pub mod xview_service;
 
 pub use astar::{PlanOutcome, plan_path};

@@ -12,10 +12,10 @@ use std::path::Path;
 use std::rc::Rc;
 use std::time::Instant;
 
-use ipc::{PointCloudMsg, TouchReportMsg, TouchSampleMsg, cloud_role, tactile_status, touch_end};
+use ipc::{PointCloudMsg, cloud_role, tactile_status, touch_end};
 use planners::deform_service::{DeformState, PushResult};
 use settings::tactile::DeformMission;
-use sim_hal::arm::{ArmLockstep, ArmTruth, ArmWorld, Surface};
+use sim_hal::arm::ArmTruth;
 use sim_hal::tabletop::{
     ArmOccluder, CameraConfig, DeformScenario, DepthCamera, OPTOFORCE_TIP_RADIUS_M, SceneContact,
     deform_table1, write_ply,
@@ -23,10 +23,9 @@ use sim_hal::tabletop::{
 
 use super::cloud::voxel_downsample;
 use super::link::{DeformLink, PlannerKind, ProcessLink};
-use super::probe::{TouchEnd, TouchTarget, touch, touch_mission};
+use super::probe::{TouchEnd, TouchTarget, scene_world, touch, touch_report};
 use super::report::{DeformCase, DeformReport, DeformRun, PushFigure};
 use crate::error::MissionError;
-use crate::kinds::arm_touch::setup::arm_spec;
 use crate::kinds::ugv::MissionFiles;
 use crate::recording::Recording;
 use crate::run_sim::SimOptions;
@@ -230,22 +229,14 @@ fn run_once(
             point: t.point,
             approach: t.approach,
         };
-        let tm = touch_mission(&m.probe, &target);
-        let unused = Surface {
-            point: [0.0, 0.0, -10.0],
-            normal: [0.0, 0.0, 1.0],
-            stiffness_npm: 1.0,
-        };
-        let spec = arm_spec(
+        let world = scene_world(
             arm,
             fs,
-            &tm.sim,
-            unused,
+            &m.probe,
+            &target,
+            &contact,
             seed.wrapping_mul(31).wrapping_add(k),
-        );
-        let world = ArmLockstep::new(
-            ArmWorld::with_contact(spec, contact.clone()).map_err(MissionError::Runtime)?,
-        );
+        )?;
         let result = touch(
             files,
             &m.probe,
@@ -290,12 +281,7 @@ fn run_once(
             log::warn!("{tag} push {k}: {}", figure.end);
             run.pushes.push(figure);
             *seq += 1;
-            let mut report = Box::<TouchReportMsg>::default();
-            report.seq = *seq;
-            report.target = (k - 1) as u32;
-            report.end = touch_end::ABORTED;
-            report.target_point = t.point;
-            report.approach = t.approach;
+            let report = touch_report(*seq, (k - 1) as usize, touch_end::ABORTED, &target, &[]);
             plan = link.push_failed(&report)?;
             continue;
         }
@@ -318,22 +304,13 @@ fn run_once(
                 .map_err(|e| MissionError::Runtime(format!("{}: {e}", p.display())))?;
         }
         *seq += 1;
-        let mut report = Box::<TouchReportMsg>::default();
-        report.seq = *seq;
-        report.target = (k - 1) as u32;
-        report.end = touch_end::HELD;
-        report.target_point = t.point;
-        report.approach = t.approach;
-        let samples: Vec<TouchSampleMsg> = result
-            .samples
-            .iter()
-            .map(|s| TouchSampleMsg {
-                t_ns: s.t_ns,
-                tip: s.tip,
-                force_n: s.force_n,
-            })
-            .collect();
-        report.fill(&samples);
+        let report = touch_report(
+            *seq,
+            (k - 1) as usize,
+            touch_end::HELD,
+            &target,
+            &result.samples,
+        );
         *seq += 1;
         plan = link.push(
             &report,

@@ -12,13 +12,9 @@ use std::path::Path;
 use std::rc::Rc;
 use std::time::Instant;
 
-use ipc::{
-    PointCloudMsg, QueryRegion, RegionQueryMsg, TouchReportMsg, TouchSampleMsg, region_label,
-    tactile_status, touch_end,
-};
+use ipc::{PointCloudMsg, QueryRegion, RegionQueryMsg, region_label, tactile_status};
 use planners::explore_service::{ExploreState, MeshOutput, explore_config};
 use settings::tactile::{ExploreMission, ExploreTable};
-use sim_hal::arm::{ArmLockstep, ArmWorld, Surface};
 use sim_hal::tabletop::{
     CameraConfig, DepthCamera, ExploreScenario, OPTOFORCE_TIP_RADIUS_M, SceneContact, TerrainLabel,
     explore_table1, explore_table2, write_ply,
@@ -26,10 +22,9 @@ use sim_hal::tabletop::{
 
 use super::cloud::voxel_downsample;
 use super::link::{ExploreLink, PlannerKind, ProcessLink};
-use super::probe::{TouchEnd, TouchTarget, touch, touch_mission};
+use super::probe::{TouchEnd, TouchTarget, end_code, scene_world, touch, touch_report};
 use super::report::{ExploreCase, ExploreReport, ExploreRun, RegionResult};
 use crate::error::MissionError;
-use crate::kinds::arm_touch::setup::arm_spec;
 use crate::kinds::ugv::MissionFiles;
 use crate::recording::Recording;
 use crate::run_sim::SimOptions;
@@ -236,18 +231,8 @@ fn run_once(
             point: t.point,
             approach: t.approach,
         };
-        let tm = touch_mission(&m.probe, &target);
         let touch_seed = seed.wrapping_mul(31).wrapping_add(k as u64);
-        // The plane of the spec is not touched: the scene is the contact.
-        let unused = Surface {
-            point: [0.0, 0.0, -10.0],
-            normal: [0.0, 0.0, 1.0],
-            stiffness_npm: 1.0,
-        };
-        let spec = arm_spec(arm, fs, &tm.sim, unused, touch_seed);
-        let world = ArmLockstep::new(
-            ArmWorld::with_contact(spec, contact.clone()).map_err(MissionError::Runtime)?,
-        );
+        let world = scene_world(arm, fs, &m.probe, &target, &contact, touch_seed)?;
         let result = touch(
             files,
             &m.probe,
@@ -272,26 +257,7 @@ fn run_once(
             return Ok(run);
         }
         *seq += 1;
-        let mut report = Box::<TouchReportMsg>::default();
-        report.seq = *seq;
-        report.target = k as u32;
-        report.end = match result.end {
-            TouchEnd::Held => touch_end::HELD,
-            TouchEnd::NoContact => touch_end::NO_CONTACT,
-            _ => touch_end::ABORTED,
-        };
-        report.target_point = t.point;
-        report.approach = t.approach;
-        let samples: Vec<TouchSampleMsg> = result
-            .samples
-            .iter()
-            .map(|s| TouchSampleMsg {
-                t_ns: s.t_ns,
-                tip: s.tip,
-                force_n: s.force_n,
-            })
-            .collect();
-        report.fill(&samples);
+        let report = touch_report(*seq, k, end_code(result.end), &target, &result.samples);
         if let Some(d) = out {
             // Every touch's measurements beside the cloud, for replays of the planner.
             let p = d.join(format!("{tag}_touch{k}.json"));

@@ -106,8 +106,16 @@ impl ProcessLink {
     }
 }
 
-fn not_sent(what: &str, seq: u64, e: impl std::fmt::Debug) -> MissionError {
-    MissionError::Runtime(format!("{what} {seq} not sent to the planner: {e:?}"))
+/// Sends `m` (message number `seq`) on `port`.
+fn send<T: ipc::Message>(
+    port: &Publisher<Transport, T, ()>,
+    m: &T,
+    what: &str,
+    seq: u64,
+) -> Result<(), MissionError> {
+    port.send_copy(*m)
+        .map(|_| ())
+        .map_err(|e| MissionError::Runtime(format!("{what} {seq} not sent to the planner: {e:?}")))
 }
 
 /// Where the exploration planner runs.
@@ -124,9 +132,7 @@ impl ExploreLink {
         match self {
             Self::Local(s) => Ok(s.cloud(m)),
             Self::Process(p) => {
-                p.clouds
-                    .send_copy(*m)
-                    .map_err(|e| not_sent("cloud", m.seq, e))?;
+                send(&p.clouds, m, "cloud", m.seq)?;
                 p.wait(m.seq)
             }
         }
@@ -137,9 +143,7 @@ impl ExploreLink {
         match self {
             Self::Local(s) => Ok(s.touch(m)),
             Self::Process(p) => {
-                p.touches
-                    .send_copy(*m)
-                    .map_err(|e| not_sent("touch", m.seq, e))?;
+                send(&p.touches, m, "touch", m.seq)?;
                 p.wait(m.seq)
             }
         }
@@ -153,7 +157,7 @@ impl ExploreLink {
                 let q = p.queries.as_ref().ok_or_else(|| {
                     MissionError::Runtime("the planner takes no region queries".into())
                 })?;
-                q.send_copy(*m).map_err(|e| not_sent("query", m.seq, e))?;
+                send(q, m, "query", m.seq)?;
                 p.wait(m.seq)
             }
         }
@@ -174,9 +178,7 @@ impl DeformLink {
         match self {
             Self::Local(s) => Ok(s.cloud(m)),
             Self::Process(p) => {
-                p.clouds
-                    .send_copy(*m)
-                    .map_err(|e| not_sent("cloud", m.seq, e))?;
+                send(&p.clouds, m, "cloud", m.seq)?;
                 p.wait(m.seq)
             }
         }
@@ -211,18 +213,12 @@ impl DeformLink {
                 )),
             },
             (Self::Process(p), None) => {
-                p.touches
-                    .send_copy(*touch)
-                    .map_err(|e| not_sent("push", touch.seq, e))?;
+                send(&p.touches, touch, "push", touch.seq)?;
                 p.wait(touch.seq)
             }
             (Self::Process(p), Some(cloud)) => {
-                p.touches
-                    .send_copy(*touch)
-                    .map_err(|e| not_sent("push", touch.seq, e))?;
-                p.clouds
-                    .send_copy(*cloud)
-                    .map_err(|e| not_sent("cloud", cloud.seq, e))?;
+                send(&p.touches, touch, "push", touch.seq)?;
+                send(&p.clouds, cloud, "cloud", cloud.seq)?;
                 p.wait(cloud.seq)
             }
         }

@@ -14,18 +14,22 @@ use arm::{Chain, Dh, JOINTS};
 use hal::arm::JointState;
 use hal::force::Wrench;
 use hal::{Reading, Status};
+use ipc::{TouchReportMsg, TouchSampleMsg};
 use nalgebra::Vector3;
 use runtime::SlotRef;
 use runtime::stats::StatsSummary;
 use settings::arm_touch::{ArmTouchMission, TouchEvaluation, TouchFaults, TouchSim, TouchTargets};
 use settings::robot::arm::ArmSettings;
+use settings::robot::force_sensor::ForceSensorSettings;
 use settings::tactile::Probe;
-use sim_hal::arm::{ArmClock, ArmLockstep};
+use sim_hal::arm::{ArmClock, ArmLockstep, ArmWorld, ContactModel, Surface};
+use sim_hal::tabletop::SceneContact;
+use std::rc::Rc;
 use tasks::arm::{TouchPhase, TouchStatus};
 
 use crate::driver::{Flow, Hooks, Loop, Waiter};
 use crate::error::MissionError;
-use crate::kinds::arm_touch::setup::{ArmDevices, arm_config, sensor_config};
+use crate::kinds::arm_touch::setup::{ArmDevices, arm_config, arm_spec, sensor_config};
 use crate::kinds::ugv::{MissionFiles, need_slot};
 use crate::lockstep_run;
 use crate::recording::Recording;
@@ -144,6 +148,65 @@ pub fn reachable(arm: &ArmSettings, probe: &Probe, target: &TouchTarget) -> bool
     let hover = ctrl.pose_at(ctrl.target_s() - probe.standoff_m);
     let home: [f64; JOINTS] = core::array::from_fn(|k| arm.home_rad.get(k).copied().unwrap_or(0.0));
     solve(&chain, &home, &hover, &limits, 1e-6, 1e-5).is_some()
+}
+
+/// A fresh arm at its home pose, touching `contact` (the scene), with `probe`'s sensor and
+/// calibration errors drawn from `seed`.
+pub fn scene_world(
+    arm: &ArmSettings,
+    fs: &ForceSensorSettings,
+    probe: &Probe,
+    target: &TouchTarget,
+    contact: &Rc<SceneContact>,
+    seed: u64,
+) -> Result<ArmLockstep, MissionError> {
+    let tm = touch_mission(probe, target);
+    // The spec's plane is never touched: the scene is the contact.
+    let unused = Surface {
+        point: [0.0, 0.0, -10.0],
+        normal: [0.0, 0.0, 1.0],
+        stiffness_npm: 1.0,
+    };
+    let spec = arm_spec(arm, fs, &tm.sim, unused, seed);
+    let model: Rc<dyn ContactModel> = contact.clone();
+    Ok(ArmLockstep::new(
+        ArmWorld::with_contact(spec, model).map_err(MissionError::Runtime)?,
+    ))
+}
+
+/// The message of touch `index`'s measurements (`end` one of `ipc::touch_end`).
+pub fn touch_report(
+    seq: u64,
+    index: usize,
+    end: u32,
+    target: &TouchTarget,
+    samples: &[TouchSample],
+) -> Box<TouchReportMsg> {
+    let mut report = Box::<TouchReportMsg>::default();
+    report.seq = seq;
+    report.target = index as u32;
+    report.end = end;
+    report.target_point = target.point;
+    report.approach = target.approach;
+    let samples: Vec<TouchSampleMsg> = samples
+        .iter()
+        .map(|s| TouchSampleMsg {
+            t_ns: s.t_ns,
+            tip: s.tip,
+            force_n: s.force_n,
+        })
+        .collect();
+    report.fill(&samples);
+    report
+}
+
+/// `ipc::touch_end` of `end`.
+pub fn end_code(end: TouchEnd) -> u32 {
+    match end {
+        TouchEnd::Held => ipc::touch_end::HELD,
+        TouchEnd::NoContact => ipc::touch_end::NO_CONTACT,
+        _ => ipc::touch_end::ABORTED,
+    }
 }
 
 /// The controller's chain, from the robot file.
