@@ -4,7 +4,7 @@
 //! its β-field planner asks and reports a β per push; both give the same figures with their
 //! planner in its own process over iceoryx2.
 
-use mission_tests::{num, offline_report, scratch};
+use mission_tests::{last_json, num, offline_report, run, scratch, stderr};
 
 /// The one run of a short mission's one case.
 fn only_run(v: &serde_json::Value) -> &serde_json::Value {
@@ -112,4 +112,34 @@ fn the_beta_field_planner_process_gives_the_same_run() {
     let (a, b) = (only_run(&local), only_run(&process));
     assert_eq!(a["pushes"], b["pushes"], "same pushes and β");
     assert_eq!(a["regions_found"], b["regions_found"]);
+}
+
+#[test]
+fn every_touch_of_a_recorded_run_replays_bit_for_bit() {
+    let rec = scratch("explore_short.rec");
+    let out = run(&[
+        "sim",
+        "tests/missions/explore_short.toml",
+        "--json",
+        "--record",
+        rec.to_str().expect("utf-8"),
+    ]);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{}", stderr(&out));
+    let v = last_json(&out);
+    let touches = only_run(&v)["touches"]
+        .as_array()
+        .expect("touches")
+        .iter()
+        .filter(|t| t["end"] != "unreachable")
+        .count();
+    assert!(touches > 0, "{v}");
+    let out = run(&["replay", rec.to_str().expect("utf-8"), "--json"]);
+    let r = last_json(&out);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(r["identical"], true, "{r}");
+    assert_eq!(
+        stderr(&out).matches("every output bit-identical").count(),
+        touches,
+        "one record section per touch"
+    );
 }

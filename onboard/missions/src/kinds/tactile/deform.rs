@@ -61,18 +61,9 @@ pub fn beta_ordered(pushes: &[(f64, f64)]) -> bool {
 /// Runs every case and seed and scores them.
 pub fn evaluate(files: &MissionFiles, o: &SimOptions) -> Result<DeformReport, MissionError> {
     let mission = &files.mission;
-    let m = mission.deform.as_ref().ok_or_else(|| {
-        MissionError::Usage(format!(
-            "{}: key `deform`: a deform mission needs a [deform] section",
-            files.mission_path.display()
-        ))
-    })?;
+    let m = super::section(files, mission.deform.as_ref(), "deform")?;
     let wall = Instant::now();
-    let out = o
-        .out
-        .as_deref()
-        .map(|d| crate::paths::out_dir(Some(d), &mission.name))
-        .transpose()?;
+    let out = super::out_folder(files, o)?;
     let mut process = if m.planner_process {
         Some(ProcessLink::start(files, PlannerKind::Deform, &[])?)
     } else {

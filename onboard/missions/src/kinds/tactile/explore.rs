@@ -72,18 +72,9 @@ fn truth_name(l: TerrainLabel) -> &'static str {
 /// Runs every case and seed and scores them.
 pub fn evaluate(files: &MissionFiles, o: &SimOptions) -> Result<ExploreReport, MissionError> {
     let mission = &files.mission;
-    let m = mission.explore.as_ref().ok_or_else(|| {
-        MissionError::Usage(format!(
-            "{}: key `explore`: an explore mission needs an [explore] section",
-            files.mission_path.display()
-        ))
-    })?;
+    let m = super::section(files, mission.explore.as_ref(), "explore")?;
     let wall = Instant::now();
-    let out = o
-        .out
-        .as_deref()
-        .map(|d| crate::paths::out_dir(Some(d), &mission.name))
-        .transpose()?;
+    let out = super::out_folder(files, o)?;
     let mut link = if m.planner_process {
         let mut extra = Vec::new();
         if let Some(d) = &out {
