@@ -2,14 +2,14 @@
 //! region got its label: the implicit surface's values down a column at the region's centre,
 //! and the touches' tactile points near it.
 //!
-//! `cargo run -p planners --example explore_replay -- RUN_DIR TAG X Y RADIUS`
-//! with the files an explore mission writes with `--out` (`TAG_cloud.ply`, `TAG_touchK.json`).
+//! `cargo run -p planners --example explore_replay -- MISSION RUN_DIR TAG X Y RADIUS`
+//! with the mission file (its `[explore.planner]`) and the files it wrote with `--out`
+//! (`TAG_cloud.ply`, `TAG_touchK.json`).
 
 use std::path::Path;
 
 use ipc::{PointCloudMsg, QueryRegion, RegionQueryMsg, TouchReportMsg, cloud_role};
 use planners::explore_service::{ExploreState, explore_config};
-use settings::tactile::ExplorePlanner;
 
 fn read_ply(path: &Path) -> Result<Vec<[f32; 3]>, String> {
     let b = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -36,21 +36,18 @@ fn read_ply(path: &Path) -> Result<Vec<[f32; 3]>, String> {
 
 fn main() -> Result<(), String> {
     let a: Vec<String> = std::env::args().collect();
-    if a.len() != 6 {
-        return Err("usage: explore_replay RUN_DIR TAG X Y RADIUS".into());
+    if a.len() != 7 {
+        return Err("usage: explore_replay MISSION RUN_DIR TAG X Y RADIUS".into());
     }
-    let dir = Path::new(&a[1]);
-    let tag = &a[2];
+    let (mission, _) = settings::load_mission(Path::new(&a[1])).map_err(|e| e.to_string())?;
+    let m = mission
+        .explore
+        .ok_or_else(|| format!("{}: no [explore] section", a[1]))?;
+    let dir = Path::new(&a[2]);
+    let tag = &a[3];
     let num = |s: &str| s.parse::<f64>().map_err(|e| format!("{s}: {e}"));
-    let (x, y, r) = (num(&a[3])?, num(&a[4])?, num(&a[5])?);
-    let planner = ExplorePlanner {
-        min_area_m2: 0.0002,
-        max_targets: 4,
-        min_separation_m: 0.04,
-        classifier_threshold_m: 0.02,
-        iso_spacing_m: 0.01,
-    };
-    let mut state = ExploreState::new(explore_config(&planner, 0.5));
+    let (x, y, r) = (num(&a[4])?, num(&a[5])?, num(&a[6])?);
+    let mut state = ExploreState::new(explore_config(&m.planner, m.probe.contact_n));
     let cloud = read_ply(&dir.join(format!("{tag}_cloud.ply")))?;
     let mut m = Box::<PointCloudMsg>::default();
     m.seq = 1;
