@@ -245,8 +245,8 @@ enum Command {
         /// Write each region query's iso-surface as `DIR/iso_q<seq>.ply`.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// The iso-surface's grid cell, m.
-        #[arg(long, default_value_t = 0.01)]
+        /// The iso-surface's grid cell, m (with --out).
+        #[arg(long, default_value_t = 0.01, requires = "out")]
         cell: f64,
     },
     /// The β-field planner process of a deform mission (started by `sim` when the mission's

@@ -11,29 +11,6 @@ use std::path::Path;
 use ipc::{PointCloudMsg, QueryRegion, RegionQueryMsg, TouchReportMsg, cloud_role};
 use planners::explore_service::{ExploreState, explore_config};
 
-fn read_ply(path: &Path) -> Result<Vec<[f32; 3]>, String> {
-    let b = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let end = b"end_header\n";
-    let i = b
-        .windows(end.len())
-        .position(|w| w == end)
-        .ok_or("no PLY header")?
-        + end.len();
-    let header = String::from_utf8_lossy(&b[..i]);
-    let n: usize = header
-        .lines()
-        .find_map(|l| l.strip_prefix("element vertex "))
-        .and_then(|v| v.trim().parse().ok())
-        .ok_or("no vertex count")?;
-    let f = |k: usize| f32::from_le_bytes([b[k], b[k + 1], b[k + 2], b[k + 3]]);
-    Ok((0..n)
-        .map(|v| {
-            let k = i + 12 * v;
-            [f(k), f(k + 4), f(k + 8)]
-        })
-        .collect())
-}
-
 fn main() -> Result<(), String> {
     let a: Vec<String> = std::env::args().collect();
     if a.len() != 7 {
@@ -48,7 +25,9 @@ fn main() -> Result<(), String> {
     let num = |s: &str| s.parse::<f64>().map_err(|e| format!("{s}: {e}"));
     let (x, y, r) = (num(&a[4])?, num(&a[5])?, num(&a[6])?);
     let mut state = ExploreState::new(explore_config(&m.planner, m.probe.contact_n));
-    let cloud = read_ply(&dir.join(format!("{tag}_cloud.ply")))?;
+    let cloud = registration::ply::read(&dir.join(format!("{tag}_cloud.ply")))
+        .map_err(|e| e.to_string())?
+        .points();
     let mut m = Box::<PointCloudMsg>::default();
     m.seq = 1;
     m.role = cloud_role::SURFACE;

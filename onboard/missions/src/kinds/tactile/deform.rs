@@ -23,7 +23,7 @@ use sim_hal::tabletop::{
 
 use super::cloud::voxel_downsample;
 use super::link::{DeformLink, PlannerKind, ProcessLink};
-use super::probe::{TouchEnd, TouchTarget, scene_world, touch, touch_report};
+use super::probe::{TouchEnd, TouchTarget, arm_parts, scene_world, touch, touch_report};
 use super::report::{DeformCase, DeformReport, DeformRun, PushFigure};
 use crate::error::MissionError;
 use crate::kinds::ugv::MissionFiles;
@@ -202,13 +202,7 @@ fn run_once(
         alloc_per_cycle_max: 0,
         interrupted: false,
     };
-    let robot = &files.robot;
-    let (Some(arm), Some(fs)) = (robot.arm.as_ref(), robot.force_sensor.as_ref()) else {
-        return Err(MissionError::Usage(format!(
-            "{}: a deform mission needs the robot file's [arm] and [force_sensor]",
-            files.robot_path.display()
-        )));
-    };
+    let (arm, fs) = arm_parts(files)?;
     let contact = Rc::new(SceneContact {
         scene: sc.scene.clone(),
         tip_radius_m: OPTOFORCE_TIP_RADIUS_M,

@@ -22,7 +22,7 @@ use sim_hal::tabletop::{
 
 use super::cloud::voxel_downsample;
 use super::link::{ExploreLink, PlannerKind, ProcessLink};
-use super::probe::{TouchEnd, TouchTarget, end_code, scene_world, touch, touch_report};
+use super::probe::{TouchEnd, TouchTarget, arm_parts, end_code, scene_world, touch, touch_report};
 use super::report::{ExploreCase, ExploreReport, ExploreRun, RegionResult};
 use crate::error::MissionError;
 use crate::kinds::ugv::MissionFiles;
@@ -206,13 +206,7 @@ fn run_once(
         interrupted: false,
         mesh: None,
     };
-    let robot = &files.robot;
-    let (Some(arm), Some(fs)) = (robot.arm.as_ref(), robot.force_sensor.as_ref()) else {
-        return Err(MissionError::Usage(format!(
-            "{}: an explore mission needs the robot file's [arm] and [force_sensor]",
-            files.robot_path.display()
-        )));
-    };
+    let (arm, fs) = arm_parts(files)?;
     let contact = Rc::new(SceneContact {
         scene: sc.scene.clone(),
         tip_radius_m: OPTOFORCE_TIP_RADIUS_M,
@@ -311,7 +305,12 @@ fn run_once(
                 })?;
             }
         }
-        let vertices = super::pictures::read_ply_vertices(&path)?;
+        let vertices: Vec<[f64; 3]> = ::registration::ply::read(&path)
+            .map_err(|e| MissionError::Runtime(e.to_string()))?
+            .points()
+            .iter()
+            .map(|p| p.map(f64::from))
+            .collect();
         let table_m = answer
             .labels()
             .first()

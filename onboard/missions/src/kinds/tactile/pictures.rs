@@ -129,35 +129,6 @@ pub fn iso_surface(
     )
 }
 
-/// The vertices of a binary little-endian PLY whose first element is `vertex` with float x,
-/// y, z (the iso-surface's and the clouds' files).
-pub fn read_ply_vertices(path: &Path) -> Result<Vec<[f64; 3]>, MissionError> {
-    let bad = |why: &str| MissionError::Runtime(format!("{}: {why}", path.display()));
-    let b = std::fs::read(path).map_err(|e| bad(&e.to_string()))?;
-    let end = b"end_header\n";
-    let start = b
-        .windows(end.len())
-        .position(|w| w == end)
-        .ok_or_else(|| bad("no PLY header"))?
-        + end.len();
-    let header = String::from_utf8_lossy(&b[..start]);
-    let n: usize = header
-        .lines()
-        .find_map(|l| l.strip_prefix("element vertex "))
-        .and_then(|v| v.trim().parse().ok())
-        .ok_or_else(|| bad("no vertex count"))?;
-    if b.len() < start + 12 * n {
-        return Err(bad("shorter than its vertices"));
-    }
-    let f = |k: usize| f64::from(f32::from_le_bytes([b[k], b[k + 1], b[k + 2], b[k + 3]]));
-    Ok((0..n)
-        .map(|v| {
-            let k = start + 12 * v;
-            [f(k), f(k + 4), f(k + 8)]
-        })
-        .collect())
-}
-
 /// The β-field of `pushes` over the surface `cloud` (the planner's grid and kernel).
 pub fn beta_field(
     path: &Path,

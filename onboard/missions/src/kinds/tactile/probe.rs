@@ -117,6 +117,25 @@ pub fn touch_mission(p: &Probe, target: &TouchTarget) -> ArmTouchMission {
     }
 }
 
+/// The robot file's arm and force sensor, which a tactile mission cannot do without.
+pub fn arm_parts(
+    files: &MissionFiles,
+) -> Result<(&ArmSettings, &ForceSensorSettings), MissionError> {
+    let bad = |key: &str| {
+        MissionError::Usage(format!(
+            "{}: key `{key}`: a tactile mission needs it in the robot file",
+            files.robot_path.display()
+        ))
+    };
+    let robot = &files.robot;
+    let arm = robot.arm.as_ref().ok_or_else(|| bad("arm"))?;
+    let fs = robot
+        .force_sensor
+        .as_ref()
+        .ok_or_else(|| bad("force_sensor"))?;
+    Ok((arm, fs))
+}
+
 /// Whether the arm reaches the standoff pose above `target` from its home pose, as the touch
 /// task will check when it is built (the same IK, the robot file's chain and limits).
 pub fn reachable(arm: &ArmSettings, probe: &Probe, target: &TouchTarget) -> bool {
@@ -295,17 +314,7 @@ pub fn touch(
     run_name: &str,
 ) -> Result<Touch, MissionError> {
     let robot = &files.robot;
-    let bad = |key: &str| {
-        MissionError::Usage(format!(
-            "{}: key `{key}`: a tactile mission needs it in the robot file",
-            files.robot_path.display()
-        ))
-    };
-    let arm = robot.arm.as_ref().ok_or_else(|| bad("arm"))?;
-    let fs = robot
-        .force_sensor
-        .as_ref()
-        .ok_or_else(|| bad("force_sensor"))?;
+    let (arm, fs) = arm_parts(files)?;
     if !reachable(arm, probe, target) {
         return Ok(Touch {
             end: TouchEnd::Unreachable,
@@ -318,7 +327,12 @@ pub fn touch(
     touch_files.mission.arm_touch = Some(touch_mission(probe, target));
     let mut devices = ArmDevices {
         world: world.clone(),
-        arm: arm_config(arm).map_err(|k| bad(&k))?,
+        arm: arm_config(arm).map_err(|k| {
+            MissionError::Usage(format!(
+                "{}: key `{k}`: a tactile mission needs it in the robot file",
+                files.robot_path.display()
+            ))
+        })?,
         sensor: sensor_config(fs),
     };
     let mut record = record;
