@@ -143,3 +143,24 @@ fn every_touch_of_a_recorded_run_replays_bit_for_bit() {
         "one record section per touch"
     );
 }
+
+#[test]
+fn the_mission_time_limit_bounds_every_touch() {
+    // explore_short.toml with a 2 s limit: no touch gets past its free motion and approach.
+    let file = mission_tests::seeded_mission("tests/missions/explore_short.toml", 129_000);
+    let text = std::fs::read_to_string(&file).expect("mission");
+    assert!(
+        text.contains("duration_s = 600"),
+        "the short mission's limit"
+    );
+    std::fs::write(&file, text.replace("duration_s = 600", "duration_s = 2")).expect("write");
+    let out = run(&["sim", file.to_str().expect("utf-8"), "--json"]);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{}", stderr(&out));
+    let v = last_json(&out);
+    let touches = only_run(&v)["touches"].as_array().expect("touches").clone();
+    assert!(!touches.is_empty(), "{v}");
+    for t in &touches {
+        assert!(t["end"] == "timed_out" || t["end"] == "unreachable", "{t}");
+        assert!(num(t, "duration_s") <= 2.0 + 1e-9, "{t}");
+    }
+}

@@ -358,7 +358,9 @@ pub fn touch(
         approached: false,
     };
     let t0 = world.with(0, |w| w.now());
-    let outcome = lockstep_run::run(&touch_files, &mut lp, &mut hooks, probe.max_touch_s)?;
+    // Each touch is its own loop run: the mission's time limit bounds each, as max_touch_s does.
+    let limit_s = probe.max_touch_s.min(files.mission.duration_s);
+    let outcome = lockstep_run::run(&touch_files, &mut lp, &mut hooks, limit_s)?;
     let stats = lp.summary();
     let sink = lp.shut_down();
     if let Some(r) = record {
