@@ -16,6 +16,7 @@ use crate::messages::*;
 use crate::node::{IpcError, IpcNode, Transport, open_port_factory};
 use crate::radio_messages::{DoaReport, RadioSample};
 use crate::tactile_messages::{PointCloudMsg, RegionQueryMsg, TactilePlan, TouchReportMsg};
+use crate::teleop_messages::{CameraFrameMsg, OperatorCommand};
 use crate::xview_messages::{SemanticGraphMsg, XviewEstimate, graph_role};
 use crate::{FormationPlan, FormationPlanRequest};
 
@@ -93,6 +94,8 @@ impl Message for RadioSample {}
 impl Message for DoaReport {}
 impl Message for FormationPlanRequest {}
 impl Message for FormationPlan {}
+impl Message for OperatorCommand {}
+impl Message for CameraFrameMsg {}
 
 impl Message for SemanticGraphMsg {
     /// A query asks for an estimate; a database graph asks for nothing.
@@ -238,6 +241,14 @@ pub const RADIO_SAMPLE: Service<RadioSample> =
     Service::new("radio_sample", "radio/sample/v1", RADIO_BUFFER);
 /// Direction of arrival, controller -> operator station.
 pub const DOA: Service<DoaReport> = Service::new("doa", "radio/doa/v1", RADIO_BUFFER);
+/// Operator commands, the operator station (through the bridge) -> controller. Eight samples:
+/// the station sends at up to 50 Hz and the loop takes the newest each cycle.
+pub const OPERATOR_COMMAND: Service<OperatorCommand> =
+    Service::new("operator_command", "teleop/operator_command/v1", 8);
+/// Camera frames, the camera -> the bridge (which compresses them for the operator station). Not
+/// a loop port (58 KiB a frame), so not in `visit` or `NAMES`.
+pub const CAMERA_FRAME: Service<CameraFrameMsg> =
+    Service::new("camera_frame", "teleop/camera_frame/v1", 2);
 /// Formation plan requests, controller -> formation planner.
 pub const FORMATION_PLAN_REQUEST: Service<FormationPlanRequest> =
     Service::new("formation_plan_request", "formation/plan_request/v1", 4);
@@ -344,6 +355,7 @@ pub fn visit<V: ServiceVisitor>(name: &str, v: V) -> Option<V::Output> {
         HIL_CAN_RX,
         RADIO_SAMPLE,
         DOA,
+        OPERATOR_COMMAND,
         FORMATION_PLAN_REQUEST,
         FORMATION_PLAN,
         FORMATION_PING,
@@ -356,7 +368,7 @@ pub fn visit<V: ServiceVisitor>(name: &str, v: V) -> Option<V::Output> {
 }
 
 /// Every service's name, for error messages.
-pub const NAMES: [&str; 22] = [
+pub const NAMES: [&str; 23] = [
     ROBOT_STATE.name,
     PLAN_REQUEST.name,
     PLAN.name,
@@ -371,6 +383,7 @@ pub const NAMES: [&str; 22] = [
     HIL_CAN_RX.name,
     RADIO_SAMPLE.name,
     DOA.name,
+    OPERATOR_COMMAND.name,
     FORMATION_PLAN_REQUEST.name,
     FORMATION_PLAN.name,
     FORMATION_PING.name,
@@ -405,13 +418,13 @@ mod tests {
             }
             topics.push(topic);
         }
-        for t in TACTILE_TOPICS {
+        for t in TACTILE_TOPICS.into_iter().chain([CAMERA_FRAME.topic]) {
             service_name("test", "ugv1", t).expect("valid name");
             topics.push(t);
         }
         topics.sort();
         topics.dedup();
-        assert_eq!(topics.len(), NAMES.len() + TACTILE_TOPICS.len());
+        assert_eq!(topics.len(), NAMES.len() + TACTILE_TOPICS.len() + 1);
         assert!(visit("no_such_service", Topic).is_none());
     }
 

@@ -15,6 +15,7 @@ pub mod outbox;
 pub mod radio_messages;
 pub mod safe;
 pub mod tactile_messages;
+pub mod teleop_messages;
 pub mod xview_messages;
 
 pub use catalogue::{Message, Service};
@@ -24,4 +25,5 @@ pub use node::{IpcError, IpcNode, Transport, open_node, quiet_iceoryx2_log};
 pub use radio_messages::*;
 pub use safe::{SafeReason, SafeReasons};
 pub use tactile_messages::*;
+pub use teleop_messages::*;
 pub use xview_messages::*;
