@@ -33,6 +33,7 @@ runtime::task_set! {
         PathFollower(ugv::PathFollower),
         UgvSafety(ugv::UgvSafety),
         UgvState(ugv::RobotStateReport),
+        Teleop(ugv::Teleop),
         Radio(radio::RadioTask),
         FormationSetpoints(formation::setpoints::FormationSetpoints),
         FormationGuard(formation::guard::FormationGuard),

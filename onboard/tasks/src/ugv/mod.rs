@@ -9,6 +9,7 @@ pub mod follower;
 pub mod plan_client;
 pub mod safety;
 pub mod state;
+pub mod teleop;
 
 use ipc::Plan;
 use serde::{Deserialize, Serialize};
@@ -18,6 +19,7 @@ pub use follower::PathFollower;
 pub use plan_client::PlanClient;
 pub use safety::UgvSafety;
 pub use state::RobotStateReport;
+pub use teleop::Teleop;
 
 /// The estimated state of the base (`state_estimator.estimate`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
