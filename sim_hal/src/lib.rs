@@ -10,6 +10,7 @@ pub mod arm;
 pub mod can;
 pub mod down_camera;
 pub mod epm;
+pub mod fpv_camera;
 pub mod geometry;
 pub mod hil;
 pub mod lockstep;
