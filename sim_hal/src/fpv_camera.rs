@@ -257,11 +257,7 @@ mod tests {
         let mut far = vec![0u8; w * h * 3];
         cam.render(0.0, 0.0, 0.0, w, h, &mut near);
         cam.render(-3.0, 0.0, 0.0, w, h, &mut far);
-        let wall_rows = |img: &[u8]| {
-            (0..h)
-                .filter(|&r| img[(r * w + w / 2) * 3] > 120)
-                .count()
-        };
+        let wall_rows = |img: &[u8]| (0..h).filter(|&r| img[(r * w + w / 2) * 3] > 120).count();
         let (n, f) = (wall_rows(&near), wall_rows(&far));
         assert!(n > 2 * f && f > 0, "near {n} rows, far {f} rows");
     }
@@ -275,7 +271,10 @@ mod tests {
         );
         let mut img = vec![0u8; 160 * 120 * 3];
         let seen = cam.render(0.0, 0.0, 0.0, 160, 120, &mut img);
-        assert_eq!(seen, 0b01, "the one ahead, not the one 42° off-axis beyond the view");
+        assert_eq!(
+            seen, 0b01,
+            "the one ahead, not the one 42° off-axis beyond the view"
+        );
         // Red pixels in the middle of the frame.
         let k = (60 * 160 + 80) * 3;
         assert!(img[k] > 150 && img[k + 1] < 60, "{:?}", &img[k..k + 3]);
@@ -283,7 +282,10 @@ mod tests {
         let seen = cam.render(0.0, 0.0, 1.8f64.atan2(2.0), 160, 120, &mut img);
         assert_eq!(seen, 0b10);
         // Facing away.
-        assert_eq!(cam.render(0.0, 0.0, std::f64::consts::PI, 160, 120, &mut img), 0);
+        assert_eq!(
+            cam.render(0.0, 0.0, std::f64::consts::PI, 160, 120, &mut img),
+            0
+        );
         // Too far (5 m > 3 m).
         assert_eq!(cam.render(-3.0, 0.0, 0.0, 160, 120, &mut img), 0);
     }

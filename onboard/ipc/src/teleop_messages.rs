@@ -176,7 +176,13 @@ mod tests {
         assert!(!OperatorCommand { seq: 0, ..ok }.is_valid());
         assert!(!OperatorCommand { mode: 2, ..ok }.is_valid());
         assert!(!OperatorCommand { forward: 1.5, ..ok }.is_valid());
-        assert!(!OperatorCommand { turn: f64::NAN, ..ok }.is_valid());
+        assert!(
+            !OperatorCommand {
+                turn: f64::NAN,
+                ..ok
+            }
+            .is_valid()
+        );
         assert!(
             !OperatorCommand {
                 pan: f64::INFINITY,

@@ -8,7 +8,8 @@ use settings::mission::MissionKind;
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, kind_name};
 use crate::kinds::{
-    arm_touch, doa_eval, formation_carry, mav_pick, navigation, rcamp, registration, tactile, xview,
+    arm_touch, doa_eval, formation_carry, mav_pick, navigation, rcamp, registration, tactile,
+    teleop, xview,
 };
 
 /// What `onboard sim` was asked for besides the mission.
@@ -82,6 +83,7 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
             kind,
             MissionKind::ArmTouch
                 | MissionKind::MavPick
+                | MissionKind::Teleop
                 | MissionKind::Xview
                 | MissionKind::Registration
                 | MissionKind::Explore
@@ -114,6 +116,7 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
         MissionKind::ArmTouch => arm_touch::run(&files, o),
         MissionKind::Explore => tactile::explore::run(&files, o),
         MissionKind::Deform => tactile::deform::run(&files, o),
+        MissionKind::Teleop => teleop::run(&files, o),
         MissionKind::MavPick => mav_pick::run(&files, o),
         MissionKind::Xview => {
             if o.record.is_some() {

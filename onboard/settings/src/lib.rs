@@ -19,6 +19,7 @@ pub mod rcamp;
 pub mod registration;
 pub mod robot;
 pub mod tactile;
+pub mod teleop;
 pub mod wifi_devices;
 pub mod world;
 pub mod xview;

@@ -70,6 +70,9 @@ pub struct MissionConfig {
     /// Deformability mapping, for the `deform` kind.
     #[serde(default)]
     pub deform: Option<crate::tactile::DeformMission>,
+    /// Teleoperation from the web station, for the `teleop` kind.
+    #[serde(default)]
+    pub teleop: Option<crate::teleop::TeleopMission>,
 }
 
 /// The kinds of mission (`kind = "..."`); the robot file's task graph must fit the kind.
@@ -103,6 +106,9 @@ pub enum MissionKind {
     /// Deformability mapping (annex E): the arm pushes foams and the β-field is learned, case
     /// after case; needs `[deform]`.
     Deform,
+    /// Teleoperation (annex C's maze): an operator drives from the web station over the Zenoh
+    /// bridge, paced in real time; needs `[teleop]`.
+    Teleop,
 }
 
 /// A planar pose.
@@ -459,6 +465,7 @@ impl MissionConfig {
         for (kind, present, section) in [
             (MissionKind::Explore, self.explore.is_some(), "explore"),
             (MissionKind::Deform, self.deform.is_some(), "deform"),
+            (MissionKind::Teleop, self.teleop.is_some(), "teleop"),
         ] {
             if self.kind == kind && !present {
                 v.check(
@@ -482,6 +489,9 @@ impl MissionConfig {
         }
         if let Some(d) = &self.deform {
             d.validate(&mut v);
+        }
+        if let Some(t) = &self.teleop {
+            t.validate(&mut v);
         }
         if self.kind == MissionKind::ArmTouch && self.arm_touch.is_none() {
             v.check(

@@ -10,5 +10,6 @@ pub mod navigation;
 pub mod rcamp;
 pub mod registration;
 pub mod tactile;
+pub mod teleop;
 pub mod ugv;
 pub mod xview;

@@ -287,6 +287,7 @@ pub fn kind_name(k: settings::mission::MissionKind) -> &'static str {
         Registration => "registration",
         Explore => "explore",
         Deform => "deform",
+        Teleop => "teleop",
     }
 }
 

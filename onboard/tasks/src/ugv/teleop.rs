@@ -76,7 +76,10 @@ impl Task for Teleop {
     const KIND: &'static str = "teleop";
     type Config = TeleopConfig;
 
-    fn configure(section: &toml::Table, ctx: &BuildContext<'_>) -> Result<TeleopConfig, ConfigIssue> {
+    fn configure(
+        section: &toml::Table,
+        ctx: &BuildContext<'_>,
+    ) -> Result<TeleopConfig, ConfigIssue> {
         let mut c: TeleopConfig = read_section(section)?;
         // Below a few cycles every late command would stop the base; above seconds a lost link
         // drives on blind for too long.
@@ -246,7 +249,10 @@ mod tests {
         }
 
         fn with_pan_rate(rate: f64) -> Self {
-            let graph = GRAPH.replace("pan_rate_radps = 1.0", &format!("pan_rate_radps = {rate:?}"));
+            let graph = GRAPH.replace(
+                "pan_rate_radps = 1.0",
+                &format!("pan_rate_radps = {rate:?}"),
+            );
             let robot = super::super::tests::robot();
             let ctx = BuildContext {
                 robot: &robot,
@@ -332,8 +338,15 @@ mod tests {
             out = b.step(flc(1.0, 0.0));
         }
         let (cmd, pan, _) = out;
-        assert!(pan.abs() < 0.01, "the base has caught up with the view: pan {pan}");
-        assert!((b.yaw - 0.5).abs() < 0.03, "the base faces the view: yaw {}", b.yaw);
+        assert!(
+            pan.abs() < 0.01,
+            "the base has caught up with the view: pan {pan}"
+        );
+        assert!(
+            (b.yaw - 0.5).abs() < 0.03,
+            "the base faces the view: yaw {}",
+            b.yaw
+        );
         assert!((cmd.linear_mps - 1.0).abs() < 0.01, "{cmd:?}");
     }
 
@@ -351,7 +364,10 @@ mod tests {
         for _ in 0..20 {
             let (cmd, pan, _) = b.step(flc(1.0, -1.0));
             assert!(pan < -core::f64::consts::FRAC_PI_2, "pan {pan}");
-            assert!(cmd.linear_mps.abs() < 1e-12, "drives while looking back: {cmd:?}");
+            assert!(
+                cmd.linear_mps.abs() < 1e-12,
+                "drives while looking back: {cmd:?}"
+            );
             assert!(cmd.angular_radps < -0.9, "turns towards the view: {cmd:?}");
         }
     }
