@@ -9,6 +9,7 @@ use std::marker::PhantomData;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2::service::port_factory::PortFactory as _;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
@@ -178,6 +179,21 @@ impl<T: Message> Service<T> {
                 what: format!("publisher on {}", self.topic),
                 reason: format!("{e:?}"),
             })
+    }
+
+    /// How many publishers this service has now (a runner waits for a process's publisher
+    /// before its loop starts, so that connecting to it, which allocates, is not in a cycle).
+    pub fn publishers(
+        &self,
+        node: &IpcNode,
+        namespace: &str,
+        robot: &str,
+    ) -> Result<usize, IpcError> {
+        Ok(
+            open_port_factory::<T>(node, namespace, robot, self.topic, self.buffer)?
+                .dynamic_config()
+                .number_of_publishers(),
+        )
     }
 
     /// A subscriber on this service for `robot` in `namespace`.

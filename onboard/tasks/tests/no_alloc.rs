@@ -343,6 +343,97 @@ fn the_ugv_graph_never_allocates_even_under_faults() {
     }
 }
 
+/// An operator station stand-in on real iceoryx2: commands at 20 Hz (wall time) in both modes,
+/// with garbage among them (NaN, out of range, unknown modes) and silent stretches.
+fn scripted_operator(setup: IpcSetup, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<()> {
+    std::thread::spawn(move || {
+        let node = ipc::open_node("noalloc-operator", setup.config.as_deref()).expect("node");
+        let port = catalogue::OPERATOR_COMMAND
+            .publisher(&node, &setup.namespace, &setup.robot)
+            .expect("publisher");
+        let mut seq = 0u64;
+        while !stop.load(Ordering::Relaxed) {
+            seq += 1;
+            let phase = seq % 40;
+            if phase >= 30 {
+                // Silence: the teleop task times out and the base stops.
+                std::thread::sleep(Duration::from_millis(5));
+                continue;
+            }
+            let garbage = seq % 7 == 0;
+            let c = ipc::OperatorCommand {
+                seq,
+                sent_unix_ns: 0,
+                mode: if garbage { 9 } else { (seq / 40 % 2) as u32 },
+                reserved: 0,
+                forward: if seq % 11 == 0 { f64::NAN } else { 0.8 },
+                turn: if seq % 13 == 0 { 4.0 } else { -0.3 },
+                pan: 0.5,
+            };
+            let _ = port.send_copy(c);
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    })
+}
+
+#[test]
+fn the_operated_ugv_graph_never_allocates_with_commands_garbage_and_silence() {
+    let robot =
+        settings::load_robot(&root().join("config/robots/ugv_operated.toml")).expect("robot");
+    let ctx = BuildContext {
+        robot: &robot,
+        mission: None,
+        goals: &[],
+        period_ns: robot.period_ns(),
+    };
+    let setup = ipc_setup("op", &robot.name);
+    let graph = build_graph::<AnyTask>(&robot.graph, &ctx, &mut UgvDevices, &setup).expect("graph");
+    let mut lp = ControlLoop::new(StepClock(0), graph, false).expect("loop");
+    lp.activate().expect("activates");
+    let stop = Arc::new(AtomicBool::new(false));
+    let operator = scripted_operator(setup, stop.clone());
+    let command = lp.slot::<VelocityCommand>("safety.command").expect("slot");
+    let received = lp
+        .slot::<Option<ipc::OperatorCommand>>("ipc.operator_command")
+        .expect("slot");
+    lp.between_cycles();
+    for _ in 0..5 {
+        lp.cycle();
+        lp.log_events();
+        lp.between_cycles();
+        lp.sleep();
+    }
+    let (mut moving, mut stopped, mut commands) = (0u32, 0u32, 0u32);
+    for _ in 0..5_000 {
+        lp.cycle();
+        let alloc_free = thread_allocations();
+        let c = *lp.read(command).expect("read");
+        assert!(c.linear_mps.is_finite() && c.angular_radps.is_finite());
+        if c == VelocityCommand::STOP {
+            stopped += 1;
+        } else {
+            moving += 1;
+        }
+        commands += u32::from(lp.read(received).expect("read").is_some());
+        assert_eq!(thread_allocations(), alloc_free);
+        // The operator thread runs on wall time; a cycle here is simulated time.
+        std::thread::sleep(Duration::from_micros(200));
+        // A station or bridge may connect at any time: its connection (which allocates) is
+        // taken between cycles, as every runner does.
+        lp.between_cycles();
+        lp.sleep();
+    }
+    assert_eq!(lp.stats().alloc_per_cycle_max, 0, "a cycle allocated");
+    assert!(commands > 100, "{commands} operator commands received");
+    assert!(
+        moving > 100 && stopped > 10,
+        "moving {moving}, stopped {stopped} cycles"
+    );
+    stop.store(true, Ordering::Relaxed);
+    operator.join().expect("operator");
+    lp.shut_down();
+}
+
 /// A point robot that integrates its commands, with stale stretches and NaN readings.
 struct ScriptedRobot {
     p: [f64; 2],

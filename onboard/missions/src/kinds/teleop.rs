@@ -148,6 +148,9 @@ pub fn run(files: &MissionFiles, o: &SimOptions) -> Result<bool, MissionError> {
         "ipc.operator_command",
         "the operator's commands ([[graph.subscribe]] operator_command)",
     )?;
+    wait_for_bridge(&mut bridge, &node, &setup)?;
+    // The loop's subscriber connects to the bridge's publisher here, not in a cycle.
+    lp.between_cycles();
     lp.activate()
         .map_err(|e| MissionError::Runtime(e.to_string()))?;
     eprintln!(
@@ -265,6 +268,32 @@ pub fn run(files: &MissionFiles, o: &SimOptions) -> Result<bool, MissionError> {
         );
     }
     Ok(report.alloc_per_cycle_max == 0)
+}
+
+/// How long the bridge may take to come up (its Zenoh session and iceoryx2 ports), wall time.
+const BRIDGE_START: std::time::Duration = std::time::Duration::from_secs(20);
+
+/// Waits until the bridge publishes the operator's commands; its error when it fails first.
+fn wait_for_bridge(
+    bridge: &mut ChildProcess,
+    node: &ipc::IpcNode,
+    setup: &runtime::ipc_ports::IpcSetup,
+) -> Result<(), MissionError> {
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(e) = bridge.failure() {
+            return Err(e);
+        }
+        if ipc::catalogue::OPERATOR_COMMAND.publishers(node, &setup.namespace, &setup.robot)? > 0 {
+            return Ok(());
+        }
+        if start.elapsed() > BRIDGE_START {
+            return Err(MissionError::Runtime(format!(
+                "the bridge process did not publish operator_command within {BRIDGE_START:?}"
+            )));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
 }
 
 /// The bridge file must name this mission's robot: otherwise it would bridge another robot's
