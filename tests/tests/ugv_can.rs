@@ -169,6 +169,11 @@ fn onboard_run_drives_the_simulated_bus_in_another_process_and_stops_safely_on_s
     assert!(took < Duration::from_secs(3), "stopped after {took:?}");
     let v = last_json(&out);
     assert!(num(&v, "bring_up_cycles") > 0.0, "{v}");
+    // Start-up to the first cycle is reported (a figure, not a timed assertion: it includes
+    // the 6 s run's bring-up, so it is below the run's length).
+    let start_up = num(&v, "start_up_ms");
+    assert!(start_up > 0.0 && start_up < 6000.0, "{v}");
+    eprintln!("onboard run: first cycle {start_up:.0} ms after start");
     assert!(
         num(&v, "odometry_distance_m") > 0.3,
         "the base moved: {v}\n{err}"

@@ -68,6 +68,9 @@ pub struct RealReport {
     pub interrupted: bool,
     /// Cycles to bring both drives to operation enabled.
     pub bring_up_cycles: u64,
+    /// Wall time from the command's start to the first control cycle (files, bus, graph, the
+    /// drives' bring-up), ms.
+    pub start_up_ms: f64,
     /// Both drives ended the quick stop in switch on disabled.
     pub safe_state_confirmed: bool,
     /// Each drive's CiA 402 state at the end.
@@ -213,6 +216,7 @@ fn drive_real_time(
 
 /// Runs the robot of `robot_path`; true when it ended as asked with every device safe.
 pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
+    let started = std::time::Instant::now();
     crate::signals::install();
     let robot = settings::load_robot(robot_path)?;
     if robot.backend != Backend::Real {
@@ -319,7 +323,12 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
         .map_err(|e| {
             MissionError::Runtime(format!("{}: devices.canopen: {e}", robot_path.display()))
         })?;
-    log::info!("tracks: both drives operation enabled after {bring_up_cycles} cycles");
+    // Files read, bus opened, graph built, drives enabled: what a restart costs the robot.
+    let start_up_ms = started.elapsed().as_secs_f64() * 1e3;
+    log::info!(
+        "tracks: both drives operation enabled after {bring_up_cycles} cycles; first cycle \
+         {start_up_ms:.0} ms after start"
+    );
     let mut hooks = RealHooks {
         odometry: lp
             .slot(&format!("{base_name}.odometry"))
@@ -345,6 +354,7 @@ pub fn run(robot_path: &Path, opts: &RunOptions) -> Result<bool, MissionError> {
         cycles: outcome.cycles,
         interrupted: outcome.interrupted,
         bring_up_cycles,
+        start_up_ms,
         safe_state_confirmed: confirmed,
         drive_states: states,
         odometry_distance_m: hooks.distance_m,
