@@ -1,7 +1,8 @@
 //! `onboard`: the robot-computer command. Argument handling only: every command is a function of
 //! the `missions` library (lock-step missions against `sim_hal`, the same in real time with the
 //! world in its own process, loop timing, record replay, the real hardware, the offline tools)
-//! or of the `planners` library (the planner processes a mission starts).
+//! or of the `planners` library (the planner processes a mission starts), or of the `bridge`
+//! library (the Zenoh bridge to the operator station).
 //!
 //! Exit status: 0 success, 1 the mission or check failed, 2 bad input (a file, a key, an option
 //! that cannot be honoured, a record that does not read).
@@ -185,6 +186,19 @@ enum Command {
         /// Seed of the random choices (RANSAC, FGR, ground fitting).
         #[arg(long, default_value_t = 0)]
         seed: u64,
+    },
+    /// The Zenoh bridge to the operator station: the bridge file's services out of and into
+    /// iceoryx2 namespace NS, until SIGINT or SIGTERM.
+    #[command(after_help = EXIT_CODES)]
+    Bridge {
+        /// The bridge file (TOML), e.g. config/bridge/ugv_teleop.toml.
+        file: PathBuf,
+        /// iceoryx2 namespace of the controller whose services to bridge.
+        #[arg(long)]
+        ns: String,
+        /// Print one JSON object with the per-service counts as the last line of stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// The A* planner process (started by `sim`, `hil` and `timing`).
     #[command(hide = true, after_help = EXIT_CODES)]
@@ -609,13 +623,24 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
                 planners::mains::deform_planner(a)
             }))
         }
+        Command::Bridge { file, ns, json } => {
+            missions::signals::install();
+            let iceoryx2_config = missions::paths::iceoryx2_config(&file);
+            Ok(bridge::command::main(&bridge::command::BridgeArgs {
+                file: &file,
+                namespace: &ns,
+                iceoryx2_config: iceoryx2_config.as_deref(),
+                json,
+                stop: missions::signals::stop_flag(),
+            }))
+        }
         Command::World { mission, ns } => outcome(missions::hil::world_main(&mission, &ns)),
     }
 }
 
 fn main() -> ExitCode {
     let logger = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(
-        "warn,onboard=info,missions=info,runtime=info,tasks=info,planners::formation_service=info",
+        "warn,onboard=info,missions=info,runtime=info,tasks=info,planners::formation_service=info,bridge=info",
     ))
     .format_timestamp_millis()
     .build();
