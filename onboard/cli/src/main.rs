@@ -98,6 +98,32 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The web operator station (annex C): the robot's camera inside the DoA colour bar, free
+    /// look and tank control from the keyboard or a gamepad, over Zenoh to the bridge. Prints the
+    /// page's URL with its token; runs until SIGINT or SIGTERM.
+    #[command(after_help = EXIT_CODES)]
+    Station {
+        /// Zenoh endpoint of the bridge.
+        #[arg(long, value_name = "ENDPOINT", default_value = "tcp/127.0.0.1:7447")]
+        connect: String,
+        /// The robot's name in the keys `tradr/{robot}/...`.
+        #[arg(long, default_value = "ugv1")]
+        robot: String,
+        /// HTTP address of the page (default 127.0.0.1:8080; port 0 picks a free one). An
+        /// address other than loopback puts the robot's controls on the network: given only
+        /// explicitly, with a warning.
+        #[arg(long, value_name = "ADDR:PORT")]
+        listen: Option<std::net::SocketAddr>,
+        /// Most commands per second sent to the robot (the page sends at this rate).
+        #[arg(long, value_name = "HZ", default_value_t = 20.0)]
+        command_rate_hz: f64,
+        /// Silence from the robot after which the link counts as lost (SIGNAL LOST), ms.
+        #[arg(long, value_name = "MS", default_value_t = 1000)]
+        signal_timeout_ms: u64,
+        /// At SIGINT or SIGTERM, print the station's figures as one JSON line.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run on the real hardware backends named by a robot file (a UGV on its CANopen tracks; a
     /// MAV on its autopilot, EPM board and camera, flying one pick of a `mav_pick` mission).
     #[command(after_help = EXIT_CODES)]
@@ -609,13 +635,43 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
                 planners::mains::deform_planner(a)
             }))
         }
+        Command::Station {
+            connect,
+            robot,
+            listen,
+            command_rate_hz,
+            signal_timeout_ms,
+            json,
+        } => {
+            let mut config = station::StationConfig::new(connect);
+            config.robot = robot;
+            config.command_rate_hz = command_rate_hz;
+            config.signal_timeout = std::time::Duration::from_millis(signal_timeout_ms);
+            if let Some(listen) = listen {
+                if !listen.ip().is_loopback() {
+                    eprintln!(
+                        "warning: station: listening on {listen}, not loopback: anyone who \
+                         reaches it and has the token drives the robot"
+                    );
+                }
+                config.listen = listen;
+            }
+            station::run(config, json)
+                .map(|_| ExitCode::SUCCESS)
+                .map_err(|e| match e {
+                    station::StationError::Usage(_) | station::StationError::Listen { .. } => {
+                        MissionError::Usage(e.to_string())
+                    }
+                    _ => MissionError::Runtime(e.to_string()),
+                })
+        }
         Command::World { mission, ns } => outcome(missions::hil::world_main(&mission, &ns)),
     }
 }
 
 fn main() -> ExitCode {
     let logger = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(
-        "warn,onboard=info,missions=info,runtime=info,tasks=info,planners::formation_service=info",
+        "warn,onboard=info,missions=info,runtime=info,tasks=info,planners::formation_service=info,station=info",
     ))
     .format_timestamp_millis()
     .build();
