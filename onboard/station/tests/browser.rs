@@ -11,7 +11,7 @@ mod common;
 
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use common::*;
@@ -20,7 +20,7 @@ use fantoccini::{Client, ClientBuilder, Locator};
 use serde_json::{Value, json};
 
 /// One browser at a time on a small machine.
-static ONE_BROWSER: Mutex<()> = Mutex::new(());
+static ONE_BROWSER: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
 fn tool(env: &str, default: &str) -> Option<PathBuf> {
     let p = std::env::var_os(env).map_or_else(|| PathBuf::from(default), PathBuf::from);
@@ -170,7 +170,7 @@ fn red(c: [i64; 3]) -> bool {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_page_loads_with_the_token_and_is_refused_without() {
-    let _one = ONE_BROWSER.lock().unwrap_or_else(|p| p.into_inner());
+    let _one = ONE_BROWSER.lock().await;
     let Some(b) = Browser::start("the_page_loads_with_the_token_and_is_refused_without").await
     else {
         return;
@@ -214,7 +214,7 @@ async fn the_page_loads_with_the_token_and_is_refused_without() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_colour_bar_is_green_on_the_aps_side_and_follows_the_pan() {
-    let _one = ONE_BROWSER.lock().unwrap_or_else(|p| p.into_inner());
+    let _one = ONE_BROWSER.lock().await;
     let Some(b) =
         Browser::start("the_colour_bar_is_green_on_the_aps_side_and_follows_the_pan").await
     else {
@@ -333,7 +333,7 @@ async fn the_colour_bar_is_green_on_the_aps_side_and_follows_the_pan() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn keys_drive_in_tank_and_m_switches_to_free_look() {
-    let _one = ONE_BROWSER.lock().unwrap_or_else(|p| p.into_inner());
+    let _one = ONE_BROWSER.lock().await;
     let Some(b) = Browser::start("keys_drive_in_tank_and_m_switches_to_free_look").await else {
         return;
     };
@@ -374,7 +374,9 @@ async fn keys_drive_in_tank_and_m_switches_to_free_look() {
     let got = robot.commands();
     let driving: Vec<_> = got.iter().filter(|(_, c)| c.forward != 0.0).collect();
     assert!(driving.len() >= 30, "{} commands in 2 s", driving.len());
-    for (_, c) in &driving {
+    // The first command leaves on W's key-down, before D's.
+    assert_eq!((driving[0].1.forward, driving[0].1.mode), (1.0, 0));
+    for (_, c) in &driving[1..] {
         assert_eq!(
             (c.mode, c.forward, c.turn, c.pan),
             (0, 1.0, -1.0, 0.0),
@@ -436,7 +438,7 @@ async fn keys_drive_in_tank_and_m_switches_to_free_look() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn signal_lost_appears_when_the_robot_falls_silent() {
-    let _one = ONE_BROWSER.lock().unwrap_or_else(|p| p.into_inner());
+    let _one = ONE_BROWSER.lock().await;
     let Some(b) = Browser::start("signal_lost_appears_when_the_robot_falls_silent").await else {
         return;
     };
@@ -491,7 +493,7 @@ async fn signal_lost_appears_when_the_robot_falls_silent() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_page_receives_the_video_at_the_publishing_rate() {
-    let _one = ONE_BROWSER.lock().unwrap_or_else(|p| p.into_inner());
+    let _one = ONE_BROWSER.lock().await;
     let Some(b) = Browser::start("the_page_receives_the_video_at_the_publishing_rate").await else {
         return;
     };

@@ -82,10 +82,12 @@ function colourAt(bearing) {
 }
 
 const bar = document.getElementById("colour-bar");
+const video = document.getElementById("video");
 const view = document.getElementById("view");
 
+// The bar fills the view's padding: from the view's edge to the video's.
 function barThickness() {
-  return Math.max(8, Math.round(bar.width * 0.03));
+  return Math.max(4, video.offsetLeft);
 }
 
 // The border's bearings: top = ahead (+45° at the left corner to -45° at the right), right =
@@ -153,6 +155,7 @@ function scheduleBar(reportDoa) {
   });
 }
 window.addEventListener("resize", () => scheduleBar(false));
+scheduleBar(false); // grey until the first report
 
 // ---- RSS as percent and bars ------------------------------------------------------------
 function showRss(dbm) {
@@ -173,7 +176,6 @@ function showLink(up) {
 showLink(false); // until the station says otherwise
 
 // ---- Video -------------------------------------------------------------------------------
-const video = document.getElementById("video");
 let videoUrl = null;
 function showFrame(blob) {
   const url = URL.createObjectURL(new Blob([blob], { type: "image/jpeg" }));
@@ -183,15 +185,20 @@ function showFrame(blob) {
   if (old) URL.revokeObjectURL(old);
   const now = performance.now();
   state.framesReceived++;
+  if (firstFrame === null) firstFrame = now;
   state.frameTimes.push(now);
   while (state.frameTimes.length && now - state.frameTimes[0] > 5000) state.frameTimes.shift();
 }
 
-// Frames per second the page received over the last 5 s (or since the first frame).
+// Frames per second the page received over the last 5 s (or since the first frame, when that
+// is shorter); falls to 0 when the video stops.
+let firstFrame = null;
 function videoFps() {
+  const now = performance.now();
   const ft = state.frameTimes;
-  if (ft.length < 2) return 0;
-  return (ft.length - 1) / ((ft[ft.length - 1] - ft[0]) / 1000);
+  while (ft.length && now - ft[0] > 5000) ft.shift();
+  if (firstFrame === null || ft.length === 0) return 0;
+  return ft.length / (Math.min(5000, Math.max(now - firstFrame, 1)) / 1000);
 }
 setInterval(() => {
   document.getElementById("video-fps").textContent = `${videoFps().toFixed(1)} fps`;
