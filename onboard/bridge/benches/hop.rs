@@ -3,6 +3,12 @@
 //! in this process (polled, as the bridge polls), and as the bridge's JSON through a Zenoh put
 //! and a subscriber of another session over loopback TCP. Prints p50, p99 and max in µs for each
 //! and the ratio. `cargo bench -p bridge --bench hop [-- N]`.
+//!
+//! One run on the 2-core development machine, shared with other builds (so noisy), 2000
+//! reports: iceoryx2 p50 0.3 µs, p99 0.3 µs, max 16.5 µs; Zenoh with JSON p50 57.0 µs, p99
+//! 92.1 µs, max 5079 µs; the Zenoh hop about 200× (p50) to 300× (p99) the iceoryx2 hop. The
+//! iceoryx2 hop here is publish-then-poll in one thread (no wake-up of another thread); the
+//! Zenoh hop crosses Zenoh's threads and the TCP stack, and includes JSON both ways.
 
 use std::time::{Duration, Instant};
 

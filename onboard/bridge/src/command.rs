@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 
 use crate::bridge::Bridge;
+use crate::counters::Report;
 use crate::error::BridgeError;
 
 /// What the command is started with.
@@ -27,7 +28,18 @@ pub struct BridgeArgs<'a> {
 /// not be set up (one `error:` line on stderr for either).
 pub fn main(args: &BridgeArgs) -> ExitCode {
     match run(args) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(report) => {
+            if args.json {
+                match serde_json::to_string(&report) {
+                    Ok(line) => println!("{line}"),
+                    Err(e) => {
+                        eprintln!("error: the counts do not serialise: {e}");
+                        return ExitCode::from(1);
+                    }
+                }
+            }
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code())
@@ -35,7 +47,8 @@ pub fn main(args: &BridgeArgs) -> ExitCode {
     }
 }
 
-fn run(args: &BridgeArgs) -> Result<(), BridgeError> {
+/// Loads the file, runs the bridge until `stop` and returns its counts (also logged).
+pub fn run(args: &BridgeArgs) -> Result<Report, BridgeError> {
     let cfg = crate::config::load(args.file)?;
     let mut bridge = Bridge::open(&cfg, args.namespace, args.iceoryx2_config)?;
     log::info!(
@@ -58,10 +71,9 @@ fn run(args: &BridgeArgs) -> Result<(), BridgeError> {
     );
     bridge.run(args.stop);
     let report = bridge.close();
-    let line = serde_json::to_string(&report).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"));
-    log::info!("bridge stopped: {line}");
-    if args.json {
-        println!("{line}");
-    }
-    Ok(())
+    log::info!(
+        "bridge stopped: {}",
+        serde_json::to_string(&report).unwrap_or_else(|_| format!("{report:?}"))
+    );
+    Ok(report)
 }

@@ -1,0 +1,90 @@
+//! The command's path (what `onboard bridge` runs): a bad file is one line naming file, key and
+//! reason with exit status 2; a good one runs until the stop flag and returns its counts.
+
+mod common;
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use bridge::command::{BridgeArgs, run};
+use common::{free_port, unique_ns};
+
+fn write(name: &str, text: &str) -> std::path::PathBuf {
+    let p = std::env::temp_dir().join(format!("bridge-cmd-{}-{name}", std::process::id()));
+    std::fs::write(&p, text).expect("written");
+    p
+}
+
+#[test]
+fn a_bad_file_is_one_line_naming_file_key_and_reason_with_status_2() {
+    let path = write(
+        "bad.toml",
+        "robot = \"ugv1\"\n[[out]]\nservice = \"sonar\"\nmax_rate_hz = 1.0\n",
+    );
+    let stop = AtomicBool::new(true);
+    let args = BridgeArgs {
+        file: &path,
+        namespace: "unused",
+        iceoryx2_config: None,
+        json: false,
+        stop: &stop,
+    };
+    let e = run(&args).expect_err("refused");
+    let line = e.to_string();
+    assert_eq!(e.exit_code(), 2);
+    assert!(!line.contains('\n'), "{line}");
+    for part in [
+        path.display().to_string().as_str(),
+        "out[0].service",
+        "sonar",
+        "known:",
+    ] {
+        assert!(line.contains(part), "{line:?} does not say {part:?}");
+    }
+    let e = run(&BridgeArgs {
+        file: Path::new("/no/such/bridge.toml"),
+        ..args
+    })
+    .expect_err("missing");
+    assert_eq!(e.exit_code(), 2);
+    std::fs::remove_file(path).ok();
+}
+
+#[test]
+fn a_good_file_runs_until_the_stop_flag_and_returns_its_counts() {
+    let port = free_port();
+    let path = write(
+        "good.toml",
+        &format!(
+            "robot = \"ugv7\"\n[zenoh]\nlisten = [\"tcp/127.0.0.1:{port}\"]\n\
+             [[out]]\nservice = \"telemetry\"\nmax_rate_hz = 2.0\n\
+             [[in]]\nservice = \"operator_command\"\n"
+        ),
+    );
+    let stop = AtomicBool::new(false);
+    let ns = unique_ns("cmd");
+    let report = std::thread::scope(|s| {
+        let h = s.spawn(|| {
+            run(&BridgeArgs {
+                file: &path,
+                namespace: &ns,
+                iceoryx2_config: None,
+                json: true,
+                stop: &stop,
+            })
+        });
+        std::thread::sleep(Duration::from_millis(300));
+        // The port is the bridge's while it runs.
+        assert!(std::net::TcpListener::bind(("127.0.0.1", port)).is_err());
+        stop.store(true, Ordering::Relaxed);
+        h.join().expect("joins")
+    })
+    .expect("runs");
+    assert_eq!(report.robot, "ugv7");
+    assert!(
+        report.out.contains_key("telemetry") && report.inbound.contains_key("operator_command")
+    );
+    assert!(report.gate.is_none() && report.seconds > 0.2, "{report:?}");
+    std::fs::remove_file(path).ok();
+}
