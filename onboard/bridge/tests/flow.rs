@@ -182,6 +182,7 @@ fn nothing_passes_either_way_while_the_simulated_link_is_down() {
     let cfg = config(&format!(
         "robot = \"ugv1\"\n[zenoh]\nlisten = [\"tcp/127.0.0.1:{port}\"]\n\
          [[out]]\nservice = \"doa\"\nmax_rate_hz = 1000.0\n\
+         [[out]]\nservice = \"radio_sample\"\nmax_rate_hz = 1000.0\n\
          [[in]]\nservice = \"operator_command\"\n[link]\ngate = \"radio_sample\"\n"
     ));
     let bridge = Running::start(cfg, &ns);
@@ -269,6 +270,10 @@ fn nothing_passes_either_way_while_the_simulated_link_is_down() {
     assert_eq!(d.forwarded + d.gated + d.rate_dropped, doa_seq, "{d:?}");
     assert_eq!(c.gated, down, "{c:?}");
     assert!(c.forwarded >= 2, "{c:?}");
+    // The gate's own service, forwarded as in the shipped file: the sample that opens the gate
+    // goes out, the one that closes it does not.
+    let rs = r.out["radio_sample"];
+    assert_eq!((rs.forwarded, rs.gated), (2, 1), "{rs:?}");
     let g = r.gate.expect("a gate");
     assert_eq!((g.samples, g.closed, g.connected), (3, 1, true), "{g:?}");
 }
