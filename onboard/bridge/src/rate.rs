@@ -1,11 +1,17 @@
-//! The per-service rate limit: a message goes out when at least one period has passed since the
-//! last one that went out; the others are dropped (the station wants the newest, not a backlog).
+//! The per-service rate limit, as the generic cell rate algorithm (GCRA, ITU-T I.371): messages go
+//! out at most at the rate on average, with half a period of tolerance for jitter; the others are
+//! dropped (the station wants the newest, not a backlog).
+//!
+//! The tolerance matters for a source at the limit's own rate (the camera at 15 Hz under a 15 Hz
+//! limit): with a strict "a whole period since the last" rule, every frame that arrives a little
+//! early is dropped, and the end-to-end test saw 10.6 of 15 frames a second go through.
 
 /// A rate limiter over a clock the caller passes in (ns, monotonic), so that it is a pure step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RateLimiter {
     period_ns: u64,
-    last_ns: Option<u64>,
+    /// The theoretical arrival time of the next message (GCRA's TAT), ns.
+    next_ns: Option<u64>,
 }
 
 impl RateLimiter {
@@ -20,26 +26,27 @@ impl RateLimiter {
         };
         Self {
             period_ns,
-            last_ns: None,
+            next_ns: None,
         }
     }
 
-    /// The shortest interval between two messages that go out, ns.
+    /// The mean interval between messages that go out at the most, ns.
     pub fn period_ns(&self) -> u64 {
         self.period_ns
     }
 
-    /// Whether a message at `now_ns` goes out; if so, it becomes the last one that did. A clock
-    /// that steps back (it should not) admits nothing until it has passed the last one again.
+    /// Whether a message at `now_ns` goes out: no earlier than half a period before its
+    /// theoretical time, which then moves one period on (from now, after a silence). A clock that
+    /// steps back (it should not) admits nothing until it has caught up again.
     pub fn admit(&mut self, now_ns: u64) -> bool {
-        let ok = match self.last_ns {
+        let tolerance = self.period_ns / 2;
+        let ok = match self.next_ns {
             None => true,
-            Some(last) => now_ns
-                .checked_sub(last)
-                .is_some_and(|d| d >= self.period_ns),
+            Some(next) => now_ns.saturating_add(tolerance) >= next,
         };
         if ok {
-            self.last_ns = Some(now_ns);
+            let next = self.next_ns.map_or(now_ns, |n| n.max(now_ns));
+            self.next_ns = Some(next + self.period_ns);
         }
         ok
     }

@@ -562,8 +562,8 @@ async fn the_page_receives_the_video_at_the_publishing_rate() {
 async fn the_simulated_robot_drives_away_from_its_ap_until_signal_lost() {
     use std::io::BufRead;
     let _one = ONE_BROWSER.lock().await;
-    let Some(b) = Browser::start("the_simulated_robot_drives_away_from_its_ap_until_signal_lost")
-        .await
+    let Some(b) =
+        Browser::start("the_simulated_robot_drives_away_from_its_ap_until_signal_lost").await
     else {
         return;
     };
@@ -603,7 +603,11 @@ async fn the_simulated_robot_drives_away_from_its_ap_until_signal_lost() {
     .await;
     assert!(!b.signal_lost_shown().await, "the link is up at the start");
     b.screenshot("sim_start").await;
-    let x0 = b.js("return window.station.state.pose.x").await.as_f64().unwrap();
+    let x0 = b
+        .js("return window.station.state.pose.x")
+        .await
+        .as_f64()
+        .unwrap();
     let hold_w = || {
         KeyActions::new("keyboard".into())
             .then(KeyAction::Down { value: 'w' })
@@ -627,7 +631,11 @@ async fn the_simulated_robot_drives_away_from_its_ap_until_signal_lost() {
         b.client.perform_actions(hold_w()).await.unwrap();
     }
     b.screenshot("sim_signal_lost").await;
-    let x1 = b.js("return window.station.state.pose.x").await.as_f64().unwrap();
+    let x1 = b
+        .js("return window.station.state.pose.x")
+        .await
+        .as_f64()
+        .unwrap();
     let stats = station.stop().await;
     let out = mission.wait_with_output().unwrap();
     let lines = log.join().unwrap();
@@ -652,7 +660,10 @@ async fn the_simulated_robot_drives_away_from_its_ap_until_signal_lost() {
     assert_eq!(out.status.code(), Some(0), "{lines:?}");
     assert_eq!(report["ended_by"], "signal lost", "{report}");
     assert_eq!(report["alloc_per_cycle_max"], 0, "{report}");
-    assert!(report["operator_commands"].as_u64().unwrap() >= 20, "{report}");
+    assert!(
+        report["operator_commands"].as_u64().unwrap() >= 20,
+        "{report}"
+    );
     assert!(report["path_length_m"].as_f64().unwrap() > 1.0, "{report}");
     assert!(report["camera_frames"].as_u64().unwrap() > 15, "{report}");
     assert!(stats.commands_accepted >= 20, "{stats:?}");
