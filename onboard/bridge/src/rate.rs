@@ -4,7 +4,7 @@
 //!
 //! The tolerance matters for a source at the limit's own rate (the camera at 15 Hz under a 15 Hz
 //! limit): with a strict "a whole period since the last" rule, every frame that arrives a little
-//! early is dropped, and the end-to-end test saw 10.6 of 15 frames a second go through.
+//! early is dropped (the loop makes frames on its 10 ms cycles, so they arrive up to 10 ms early).
 
 /// A rate limiter over a clock the caller passes in (ns, monotonic), so that it is a pure step.
 #[derive(Debug, Clone, Copy, PartialEq)]

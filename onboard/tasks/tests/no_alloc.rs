@@ -360,14 +360,18 @@ fn scripted_operator(setup: IpcSetup, stop: Arc<AtomicBool>) -> std::thread::Joi
                 std::thread::sleep(Duration::from_millis(5));
                 continue;
             }
-            let garbage = seq % 7 == 0;
+            let garbage = seq.is_multiple_of(7);
             let c = ipc::OperatorCommand {
                 seq,
                 sent_unix_ns: 0,
                 mode: if garbage { 9 } else { (seq / 40 % 2) as u32 },
                 reserved: 0,
-                forward: if seq % 11 == 0 { f64::NAN } else { 0.8 },
-                turn: if seq % 13 == 0 { 4.0 } else { -0.3 },
+                forward: if seq.is_multiple_of(11) {
+                    f64::NAN
+                } else {
+                    0.8
+                },
+                turn: if seq.is_multiple_of(13) { 4.0 } else { -0.3 },
                 pan: 0.5,
             };
             let _ = port.send_copy(c);
