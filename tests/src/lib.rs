@@ -12,8 +12,13 @@ pub fn root() -> PathBuf {
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
 }
 
-/// The `onboard` binary, built (once per test process) with the same profile as the tests, or
-/// `ONBOARD_TEST_BIN` when set.
+/// The `onboard` binary, or `ONBOARD_TEST_BIN` when set.
+///
+/// It is the one `cargo test --workspace` builds for `onboard/cli/tests/cli.rs`, with the
+/// features of the whole workspace. Once per test process this runs `cargo test --workspace
+/// --no-run`: inside a workspace test run everything is fresh and it takes seconds; a `cargo
+/// build -p onboard` here would resolve the features of `onboard` alone (no dev-dependencies) and
+/// rebuild most of the dependency tree a second time (about 15 minutes on CI's two cores).
 pub fn onboard() -> &'static Path {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
@@ -22,15 +27,17 @@ pub fn onboard() -> &'static Path {
         }
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let status = Command::new(cargo)
-            .args(["build", "--quiet", "-p", "onboard", "--bin", "onboard"])
+            .args(["test", "--workspace", "--no-run", "--quiet"])
             .current_dir(root())
             .status()
             .expect("cargo runs");
-        assert!(status.success(), "building onboard failed");
+        assert!(status.success(), "building the workspace's tests failed");
         let target = std::env::var_os("CARGO_TARGET_DIR")
             .map(PathBuf::from)
             .unwrap_or_else(|| root().join("target"));
-        target.join("debug").join("onboard")
+        let bin = target.join("debug").join("onboard");
+        assert!(bin.is_file(), "{} was not built", bin.display());
+        bin
     })
 }
 

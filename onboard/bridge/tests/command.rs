@@ -5,15 +5,24 @@ mod common;
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use bridge::command::{BridgeArgs, run};
-use common::{free_port, unique_ns};
+use common::{PATIENCE, free_port, unique_ns};
 
 fn write(name: &str, text: &str) -> std::path::PathBuf {
     let p = std::env::temp_dir().join(format!("bridge-cmd-{}-{name}", std::process::id()));
     std::fs::write(&p, text).expect("written");
     p
+}
+
+/// Sets the flag when dropped.
+struct StopOnDrop<'a>(&'a AtomicBool);
+
+impl Drop for StopOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
 }
 
 #[test]
@@ -64,7 +73,7 @@ fn a_good_file_runs_until_the_stop_flag_and_returns_its_counts() {
     );
     let stop = AtomicBool::new(false);
     let ns = unique_ns("cmd");
-    let report = std::thread::scope(|s| {
+    let (port_taken, report) = std::thread::scope(|s| {
         let h = s.spawn(|| {
             run(&BridgeArgs {
                 file: &path,
@@ -74,13 +83,26 @@ fn a_good_file_runs_until_the_stop_flag_and_returns_its_counts() {
                 stop: &stop,
             })
         });
-        std::thread::sleep(Duration::from_millis(300));
-        // The port is the bridge's while it runs.
-        assert!(std::net::TcpListener::bind(("127.0.0.1", port)).is_err());
+        // The stop flag is set however this closure ends: a panic here must not leave the
+        // scope waiting for a bridge that never stops (a hung CI run).
+        let _stop_on_exit = StopOnDrop(&stop);
+        // The port is the bridge's while it runs (a slow machine takes a while to open it).
+        let deadline = Instant::now() + PATIENCE;
+        let port_taken = loop {
+            if std::net::TcpListener::bind(("127.0.0.1", port)).is_err() {
+                break true;
+            }
+            if Instant::now() > deadline || h.is_finished() {
+                break false;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        std::thread::sleep(Duration::from_millis(250));
         stop.store(true, Ordering::Relaxed);
-        h.join().expect("joins")
-    })
-    .expect("runs");
+        (port_taken, h.join().expect("joins"))
+    });
+    assert!(port_taken, "the bridge never listened on {port}");
+    let report = report.expect("runs");
     assert_eq!(report.robot, "ugv7");
     assert!(
         report.out.contains_key("telemetry") && report.inbound.contains_key("operator_command")
