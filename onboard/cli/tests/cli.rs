@@ -20,6 +20,8 @@ fn text(bytes: &[u8]) -> String {
 
 #[test]
 fn help_lists_every_subcommand_and_the_exit_codes() {
+    // The planner processes' own subcommands (`planner`, `radio-planner`, ...) are hidden: the
+    // missions start them.
     let out = onboard(&["--help"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let help = text(&out.stdout);
@@ -35,7 +37,6 @@ fn help_lists_every_subcommand_and_the_exit_codes() {
         "wmg",
         "register",
         "bridge",
-        "planner",
     ] {
         assert!(
             help.lines().any(|l| l.trim_start().starts_with(sub)),

@@ -21,7 +21,7 @@ pub mod xview_messages;
 pub use catalogue::{Message, Service};
 pub use formation_messages::*;
 pub use messages::*;
-pub use node::{IpcError, IpcNode, Transport, open_node, quiet_iceoryx2_log};
+pub use node::{IpcError, IpcNode, IpcPublisher, Transport, open_node, quiet_iceoryx2_log};
 pub use radio_messages::*;
 pub use safe::{SafeReason, SafeReasons};
 pub use tactile_messages::*;

@@ -11,6 +11,9 @@ pub type Transport = iceoryx2::service::ipc::Service;
 /// A node of [`Transport`].
 pub type IpcNode = Node<Transport>;
 
+/// A publisher of messages `T` on [`Transport`] (what [`crate::Service::publisher`] opens).
+pub type IpcPublisher<T> = iceoryx2::port::publisher::Publisher<Transport, T, ()>;
+
 /// Why an IPC endpoint could not be set up or used.
 #[derive(Debug, thiserror::Error)]
 pub enum IpcError {

@@ -41,11 +41,14 @@ pub enum SafeReason {
     ArmBusErrors = 14,
     /// An arm joint's torque passed its limit.
     ArmTorqueLimit = 15,
+    /// The operator's commands stopped arriving (a teleoperated robot: the station or its link
+    /// is gone).
+    OperatorLost = 16,
 }
 
 impl SafeReason {
     /// Every reason, in bit order.
-    pub const ALL: [Self; 16] = [
+    pub const ALL: [Self; 17] = [
         Self::Odometry,
         Self::PlannerLost,
         Self::Overrun,
@@ -62,6 +65,7 @@ impl SafeReason {
         Self::ForceSensorLost,
         Self::ArmBusErrors,
         Self::ArmTorqueLimit,
+        Self::OperatorLost,
     ];
 
     /// The reason's bit in a [`SafeReasons`] set.
@@ -88,6 +92,7 @@ impl SafeReason {
             Self::ForceSensorLost => "force sensor lost",
             Self::ArmBusErrors => "arm bus errors",
             Self::ArmTorqueLimit => "arm torque limit",
+            Self::OperatorLost => "operator lost",
         }
     }
 }

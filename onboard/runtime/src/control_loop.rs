@@ -344,16 +344,22 @@ impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
     }
 
     /// Lets every endpoint do its between-cycles work (outside the measured cycle; it may
-    /// allocate): call it once before the first cycle and between cycles, before sleeping.
+    /// allocate): call it once before the first cycle and between cycles. [`Self::sleep`] does
+    /// it again on waking.
     pub fn between_cycles(&mut self) {
         for e in &mut self.endpoints {
             e.between_cycles();
         }
     }
 
-    /// Sleeps until the next cycle's deadline (in lock-step: advances the world to it).
+    /// Sleeps until the next cycle's deadline (in lock-step: advances the world to it), then
+    /// does the between-cycles work again: an iceoryx2 publisher that appeared while the loop
+    /// slept (a bridge or planner restarting) is connected here, since connecting allocates,
+    /// and not by the next cycle's receive. What remains is the microseconds from here to the
+    /// cycle's start.
     pub fn sleep(&mut self) {
         self.clock.sleep_until(self.deadline);
+        self.between_cycles();
     }
 
     /// The next cycle's deadline.

@@ -149,9 +149,7 @@ impl Shared {
             changed
         };
         if changed {
-            if !up {
-                self.stats().link_losses += 1;
-            }
+            self.stats().link_changed(up, Instant::now());
             log::info!("station: link {}", if up { "up" } else { "lost" });
             // No page connected is not an error.
             let _ = self.to_pages.send(Outgoing::Text(link_message(up)));

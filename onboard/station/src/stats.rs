@@ -35,6 +35,9 @@ pub struct StatsSnapshot {
     pub video_fps: f64,
     /// Camera frames relayed in all.
     pub video_frames: u64,
+    /// Camera frames relayed per second of link-up time since the first frame: the stream's
+    /// rate while it could flow (`video_fps` falls to 0 within its window after a link loss).
+    pub video_fps_link_up: f64,
     /// Commands published to the robot.
     pub commands_accepted: u64,
     /// Commands dropped for exceeding the command rate.
@@ -61,6 +64,12 @@ pub struct Stats {
     frames: VecDeque<Instant>,
     first_frame: Option<Instant>,
     video_frames: u64,
+    link_up: bool,
+    /// Since when link-up time is being counted (the later of the link coming up and the first
+    /// frame), while the link is up.
+    up_since: Option<Instant>,
+    /// Link-up time counted before `up_since`.
+    up_total: Duration,
     /// Commands published.
     pub commands_accepted: u64,
     /// Commands over the rate.
@@ -72,7 +81,7 @@ pub struct Stats {
     /// Requests with a wrong or missing token.
     pub refused_token: u64,
     /// Times the link was lost.
-    pub link_losses: u64,
+    link_losses: u64,
     /// Pages connected.
     pub pages: u64,
     doa_bridge_rx: VecDeque<(u64, u64)>,
@@ -84,6 +93,9 @@ impl Stats {
     pub fn video_frame(&mut self, now: Instant) {
         self.video_frames += 1;
         self.first_frame.get_or_insert(now);
+        if self.link_up && self.up_since.is_none() {
+            self.up_since = Some(now);
+        }
         self.frames.push_back(now);
         self.forget_old_frames(now);
     }
@@ -95,6 +107,24 @@ impl Stats {
             .is_some_and(|t| now.duration_since(*t) > VIDEO_WINDOW)
         {
             self.frames.pop_front();
+        }
+    }
+
+    /// The station saw the link come up or go down at `now`.
+    pub fn link_changed(&mut self, up: bool, now: Instant) {
+        if up == self.link_up {
+            return;
+        }
+        self.link_up = up;
+        if up {
+            if self.first_frame.is_some() {
+                self.up_since = Some(now);
+            }
+        } else {
+            self.link_losses += 1;
+            if let Some(t) = self.up_since.take() {
+                self.up_total += now.saturating_duration_since(t);
+            }
         }
     }
 
@@ -133,11 +163,21 @@ impl Stats {
             }
             None => 0.0,
         };
+        let up_time = self.up_total
+            + self
+                .up_since
+                .map_or(Duration::ZERO, |t| now.saturating_duration_since(t));
+        let video_fps_link_up = if up_time.is_zero() {
+            0.0
+        } else {
+            self.video_frames as f64 / up_time.as_secs_f64()
+        };
         let mut sorted: Vec<u64> = self.latencies_ns.iter().copied().collect();
         sorted.sort_unstable();
         StatsSnapshot {
             video_fps,
             video_frames: self.video_frames,
+            video_fps_link_up,
             commands_accepted: self.commands_accepted,
             commands_dropped_rate: self.commands_dropped_rate,
             commands_dropped_link: self.commands_dropped_link,
@@ -179,6 +219,37 @@ mod tests {
         let snap = s.snapshot(t0 + Duration::from_millis(149 * 1000 / 15), true);
         assert!((snap.video_fps - 15.0).abs() < 0.5, "{snap:?}");
         assert_eq!(snap.video_frames, 150);
+    }
+
+    #[test]
+    fn the_link_up_rate_leaves_out_the_silence_after_a_loss() {
+        let mut s = Stats::default();
+        let t0 = Instant::now();
+        let at = |ms: u64| t0 + Duration::from_millis(ms);
+        s.link_changed(true, t0);
+        // 15 Hz for 4 s from 1 s in; the link is lost at 5 s, seen at 5.5 s; 3 s of silence.
+        for i in 0..60u64 {
+            s.video_frame(at(1000 + i * 1000 / 15));
+        }
+        s.link_changed(false, at(5500));
+        let snap = s.snapshot(at(8500), false);
+        assert_eq!(snap.link_losses, 1);
+        assert!(snap.video_fps < 4.0, "the window's rate falls: {snap:?}");
+        // 60 frames over the 4.5 s of link-up time after the first frame.
+        assert!(
+            (snap.video_fps_link_up - 60.0 / 4.5).abs() < 1e-6,
+            "{snap:?}"
+        );
+        // Up again: the clock runs on from where it stopped.
+        s.link_changed(true, at(9000));
+        for i in 0..15u64 {
+            s.video_frame(at(9000 + i * 1000 / 15));
+        }
+        let snap = s.snapshot(at(10000), true);
+        assert!(
+            (snap.video_fps_link_up - 75.0 / 5.5).abs() < 1e-6,
+            "{snap:?}"
+        );
     }
 
     #[test]

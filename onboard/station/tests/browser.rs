@@ -1,6 +1,7 @@
 //! The page in headless Chromium (fantoccini + chromedriver) against a real station and a real
 //! Zenoh peer playing the robot: loading with and without the token, the colour bar's green
-//! side, keyboard commands in tank and FLC, SIGNAL LOST, the video rate and the DoA latency.
+//! side, keyboard and gamepad commands in tank and FLC, SIGNAL LOST, the video rate and the DoA
+//! latency.
 //!
 //! One Chromium at a time (the tests take a lock); skipped with one line when chromium or
 //! chromedriver is not installed. Screenshots go to `target/station-screenshots/`.
@@ -436,6 +437,109 @@ async fn keys_drive_in_tank_and_m_switches_to_free_look() {
     station.stop().await;
 }
 
+/// A gamepad as the Gamepad API shows one: the page polls `navigator.getGamepads()` every
+/// animation frame, so the test replaces it with one pad whose axes and buttons it sets.
+/// Headless Chromium has no HID devices; everything after `getGamepads` is the page's own path.
+const FAKE_PAD: &str = r#"
+    window.__pad = { id: "test pad", connected: true, mapping: "standard",
+                     axes: [0, 0, 0, 0], buttons: [{ pressed: false, value: 0 }] };
+    Object.defineProperty(navigator, "getGamepads", { value: () => [window.__pad], configurable: true });
+    return true;
+"#;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_gamepad_drives_pans_and_switches_the_mode() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some(b) = Browser::start("the_gamepad_drives_pans_and_switches_the_mode").await else {
+        return;
+    };
+    let robot = Arc::new(Robot::start("ugv6").await);
+    let station = robot.station(|_| {}).await;
+    b.client.goto(&station.url()).await.unwrap();
+    let beat = heartbeat(robot.clone(), Duration::from_millis(50));
+    b.until(
+        Duration::from_secs(5),
+        "return window.station.state.link",
+        |v| v == &json!(true),
+    )
+    .await;
+    b.js(FAKE_PAD).await;
+    let axes = |a: [f64; 4]| format!("window.__pad.axes = {a:?}; return true;");
+    let settle = || tokio::time::sleep(Duration::from_millis(500));
+
+    // Inside the dead zone (0.15): nothing is sent.
+    robot.clear_commands();
+    b.js(&axes([0.1, -0.1, 0.1, 0.0])).await;
+    settle().await;
+    assert!(robot.commands().is_empty(), "{:?}", robot.commands());
+
+    // Left stick up and left, in tank: forward and turning left (up is negative on the pad).
+    b.js(&axes([-0.5, -0.8, 0.0, 0.0])).await;
+    settle().await;
+    b.js(&axes([0.0; 4])).await;
+    assert!(
+        eventually(Duration::from_secs(2), || robot
+            .commands()
+            .last()
+            .is_some_and(|(_, c)| c.forward == 0.0 && c.turn == 0.0))
+        .await
+    );
+    let got = robot.commands();
+    let driving: Vec<_> = got.iter().filter(|(_, c)| c.forward != 0.0).collect();
+    assert!(driving.len() >= 5, "{got:?}");
+    for (_, c) in &driving {
+        assert_eq!(
+            (c.mode, c.forward, c.turn, c.pan),
+            (0, 0.8, 0.5, 0.0),
+            "{c:?}"
+        );
+    }
+
+    // Button A: free look. The right stick to the right pans the view right; the base is not
+    // turned by the command (it follows the camera on the robot).
+    b.js("window.__pad.buttons[0] = { pressed: true, value: 1 }; return true;")
+        .await;
+    b.until(
+        Duration::from_secs(2),
+        "return window.station.state.mode",
+        |v| v == &json!("flc"),
+    )
+    .await;
+    b.js("window.__pad.buttons[0] = { pressed: false, value: 0 }; return true;")
+        .await;
+    settle().await;
+    assert_eq!(
+        b.attr("mode", "data-mode").await.as_deref(),
+        Some("flc"),
+        "one press is one switch"
+    );
+    robot.clear_commands();
+    b.js(&axes([0.0, 0.0, 0.6, 0.0])).await;
+    settle().await;
+    b.js(&axes([0.0; 4])).await;
+    assert!(
+        eventually(Duration::from_secs(2), || robot
+            .commands()
+            .last()
+            .is_some_and(|(_, c)| c.pan == 0.0))
+        .await
+    );
+    let got = robot.commands();
+    let panning: Vec<_> = got.iter().filter(|(_, c)| c.pan != 0.0).collect();
+    assert!(panning.len() >= 5, "{got:?}");
+    for (_, c) in panning {
+        assert_eq!(
+            (c.mode, c.forward, c.turn, c.pan),
+            (1, 0.0, 0.0, -0.6),
+            "{c:?}"
+        );
+    }
+    b.screenshot("gamepad_flc").await;
+    beat.abort();
+    b.close().await;
+    station.stop().await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn signal_lost_appears_when_the_robot_falls_silent() {
     let _one = ONE_BROWSER.lock().await;
@@ -667,5 +771,11 @@ async fn the_simulated_robot_drives_away_from_its_ap_until_signal_lost() {
     assert!(report["path_length_m"].as_f64().unwrap() > 1.0, "{report}");
     assert!(report["camera_frames"].as_u64().unwrap() > 15, "{report}");
     assert!(stats.commands_accepted >= 20, "{stats:?}");
+    // The mission's camera runs at 15 Hz; over the link's up time the station relays about that
+    // (its 5 s window, `video_fps`, falls once the link is lost).
+    assert!(
+        (11.0..=16.0).contains(&stats.video_fps_link_up),
+        "{stats:?}"
+    );
     b.close().await;
 }

@@ -438,6 +438,86 @@ fn the_operated_ugv_graph_never_allocates_with_commands_garbage_and_silence() {
     lp.shut_down();
 }
 
+/// A clock whose sleep is when the operator's side comes up: the bridge (a new iceoryx2
+/// publisher) appears while the loop sleeps, as it does when a bridge restarts mid-run.
+struct PublisherDuringSleep {
+    now: Nanos,
+    setup: IpcSetup,
+    node: Option<ipc::IpcNode>,
+    port: Option<ipc::IpcPublisher<ipc::OperatorCommand>>,
+    at_cycle: u64,
+    sleeps: u64,
+}
+
+impl hal::clock::Clock for PublisherDuringSleep {
+    fn now(&self) -> Nanos {
+        self.now
+    }
+
+    fn sleep_until(&mut self, deadline: Nanos) {
+        self.now = self.now.max(deadline);
+        self.sleeps += 1;
+        if self.sleeps == self.at_cycle {
+            let node =
+                ipc::open_node("noalloc-late-bridge", self.setup.config.as_deref()).expect("node");
+            let port = catalogue::OPERATOR_COMMAND
+                .publisher(&node, &self.setup.namespace, &self.setup.robot)
+                .expect("publisher");
+            let c = ipc::OperatorCommand {
+                seq: 1,
+                forward: 0.5,
+                ..Default::default()
+            };
+            port.send_copy(c).expect("sent");
+            self.node = Some(node);
+            self.port = Some(port);
+        }
+    }
+}
+
+#[test]
+fn a_publisher_that_appears_while_the_loop_sleeps_is_connected_outside_the_cycle() {
+    let robot =
+        settings::load_robot(&root().join("config/robots/ugv_operated.toml")).expect("robot");
+    let ctx = BuildContext {
+        robot: &robot,
+        mission: None,
+        goals: &[],
+        period_ns: robot.period_ns(),
+    };
+    let setup = ipc_setup("late", &robot.name);
+    let graph = build_graph::<AnyTask>(&robot.graph, &ctx, &mut UgvDevices, &setup).expect("graph");
+    let clock = PublisherDuringSleep {
+        now: 0,
+        setup: setup.clone(),
+        node: None,
+        port: None,
+        at_cycle: 20,
+        sleeps: 0,
+    };
+    let mut lp = ControlLoop::new(clock, graph, false).expect("loop");
+    lp.activate().expect("activates");
+    let received = lp
+        .slot::<Option<ipc::OperatorCommand>>("ipc.operator_command")
+        .expect("slot");
+    lp.between_cycles();
+    let mut got = false;
+    for _ in 0..40 {
+        lp.cycle();
+        got |= lp.read(received).expect("read").is_some();
+        lp.between_cycles();
+        lp.sleep();
+    }
+    assert!(lp.clock().port.is_some(), "the publisher came up");
+    assert!(got, "its command reached the loop");
+    assert_eq!(
+        lp.stats().alloc_per_cycle_max,
+        0,
+        "connecting to the new publisher happened inside a cycle"
+    );
+    lp.shut_down();
+}
+
 /// A point robot that integrates its commands, with stale stretches and NaN readings.
 struct ScriptedRobot {
     p: [f64; 2],

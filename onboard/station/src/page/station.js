@@ -357,6 +357,10 @@ window.addEventListener("keyup", (e) => {
 window.addEventListener("blur", () => held.clear());
 
 let pad = { lx: 0, ly: 0, rx: 0, ry: 0 };
+// The standard mapping's bottom face button (A, cross) switches the mode, on its press.
+const PAD_MODE_BUTTON = 0;
+let padModeWasDown = false;
+let padWasActive = false;
 function dead(v) { return Math.abs(v) < DEAD_ZONE ? 0 : v; }
 // The Gamepad API is polled, not evented: read it every animation frame.
 function pollGamepad() {
@@ -365,6 +369,13 @@ function pollGamepad() {
   pad = gp
     ? { lx: dead(gp.axes[0] || 0), ly: dead(gp.axes[1] || 0), rx: dead(gp.axes[2] || 0), ry: dead(gp.axes[3] || 0) }
     : { lx: 0, ly: 0, rx: 0, ry: 0 };
+  const modeDown = !!(gp && gp.buttons && gp.buttons[PAD_MODE_BUTTON] && gp.buttons[PAD_MODE_BUTTON].pressed);
+  if (modeDown && !padModeWasDown) setMode(state.mode === "tank" ? "flc" : "tank");
+  padModeWasDown = modeDown;
+  // A stick leaving its centre after a stop (space) drives again; one held through it does not.
+  const padActive = !!(pad.lx || pad.ly || pad.rx);
+  if (padActive && !padWasActive) stopped = false;
+  padWasActive = padActive;
   requestAnimationFrame(pollGamepad);
 }
 requestAnimationFrame(pollGamepad);

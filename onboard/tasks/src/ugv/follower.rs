@@ -10,7 +10,7 @@ use runtime::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::{ActivePlan, EstimatedState};
+use super::{ActivePlan, BaseLimits, EstimatedState};
 
 /// Heading error beyond which the base turns in place rather than arcs (ours: above 60° an arc
 /// of a pure-pursuit look-ahead would swing the body wide into the inflated margin).
@@ -31,18 +31,9 @@ const SEARCH_WINDOW: usize = 40;
 pub struct FollowerConfig {
     /// Pure-pursuit look-ahead, m.
     pub lookahead_m: f64,
-    /// Forward speed limit, m/s (from the robot's limits).
-    #[serde(default)]
-    pub max_linear_mps: f64,
-    /// Yaw-rate limit, rad/s (from the robot's limits).
-    #[serde(default)]
-    pub max_angular_radps: f64,
-    /// Forward acceleration limit, m/s² (from the robot's limits).
-    #[serde(default)]
-    pub max_linear_accel_mps2: f64,
-    /// Yaw acceleration limit, rad/s² (from the robot's limits).
-    #[serde(default)]
-    pub max_angular_accel_radps2: f64,
+    /// The robot's limits (not a key of the section).
+    #[serde(skip)]
+    pub limits: BaseLimits,
 }
 
 /// Pure-pursuit follower.
@@ -57,10 +48,7 @@ pub struct PathFollower {
     last_cmd: VelocityCommand,
     last_ns: Option<Nanos>,
     lookahead_m: f64,
-    max_v: f64,
-    max_w: f64,
-    max_a: f64,
-    max_alpha: f64,
+    limits: BaseLimits,
 }
 
 impl Task for PathFollower {
@@ -74,11 +62,7 @@ impl Task for PathFollower {
         let mut c: FollowerConfig = read_section(section)?;
         // A look-ahead beyond tens of metres turns every path into a straight line to its end.
         crate::check::within("lookahead_m", c.lookahead_m, 0.01, MAX_LOOKAHEAD_M)?;
-        let l = &ctx.robot.limits;
-        c.max_linear_mps = l.max_linear_mps;
-        c.max_angular_radps = l.max_angular_radps;
-        c.max_linear_accel_mps2 = l.max_linear_accel_mps2;
-        c.max_angular_accel_radps2 = l.max_angular_accel_radps2;
+        c.limits = BaseLimits::of(ctx);
         Ok(c)
     }
 
@@ -92,10 +76,7 @@ impl Task for PathFollower {
             last_cmd: VelocityCommand::STOP,
             last_ns: None,
             lookahead_m: c.lookahead_m,
-            max_v: c.max_linear_mps,
-            max_w: c.max_angular_radps,
-            max_a: c.max_linear_accel_mps2,
-            max_alpha: c.max_angular_accel_radps2,
+            limits: c.limits,
         })
     }
 
@@ -120,18 +101,7 @@ impl Task for PathFollower {
                 _ => VelocityCommand::STOP,
             }
         };
-        let cmd = VelocityCommand {
-            linear_mps: ramp(
-                self.last_cmd.linear_mps,
-                desired.linear_mps,
-                self.max_a * dt,
-            ),
-            angular_radps: ramp(
-                self.last_cmd.angular_radps,
-                desired.angular_radps,
-                self.max_alpha * dt,
-            ),
-        };
+        let cmd = self.limits.ramp(self.last_cmd, desired, dt);
         self.last_cmd = cmd;
         io.write(self.command, cmd)
     }
@@ -164,16 +134,19 @@ impl PathFollower {
         if alpha.abs() > TURN_IN_PLACE_RAD {
             return VelocityCommand {
                 linear_mps: 0.0,
-                angular_radps: (TURN_GAIN * alpha).clamp(-self.max_w, self.max_w),
+                angular_radps: (TURN_GAIN * alpha).clamp(
+                    -self.limits.max_angular_radps,
+                    self.limits.max_angular_radps,
+                ),
             };
         }
         let ld = (target.x - x).hypot(target.y - y).max(1e-3);
         let curvature = 2.0 * alpha.sin() / ld;
         // Slow for the goal so the base can stop on it: v <= sqrt(2 a d).
-        let v_goal = (2.0 * self.max_a * to_goal).sqrt();
-        let mut v = self.max_v.min(v_goal);
-        if (v * curvature).abs() > self.max_w {
-            v = self.max_w / curvature.abs();
+        let v_goal = (2.0 * self.limits.max_linear_accel_mps2 * to_goal).sqrt();
+        let mut v = self.limits.max_linear_mps.min(v_goal);
+        if (v * curvature).abs() > self.limits.max_angular_radps {
+            v = self.limits.max_angular_radps / curvature.abs();
         }
         VelocityCommand {
             linear_mps: v,
@@ -217,8 +190,4 @@ fn project(a: Point2, b: Point2, x: f64, y: f64) -> (f64, f64) {
         0.0
     };
     ((x - a.x - t * dx).hypot(y - a.y - t * dy), t)
-}
-
-fn ramp(from: f64, to: f64, step: f64) -> f64 {
-    from + (to - from).clamp(-step, step)
 }

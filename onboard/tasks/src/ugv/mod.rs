@@ -11,7 +11,9 @@ pub mod safety;
 pub mod state;
 pub mod teleop;
 
+use hal::base::VelocityCommand;
 use ipc::Plan;
+use runtime::BuildContext;
 use serde::{Deserialize, Serialize};
 
 pub use estimator::StateEstimator;
@@ -36,6 +38,56 @@ pub struct EstimatedState {
     pub angular_radps: f64,
     /// A fresh, finite odometry reading has been seen within the odometry timeout.
     pub valid: bool,
+}
+
+/// The base's speed and acceleration limits, the robot file's `[limits]`: what the follower and
+/// the teleop task keep their commands within. Not a task key (a task's section that names one
+/// is refused as an unknown field): a robot has one set of limits.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct BaseLimits {
+    /// Forward speed, m/s.
+    pub max_linear_mps: f64,
+    /// Yaw rate, rad/s.
+    pub max_angular_radps: f64,
+    /// Forward acceleration, m/s².
+    pub max_linear_accel_mps2: f64,
+    /// Yaw acceleration, rad/s².
+    pub max_angular_accel_radps2: f64,
+}
+
+impl BaseLimits {
+    /// The limits of the robot being built.
+    pub fn of(ctx: &BuildContext<'_>) -> Self {
+        let l = &ctx.robot.limits;
+        Self {
+            max_linear_mps: l.max_linear_mps,
+            max_angular_radps: l.max_angular_radps,
+            max_linear_accel_mps2: l.max_linear_accel_mps2,
+            max_angular_accel_radps2: l.max_angular_accel_radps2,
+        }
+    }
+
+    /// `desired`, moved from `last` by no more than the acceleration limits allow in `dt` s.
+    pub fn ramp(
+        &self,
+        last: VelocityCommand,
+        desired: VelocityCommand,
+        dt: f64,
+    ) -> VelocityCommand {
+        let step = |from: f64, to: f64, max: f64| from + (to - from).clamp(-max, max);
+        VelocityCommand {
+            linear_mps: step(
+                last.linear_mps,
+                desired.linear_mps,
+                self.max_linear_accel_mps2 * dt,
+            ),
+            angular_radps: step(
+                last.angular_radps,
+                desired.angular_radps,
+                self.max_angular_accel_radps2 * dt,
+            ),
+        }
+    }
 }
 
 /// A goal of the plan client.
@@ -79,6 +131,10 @@ pub struct PlanStatus {
     pub planner_alive: bool,
     /// The planner said there is no path to the current goal.
     pub no_path: bool,
+    /// A teleoperated robot's operator commands are stale (the operator stands in for the
+    /// planner; records written before this field read it as false).
+    #[serde(default)]
+    pub operator_lost: bool,
 }
 
 #[cfg(test)]

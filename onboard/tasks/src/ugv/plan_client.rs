@@ -207,6 +207,7 @@ impl PlanClient {
             complete: self.complete,
             planner_alive: self.alive,
             no_path: self.no_path,
+            operator_lost: false,
         }
     }
 

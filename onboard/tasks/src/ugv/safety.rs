@@ -1,5 +1,5 @@
-//! `ugv_safety`: decides the safe state (base stopped) from stale odometry, a lost planner,
-//! repeated overruns, no path, or a base fault, reports every change, and gates the follower's
+//! `ugv_safety`: decides the safe state (base stopped) from stale odometry, a lost planner or
+//! operator, repeated overruns, no path, or a base fault, reports every change, and gates the follower's
 //! command: the base only ever receives this task's `command`.
 
 use hal::ErrorKind;
@@ -71,6 +71,9 @@ impl Task for UgvSafety {
         }
         if !plan.planner_alive {
             r.insert(SafeReason::PlannerLost);
+        }
+        if plan.operator_lost {
+            r.insert(SafeReason::OperatorLost);
         }
         if health.overrun_streak >= self.overrun_limit {
             r.insert(SafeReason::Overrun);

@@ -9,9 +9,9 @@
 //!   90° off).
 //!
 //! The mode is the command's, so the operator can switch at any time (the reviewers' point 4:
-//! FLC is unsuitable in very cluttered spaces). In a teleoperation graph the operator is the
-//! planner: this task's `status` says the "planner" is alive while commands are fresh, so the
-//! safety task stops the base (`planner lost`) when the operator's link is lost.
+//! FLC is unsuitable in very cluttered spaces). In a teleoperation graph the operator stands in
+//! for the planner: this task's `status` says the operator is lost when commands are stale, so
+//! the safety task stops the base (`operator lost`) when the operator's link is lost.
 
 use hal::Nanos;
 use hal::base::VelocityCommand;
@@ -23,7 +23,7 @@ use runtime::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::{EstimatedState, GoalSpec, PlanStatus};
+use super::{BaseLimits, EstimatedState, PlanStatus};
 
 /// The teleop task's section; the base's limits come from the robot file's `[limits]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -37,18 +37,9 @@ pub struct TeleopConfig {
     pub pan_limit_rad: f64,
     /// Yaw-rate gain of the base following the camera in FLC, 1/s.
     pub follow_gain: f64,
-    /// Forward speed limit, m/s (from the robot's limits).
-    #[serde(default)]
-    pub max_linear_mps: f64,
-    /// Yaw-rate limit, rad/s (from the robot's limits).
-    #[serde(default)]
-    pub max_angular_radps: f64,
-    /// Forward acceleration limit, m/s² (from the robot's limits).
-    #[serde(default)]
-    pub max_linear_accel_mps2: f64,
-    /// Yaw acceleration limit, rad/s² (from the robot's limits).
-    #[serde(default)]
-    pub max_angular_accel_radps2: f64,
+    /// The robot's limits (not a key of the section).
+    #[serde(skip)]
+    pub limits: BaseLimits,
 }
 
 /// The operator's commands as motion.
@@ -87,11 +78,7 @@ impl Task for Teleop {
         crate::check::within("pan_rate_radps", c.pan_rate_radps, 0.01, 10.0)?;
         crate::check::within("pan_limit_rad", c.pan_limit_rad, 0.0, core::f64::consts::PI)?;
         crate::check::within("follow_gain", c.follow_gain, 0.01, 50.0)?;
-        let l = &ctx.robot.limits;
-        c.max_linear_mps = l.max_linear_mps;
-        c.max_angular_radps = l.max_angular_radps;
-        c.max_linear_accel_mps2 = l.max_linear_accel_mps2;
-        c.max_angular_accel_radps2 = l.max_angular_accel_radps2;
+        c.limits = BaseLimits::of(ctx);
         Ok(c)
     }
 
@@ -137,28 +124,16 @@ impl Task for Teleop {
             Some(c) if est.valid => self.motion(&c, &est, dt),
             _ => VelocityCommand::STOP,
         };
-        let cmd = VelocityCommand {
-            linear_mps: ramp(
-                self.last_cmd.linear_mps,
-                desired.linear_mps,
-                self.cfg.max_linear_accel_mps2 * dt,
-            ),
-            angular_radps: ramp(
-                self.last_cmd.angular_radps,
-                desired.angular_radps,
-                self.cfg.max_angular_accel_radps2 * dt,
-            ),
-        };
+        let cmd = self.cfg.limits.ramp(self.last_cmd, desired, dt);
         self.last_cmd = cmd;
         io.write(self.command, cmd)?;
         io.write(
             self.status,
             PlanStatus {
-                goal: GoalSpec::default(),
-                goal_index: 0,
-                complete: false,
-                planner_alive: fresh.is_some(),
-                no_path: false,
+                // No planner in this graph: only the operator can be lost.
+                planner_alive: true,
+                operator_lost: fresh.is_none(),
+                ..PlanStatus::default()
             },
         )?;
         io.write(self.pan_out, self.pan_rad)
@@ -167,6 +142,14 @@ impl Task for Teleop {
     fn safe_output(&mut self, _: &mut Context<'_>, io: &Io<'_>) {
         self.last_cmd = VelocityCommand::STOP;
         let _ = io.write(self.command, VelocityCommand::STOP);
+        let _ = io.write(
+            self.status,
+            PlanStatus {
+                planner_alive: true,
+                operator_lost: true,
+                ..PlanStatus::default()
+            },
+        );
         let _ = io.write(self.pan_out, self.pan_rad);
     }
 }
@@ -174,7 +157,10 @@ impl Task for Teleop {
 impl Teleop {
     /// The base's demand for command `c` at `est`; moves the camera by its pan input over `dt`.
     fn motion(&mut self, c: &OperatorCommand, est: &EstimatedState, dt: f64) -> VelocityCommand {
-        let (max_v, max_w) = (self.cfg.max_linear_mps, self.cfg.max_angular_radps);
+        let (max_v, max_w) = (
+            self.cfg.limits.max_linear_mps,
+            self.cfg.limits.max_angular_radps,
+        );
         let pan_step = c.pan * self.cfg.pan_rate_radps * dt;
         let lim = self.cfg.pan_limit_rad;
         if c.mode == control_mode::FREE_LOOK {
@@ -197,10 +183,6 @@ impl Teleop {
             }
         }
     }
-}
-
-fn ramp(from: f64, to: f64, step: f64) -> f64 {
-    from + (to - from).clamp(-step, step)
 }
 
 #[cfg(test)]
@@ -287,7 +269,7 @@ mod tests {
             let out: VelocityCommand = self.b.get("safety.command");
             self.yaw += out.angular_radps * 0.01;
             let status: PlanStatus = self.b.get("teleop.status");
-            (out, self.b.get("teleop.camera_pan"), status.planner_alive)
+            (out, self.b.get("teleop.camera_pan"), !status.operator_lost)
         }
     }
 
@@ -390,6 +372,9 @@ mod tests {
             if !alive && lost_at.is_none() {
                 lost_at = Some(k);
                 assert_eq!(cmd, VelocityCommand::STOP, "the safety task stops the base");
+                // Named for what was lost: the operator, not a planner this graph does not have.
+                let reasons: ipc::SafeReasons = b.b.get("safety.reasons");
+                assert_eq!(reasons.to_string(), "operator lost");
             }
         }
         let k = lost_at.expect("the operator's silence is seen");

@@ -348,4 +348,15 @@ fn a_bad_section_names_its_key() {
         .expect("refused");
     assert!(e.key.starts_with("graph.tasks.path_follower.config"), "{e}");
     assert!(e.reason.contains("look_ahead"), "{e}");
+    // The limits are the robot's ([limits]); a task's section that sets its own is refused,
+    // not silently overwritten.
+    let bad = GRAPH.replace(
+        "lookahead_m = 0.6",
+        "lookahead_m = 0.6, max_linear_mps = 3.0",
+    );
+    let e = TaskBench::<AnyTask>::new(&bad, &ctx)
+        .err()
+        .expect("refused");
+    assert!(e.key.starts_with("graph.tasks.path_follower.config"), "{e}");
+    assert!(e.reason.contains("max_linear_mps"), "{e}");
 }
