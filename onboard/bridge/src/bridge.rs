@@ -16,7 +16,7 @@ use crate::counters::Report;
 use crate::error::BridgeError;
 use crate::gate::Gate;
 use crate::inbound::{InPort, OpenIn};
-use crate::out::{OpenOut, OutPort};
+use crate::out::{GateState, OpenOut, OutPort};
 
 /// The loop's sleep when a poll found nothing. iceoryx2 is polled here (as the planners do,
 /// `planners::serve`): 1 ms keeps the bridge's wake-ups from disturbing the control loop and
@@ -113,9 +113,13 @@ impl Bridge {
     pub fn poll(&mut self) -> bool {
         let mut busy = self.gate.as_mut().is_some_and(Gate::update);
         let open = self.gate_open();
+        let gate = match self.gate {
+            None => GateState::None,
+            Some(_) => GateState::Gated { open },
+        };
         let now = since_ns(self.start);
         for o in &mut self.outs {
-            busy |= o.poll(now, open);
+            busy |= o.poll(now, gate);
         }
         for i in &mut self.ins {
             busy |= i.poll(open);

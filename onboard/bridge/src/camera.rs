@@ -12,7 +12,7 @@ use zenoh::pubsub::Publisher;
 
 use crate::counters::Counters;
 use crate::error::BridgeError;
-use crate::out::{OutPort, admit, declare_publisher, drain, put};
+use crate::out::{GateState, OutPort, admit, declare_publisher, drain, put};
 use crate::rate::RateLimiter;
 
 /// Compresses the used pixels of `frame` into `out` (cleared first) at `quality` (1..=100).
@@ -79,11 +79,13 @@ impl OutPort for CameraOut {
         CAMERA_FRAME.name
     }
 
-    fn poll(&mut self, now_ns: u64, open: bool) -> bool {
+    fn poll(&mut self, now_ns: u64, gate: GateState) -> bool {
         let d = drain(&self.sub, CAMERA_FRAME.name, &mut self.warned_rx);
         let Some((frame, rx)) = d.newest else {
             return false;
         };
+        // Not a link sample: the gate decides (the frame stays in shared memory for this).
+        let open = gate.passes(&*frame);
         if !admit(&mut self.counters, &mut self.limiter, d.n, now_ns, open) {
             return true;
         }

@@ -19,11 +19,35 @@ use crate::session::key;
 pub trait OutPort {
     /// The catalogue name.
     fn name(&self) -> &'static str;
-    /// Takes every waiting message; forwards the newest when `open` and the rate allows. `now_ns`
-    /// is the bridge's monotonic clock. True when anything was waiting.
-    fn poll(&mut self, now_ns: u64, open: bool) -> bool;
+    /// Takes every waiting message; forwards the newest when the gate lets it and the rate
+    /// allows. `now_ns` is the bridge's monotonic clock. True when anything was waiting.
+    fn poll(&mut self, now_ns: u64, gate: GateState) -> bool;
     /// The counts so far.
     fn counters(&self) -> Counters;
+}
+
+/// The link gate as the out ports see it in one pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GateState {
+    /// The bridge has no gate: everything passes.
+    None,
+    /// The gate is open (the newest radio sample said connected) or closed.
+    Gated {
+        /// Open.
+        open: bool,
+    },
+}
+
+impl GateState {
+    /// Whether a message passes: a link sample by its own word (the one that opens the gate
+    /// goes out, the one that closes it does not, whatever the gate's subscriber has seen yet),
+    /// anything else by the gate.
+    pub fn passes<T: Message>(self, msg: &T) -> bool {
+        match self {
+            Self::None => true,
+            Self::Gated { open } => msg.link_up().unwrap_or(open),
+        }
+    }
 }
 
 /// What a poll found: how many messages, and the newest with its receive time.
@@ -142,16 +166,17 @@ impl<T: Message> OutPort for JsonOut<T> {
         self.name
     }
 
-    fn poll(&mut self, now_ns: u64, open: bool) -> bool {
+    fn poll(&mut self, now_ns: u64, gate: GateState) -> bool {
         let d = drain(&self.sub, self.name, &mut self.warned_rx);
         let Some((sample, rx)) = d.newest else {
             return false;
         };
+        let msg: T = *sample;
+        drop(sample);
+        let open = gate.passes(&msg);
         if !admit(&mut self.counters, &mut self.limiter, d.n, now_ns, open) {
             return true;
         }
-        let msg: T = *sample;
-        drop(sample);
         match serde_json::to_vec(&msg) {
             Ok(payload) => put(
                 &self.publisher,

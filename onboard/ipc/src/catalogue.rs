@@ -49,6 +49,13 @@ pub trait Message:
     fn delivered(&self) -> bool {
         true
     }
+
+    /// What this message says of the (simulated) link, when it is a link sample: the bridge's
+    /// gate decides such a message by its own word, since another subscriber's view of the
+    /// link can be a poll behind.
+    fn link_up(&self) -> Option<bool> {
+        None
+    }
 }
 
 impl Message for PlanRequest {
@@ -91,7 +98,11 @@ impl Message for HilBaseCommand {}
 impl Message for HilOdometry {}
 impl Message for HilTruth {}
 impl Message for CanFrameMsg {}
-impl Message for RadioSample {}
+impl Message for RadioSample {
+    fn link_up(&self) -> Option<bool> {
+        Some(self.connected())
+    }
+}
 impl Message for DoaReport {}
 impl Message for FormationPlanRequest {}
 impl Message for FormationPlan {}

@@ -5,16 +5,12 @@
 
 use std::path::PathBuf;
 
-use drivers::MonotonicClock;
-use runtime::ControlLoop;
-use runtime::assemble::build_graph;
+use runtime::rt;
 use runtime::stats::{Percentiles, TaskSummary};
-use runtime::{BuildContext, rt};
 use serde::Serialize;
-use sim_hal::paced::PacedClock;
 
 use crate::error::MissionError;
-use crate::kinds::ugv::{MissionFiles, start_astar, ugv_world};
+use crate::kinds::ugv::{MissionFiles, paced_loop, start_astar};
 
 /// What to time.
 #[derive(Debug, Clone)]
@@ -86,15 +82,7 @@ pub fn run(o: &TimingOptions) -> Result<bool, MissionError> {
         })
     })?;
     let setup = files.ipc(crate::paths::run_namespace());
-    let mut devices = ugv_world(&files, &files.mission, &files.robot)?;
-    let ctx = BuildContext {
-        robot: &files.robot,
-        mission: Some(&files.mission),
-        goals: &files.mission.goals,
-        period_ns: files.robot.period_ns(),
-    };
-    let graph = build_graph::<tasks::AnyTask>(&files.robot.graph, &ctx, &mut devices, &setup)
-        .map_err(|e| MissionError::graph(&files.robot_path, e))?;
+    let (_devices, mut lp) = paced_loop(&files, &setup)?;
     let mut planner = start_astar(&files, &setup)?;
     let mut opts = files.robot.realtime;
     if o.realtime {
@@ -106,9 +94,6 @@ pub fn run(o: &TimingOptions) -> Result<bool, MissionError> {
         opts.cpu = o.cpu;
     }
     let rt_report = rt::apply(&opts);
-    let clock = PacedClock::new(devices.world.clone(), MonotonicClock);
-    let mut lp =
-        ControlLoop::new(clock, graph, true).map_err(|e| MissionError::Runtime(e.to_string()))?;
     lp.activate()
         .map_err(|e| MissionError::Runtime(e.to_string()))?;
     let cycles = (o.seconds * o.rate_hz).round() as u64;

@@ -227,25 +227,28 @@ mod tests {
         let t0 = Instant::now();
         let at = |ms: u64| t0 + Duration::from_millis(ms);
         s.link_changed(true, t0);
-        // 15 Hz for 4 s from 1 s in; the link is lost at 5 s, seen at 5.5 s; 3 s of silence.
+        // 15 Hz for 4 s from 1 s in; the link is lost at 5 s, seen at 5.5 s; silence to 10 s.
         for i in 0..60u64 {
             s.video_frame(at(1000 + i * 1000 / 15));
         }
         s.link_changed(false, at(5500));
-        let snap = s.snapshot(at(8500), false);
+        let snap = s.snapshot(at(10_000), false);
         assert_eq!(snap.link_losses, 1);
-        assert!(snap.video_fps < 4.0, "the window's rate falls: {snap:?}");
+        assert_eq!(
+            snap.video_fps, 0.0,
+            "the window holds only silence: {snap:?}"
+        );
         // 60 frames over the 4.5 s of link-up time after the first frame.
         assert!(
             (snap.video_fps_link_up - 60.0 / 4.5).abs() < 1e-6,
             "{snap:?}"
         );
         // Up again: the clock runs on from where it stopped.
-        s.link_changed(true, at(9000));
+        s.link_changed(true, at(11_000));
         for i in 0..15u64 {
-            s.video_frame(at(9000 + i * 1000 / 15));
+            s.video_frame(at(11_000 + i * 1000 / 15));
         }
-        let snap = s.snapshot(at(10000), true);
+        let snap = s.snapshot(at(12_000), true);
         assert!(
             (snap.video_fps_link_up - 75.0 / 5.5).abs() < 1e-6,
             "{snap:?}"

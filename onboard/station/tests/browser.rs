@@ -139,6 +139,24 @@ impl Browser {
         }
     }
 
+    /// Opens the station's page with `robot` sending its radio samples every 50 ms (the
+    /// heartbeat, returned) and waits until the page shows the link up.
+    async fn open_linked(
+        &self,
+        station: &station::Station,
+        robot: &Arc<Robot>,
+    ) -> tokio::task::JoinHandle<()> {
+        self.client.goto(&station.url()).await.unwrap();
+        let beat = heartbeat(robot.clone(), Duration::from_millis(50));
+        self.until(
+            Duration::from_secs(5),
+            "return window.station.state.link",
+            |v| v == &json!(true),
+        )
+        .await;
+        beat
+    }
+
     async fn close(mut self) {
         let _ = self.client.close().await;
         let _ = self.driver.kill();
@@ -340,14 +358,7 @@ async fn keys_drive_in_tank_and_m_switches_to_free_look() {
     };
     let robot = Arc::new(Robot::start("ugv1").await);
     let station = robot.station(|_| {}).await;
-    b.client.goto(&station.url()).await.unwrap();
-    let beat = heartbeat(robot.clone(), Duration::from_millis(50));
-    b.until(
-        Duration::from_secs(5),
-        "return window.station.state.link",
-        |v| v == &json!(true),
-    )
-    .await;
+    let beat = b.open_linked(&station, &robot).await;
 
     // W and D held for 2 s: forward, turning right (clockwise, negative), in tank.
     let hold = |keys: &[char], ms: u64| {
@@ -455,14 +466,7 @@ async fn the_gamepad_drives_pans_and_switches_the_mode() {
     };
     let robot = Arc::new(Robot::start("ugv6").await);
     let station = robot.station(|_| {}).await;
-    b.client.goto(&station.url()).await.unwrap();
-    let beat = heartbeat(robot.clone(), Duration::from_millis(50));
-    b.until(
-        Duration::from_secs(5),
-        "return window.station.state.link",
-        |v| v == &json!(true),
-    )
-    .await;
+    let beat = b.open_linked(&station, &robot).await;
     b.js(FAKE_PAD).await;
     let axes = |a: [f64; 4]| format!("window.__pad.axes = {a:?}; return true;");
     let settle = || tokio::time::sleep(Duration::from_millis(500));

@@ -380,8 +380,9 @@ fn scripted_operator(setup: IpcSetup, stop: Arc<AtomicBool>) -> std::thread::Joi
     })
 }
 
-#[test]
-fn the_operated_ugv_graph_never_allocates_with_commands_garbage_and_silence() {
+/// The teleoperation graph of `config/robots/ugv_operated.toml` on the scripted devices, in
+/// iceoryx2 namespace tag `tag`.
+fn operated_graph(tag: &str) -> (runtime::Graph<AnyTask>, IpcSetup) {
     let robot =
         settings::load_robot(&root().join("config/robots/ugv_operated.toml")).expect("robot");
     let ctx = BuildContext {
@@ -390,8 +391,14 @@ fn the_operated_ugv_graph_never_allocates_with_commands_garbage_and_silence() {
         goals: &[],
         period_ns: robot.period_ns(),
     };
-    let setup = ipc_setup("op", &robot.name);
+    let setup = ipc_setup(tag, &robot.name);
     let graph = build_graph::<AnyTask>(&robot.graph, &ctx, &mut UgvDevices, &setup).expect("graph");
+    (graph, setup)
+}
+
+#[test]
+fn the_operated_ugv_graph_never_allocates_with_commands_garbage_and_silence() {
+    let (graph, setup) = operated_graph("op");
     let mut lp = ControlLoop::new(StepClock(0), graph, false).expect("loop");
     lp.activate().expect("activates");
     let stop = Arc::new(AtomicBool::new(false));
@@ -477,16 +484,7 @@ impl hal::clock::Clock for PublisherDuringSleep {
 
 #[test]
 fn a_publisher_that_appears_while_the_loop_sleeps_is_connected_outside_the_cycle() {
-    let robot =
-        settings::load_robot(&root().join("config/robots/ugv_operated.toml")).expect("robot");
-    let ctx = BuildContext {
-        robot: &robot,
-        mission: None,
-        goals: &[],
-        period_ns: robot.period_ns(),
-    };
-    let setup = ipc_setup("late", &robot.name);
-    let graph = build_graph::<AnyTask>(&robot.graph, &ctx, &mut UgvDevices, &setup).expect("graph");
+    let (graph, setup) = operated_graph("late");
     let clock = PublisherDuringSleep {
         now: 0,
         setup: setup.clone(),

@@ -15,18 +15,14 @@
 use std::collections::BTreeSet;
 use std::path::Path;
 
-use drivers::MonotonicClock;
 use hal::clock::{nanos_to_secs, secs_to_nanos};
 use ipc::{CameraFrameMsg, OperatorCommand, RadioSample};
-use runtime::assemble::build_graph;
-use runtime::{BuildContext, ControlLoop};
 use serde::Serialize;
 use settings::teleop::TeleopMission;
 use sim_hal::Truth;
 use sim_hal::fpv_camera::{FpvCamera, FpvCameraConfig, WallSymbol};
-use sim_hal::paced::PacedClock;
 
-use super::ugv::{MissionFiles, need_slot, ugv_world};
+use super::ugv::{MissionFiles, need_slot, paced_loop};
 use crate::children::ChildProcess;
 use crate::error::MissionError;
 use crate::run_sim::SimOptions;
@@ -100,15 +96,7 @@ pub fn run(files: &MissionFiles, o: &SimOptions) -> Result<bool, MissionError> {
         .join(&t.bridge);
     check_bridge_robot(&bridge_path, &files.robot.name)?;
     let setup = files.ipc(crate::paths::run_namespace());
-    let mut devices = ugv_world(files, &files.mission, &files.robot)?;
-    let ctx = BuildContext {
-        robot: &files.robot,
-        mission: Some(&files.mission),
-        goals: &files.mission.goals,
-        period_ns: files.robot.period_ns(),
-    };
-    let graph = build_graph::<tasks::AnyTask>(&files.robot.graph, &ctx, &mut devices, &setup)
-        .map_err(|e| MissionError::graph(&files.robot_path, e))?;
+    let (devices, mut lp) = paced_loop(files, &setup)?;
     let node = ipc::open_node(
         &format!("teleop-camera-{}", std::process::id()),
         setup.config.as_deref(),
@@ -132,9 +120,6 @@ pub fn run(files: &MissionFiles, o: &SimOptions) -> Result<bool, MissionError> {
             .collect(),
     );
     let mut bridge = ChildProcess::spawn("bridge", &bridge_path, &setup.namespace)?;
-    let clock = PacedClock::new(devices.world.clone(), MonotonicClock);
-    let mut lp =
-        ControlLoop::new(clock, graph, true).map_err(|e| MissionError::Runtime(e.to_string()))?;
     let pan_slot = need_slot::<_, f64>(&lp, files, "teleop.camera_pan", "a teleop task")?;
     let sample_slot = need_slot::<_, Option<RadioSample>>(
         &lp,

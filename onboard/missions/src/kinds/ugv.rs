@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use drivers::MonotonicClock;
 use hal::clock::{Nanos, nanos_to_secs, secs_to_nanos};
 use iceoryx2::port::publisher::Publisher;
 use ipc::{IpcNode, MapUpdate, Plan, Pong, RobotState, Transport};
@@ -13,6 +14,7 @@ use runtime::ipc_ports::IpcSetup;
 use runtime::{BuildContext, ControlLoop, SlotRef};
 use settings::mission::Goal;
 use settings::{MissionConfig, RobotConfig};
+use sim_hal::paced::PacedClock;
 use sim_hal::{LockstepClock, LockstepWorld, Truth, UgvWorld};
 
 use crate::children::{ChildProcess, PLANNER_START_TIMEOUT, handshake};
@@ -130,6 +132,28 @@ pub fn lockstep_loop(
     lp.activate()
         .map_err(|e| MissionError::Runtime(e.to_string()))?;
     Ok(lp)
+}
+
+/// The mission's world and the loop of its robot's graph, paced in real time (the world advances
+/// with the wall clock): built, not yet activated, so that the caller can find its slots and
+/// bring up what the loop talks to first.
+pub fn paced_loop(
+    files: &MissionFiles,
+    ipc: &IpcSetup,
+) -> Result<(UgvDevices, Loop<PacedClock<MonotonicClock>>), MissionError> {
+    let mut devices = ugv_world(files, &files.mission, &files.robot)?;
+    let ctx = BuildContext {
+        robot: &files.robot,
+        mission: Some(&files.mission),
+        goals: &files.mission.goals,
+        period_ns: files.robot.period_ns(),
+    };
+    let graph = build_graph(&files.robot.graph, &ctx, &mut devices, ipc)
+        .map_err(|e| MissionError::graph(&files.robot_path, e))?;
+    let clock = PacedClock::new(devices.world.clone(), MonotonicClock);
+    let lp =
+        ControlLoop::new(clock, graph, true).map_err(|e| MissionError::Runtime(e.to_string()))?;
+    Ok((devices, lp))
 }
 
 /// The slots a UGV mission reads between cycles.

@@ -10,7 +10,7 @@ use runtime::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::{ActivePlan, BaseLimits, EstimatedState};
+use super::{ActivePlan, BaseLimits, EstimatedState, WithLimits};
 
 /// Heading error beyond which the base turns in place rather than arcs (ours: above 60° an arc
 /// of a pure-pursuit look-ahead would swing the body wide into the inflated margin).
@@ -28,13 +28,13 @@ const SEARCH_WINDOW: usize = 40;
 /// The follower's section; the limits come from the robot file's `[limits]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct FollowerConfig {
+pub struct FollowerSection {
     /// Pure-pursuit look-ahead, m.
     pub lookahead_m: f64,
-    /// The robot's limits (not a key of the section).
-    #[serde(skip)]
-    pub limits: BaseLimits,
 }
+
+/// The follower's resolved configuration (recorded).
+pub type FollowerConfig = WithLimits<FollowerSection>;
 
 /// Pure-pursuit follower.
 pub struct PathFollower {
@@ -59,11 +59,13 @@ impl Task for PathFollower {
         section: &toml::Table,
         ctx: &BuildContext<'_>,
     ) -> Result<FollowerConfig, ConfigIssue> {
-        let mut c: FollowerConfig = read_section(section)?;
+        let s: FollowerSection = read_section(section)?;
         // A look-ahead beyond tens of metres turns every path into a straight line to its end.
-        crate::check::within("lookahead_m", c.lookahead_m, 0.01, MAX_LOOKAHEAD_M)?;
-        c.limits = BaseLimits::of(ctx);
-        Ok(c)
+        crate::check::within("lookahead_m", s.lookahead_m, 0.01, MAX_LOOKAHEAD_M)?;
+        Ok(WithLimits {
+            section: s,
+            limits: BaseLimits::of(ctx),
+        })
     }
 
     fn new(c: &FollowerConfig, p: &mut PortBinder<'_>) -> Result<Self, GraphError> {
@@ -75,7 +77,7 @@ impl Task for PathFollower {
             segment: 0,
             last_cmd: VelocityCommand::STOP,
             last_ns: None,
-            lookahead_m: c.lookahead_m,
+            lookahead_m: c.section.lookahead_m,
             limits: c.limits,
         })
     }

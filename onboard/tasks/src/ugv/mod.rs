@@ -41,8 +41,7 @@ pub struct EstimatedState {
 }
 
 /// The base's speed and acceleration limits, the robot file's `[limits]`: what the follower and
-/// the teleop task keep their commands within. Not a task key (a task's section that names one
-/// is refused as an unknown field): a robot has one set of limits.
+/// the teleop task keep their commands within. Not a task key: a robot has one set of limits.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct BaseLimits {
     /// Forward speed, m/s.
@@ -90,6 +89,18 @@ impl BaseLimits {
     }
 }
 
+/// A task's configuration: its section of the robot file and the robot's limits. The whole is
+/// recorded (replay rebuilds the task with the limits it ran with); only `S` is read from the
+/// section, so a section that names a limit is refused as an unknown key rather than silently
+/// overwritten.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WithLimits<S> {
+    /// The task's own section.
+    pub section: S,
+    /// The robot's limits.
+    pub limits: BaseLimits,
+}
+
 /// A goal of the plan client.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct GoalSpec {
@@ -132,8 +143,7 @@ pub struct PlanStatus {
     /// The planner said there is no path to the current goal.
     pub no_path: bool,
     /// A teleoperated robot's operator commands are stale (the operator stands in for the
-    /// planner; records written before this field read it as false).
-    #[serde(default)]
+    /// planner).
     pub operator_lost: bool,
 }
 

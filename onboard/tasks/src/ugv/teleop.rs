@@ -23,12 +23,12 @@ use runtime::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::{BaseLimits, EstimatedState, PlanStatus};
+use super::{BaseLimits, EstimatedState, PlanStatus, WithLimits};
 
 /// The teleop task's section; the base's limits come from the robot file's `[limits]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TeleopConfig {
+pub struct TeleopSection {
     /// Commands older than this stop the base, s.
     pub command_timeout_s: f64,
     /// The camera's pan rate at full input, rad/s.
@@ -37,10 +37,10 @@ pub struct TeleopConfig {
     pub pan_limit_rad: f64,
     /// Yaw-rate gain of the base following the camera in FLC, 1/s.
     pub follow_gain: f64,
-    /// The robot's limits (not a key of the section).
-    #[serde(skip)]
-    pub limits: BaseLimits,
 }
+
+/// The teleop task's resolved configuration (recorded).
+pub type TeleopConfig = WithLimits<TeleopSection>;
 
 /// The operator's commands as motion.
 pub struct Teleop {
@@ -49,7 +49,8 @@ pub struct Teleop {
     command: Output<VelocityCommand>,
     status: Output<PlanStatus>,
     pan_out: Output<f64>,
-    cfg: TeleopConfig,
+    cfg: TeleopSection,
+    limits: BaseLimits,
     timeout_ns: Nanos,
     /// The newest valid command and when it arrived.
     held: Option<(OperatorCommand, Nanos)>,
@@ -71,15 +72,17 @@ impl Task for Teleop {
         section: &toml::Table,
         ctx: &BuildContext<'_>,
     ) -> Result<TeleopConfig, ConfigIssue> {
-        let mut c: TeleopConfig = read_section(section)?;
+        let c: TeleopSection = read_section(section)?;
         // Below a few cycles every late command would stop the base; above seconds a lost link
         // drives on blind for too long.
         crate::check::within("command_timeout_s", c.command_timeout_s, 0.05, 5.0)?;
         crate::check::within("pan_rate_radps", c.pan_rate_radps, 0.01, 10.0)?;
         crate::check::within("pan_limit_rad", c.pan_limit_rad, 0.0, core::f64::consts::PI)?;
         crate::check::within("follow_gain", c.follow_gain, 0.01, 50.0)?;
-        c.limits = BaseLimits::of(ctx);
-        Ok(c)
+        Ok(WithLimits {
+            section: c,
+            limits: BaseLimits::of(ctx),
+        })
     }
 
     fn new(c: &TeleopConfig, p: &mut PortBinder<'_>) -> Result<Self, GraphError> {
@@ -89,8 +92,9 @@ impl Task for Teleop {
             command: p.output("command"),
             status: p.output("status"),
             pan_out: p.output("camera_pan"),
-            cfg: c.clone(),
-            timeout_ns: secs_to_nanos(c.command_timeout_s),
+            cfg: c.section.clone(),
+            limits: c.limits,
+            timeout_ns: secs_to_nanos(c.section.command_timeout_s),
             held: None,
             last_seq: 0,
             pan_rad: 0.0,
@@ -124,7 +128,7 @@ impl Task for Teleop {
             Some(c) if est.valid => self.motion(&c, &est, dt),
             _ => VelocityCommand::STOP,
         };
-        let cmd = self.cfg.limits.ramp(self.last_cmd, desired, dt);
+        let cmd = self.limits.ramp(self.last_cmd, desired, dt);
         self.last_cmd = cmd;
         io.write(self.command, cmd)?;
         io.write(
@@ -157,10 +161,7 @@ impl Task for Teleop {
 impl Teleop {
     /// The base's demand for command `c` at `est`; moves the camera by its pan input over `dt`.
     fn motion(&mut self, c: &OperatorCommand, est: &EstimatedState, dt: f64) -> VelocityCommand {
-        let (max_v, max_w) = (
-            self.cfg.limits.max_linear_mps,
-            self.cfg.limits.max_angular_radps,
-        );
+        let (max_v, max_w) = (self.limits.max_linear_mps, self.limits.max_angular_radps);
         let pan_step = c.pan * self.cfg.pan_rate_radps * dt;
         let lim = self.cfg.pan_limit_rad;
         if c.mode == control_mode::FREE_LOOK {
