@@ -416,23 +416,7 @@ async fn keys_drive_in_tank_and_m_switches_to_free_look() {
     b.screenshot("mode_flc").await;
     robot.clear_commands();
     b.client.perform_actions(hold(&['d'], 500)).await.unwrap();
-    assert!(
-        eventually(Duration::from_secs(2), || robot
-            .commands()
-            .last()
-            .is_some_and(|(_, c)| c.pan == 0.0))
-        .await
-    );
-    let got = robot.commands();
-    let panning: Vec<_> = got.iter().filter(|(_, c)| c.pan != 0.0).collect();
-    assert!(panning.len() >= 5, "{got:?}");
-    for (_, c) in panning {
-        assert_eq!(
-            (c.mode, c.forward, c.turn, c.pan),
-            (1, 0.0, 0.0, -1.0),
-            "{c:?}"
-        );
-    }
+    assert_burst(&robot, |c| c.pan != 0.0, 5, (1, 0.0, 0.0, -1.0)).await;
     // A tap shorter than a command period still gives one command.
     robot.clear_commands();
     b.client.perform_actions(hold(&['s'], 0)).await.unwrap();
@@ -446,6 +430,31 @@ async fn keys_drive_in_tank_and_m_switches_to_free_look() {
     beat.abort();
     b.close().await;
     station.stop().await;
+}
+
+/// After an input is released: waits until the robot's newest command is no longer `moving`, then
+/// checks that at least `min` commands were, each exactly `expect` (mode, forward, turn, pan).
+async fn assert_burst(
+    robot: &Robot,
+    moving: impl Fn(&ipc::teleop_messages::OperatorCommand) -> bool,
+    min: usize,
+    expect: (u32, f64, f64, f64),
+) {
+    assert!(
+        eventually(Duration::from_secs(2), || robot
+            .commands()
+            .last()
+            .is_some_and(|(_, c)| !moving(c)))
+        .await,
+        "the commands did not come to rest: {:?}",
+        robot.commands()
+    );
+    let got = robot.commands();
+    let burst: Vec<_> = got.iter().filter(|(_, c)| moving(c)).collect();
+    assert!(burst.len() >= min, "{got:?}");
+    for (_, c) in burst {
+        assert_eq!((c.mode, c.forward, c.turn, c.pan), expect, "{c:?}");
+    }
 }
 
 /// A gamepad as the Gamepad API shows one: the page polls `navigator.getGamepads()` every
@@ -481,23 +490,7 @@ async fn the_gamepad_drives_pans_and_switches_the_mode() {
     b.js(&axes([-0.5, -0.8, 0.0, 0.0])).await;
     settle().await;
     b.js(&axes([0.0; 4])).await;
-    assert!(
-        eventually(Duration::from_secs(2), || robot
-            .commands()
-            .last()
-            .is_some_and(|(_, c)| c.forward == 0.0 && c.turn == 0.0))
-        .await
-    );
-    let got = robot.commands();
-    let driving: Vec<_> = got.iter().filter(|(_, c)| c.forward != 0.0).collect();
-    assert!(driving.len() >= 5, "{got:?}");
-    for (_, c) in &driving {
-        assert_eq!(
-            (c.mode, c.forward, c.turn, c.pan),
-            (0, 0.8, 0.5, 0.0),
-            "{c:?}"
-        );
-    }
+    assert_burst(&robot, |c| c.forward != 0.0, 5, (0, 0.8, 0.5, 0.0)).await;
 
     // Button A: free look. The right stick to the right pans the view right; the base is not
     // turned by the command (it follows the camera on the robot).
@@ -521,23 +514,7 @@ async fn the_gamepad_drives_pans_and_switches_the_mode() {
     b.js(&axes([0.0, 0.0, 0.6, 0.0])).await;
     settle().await;
     b.js(&axes([0.0; 4])).await;
-    assert!(
-        eventually(Duration::from_secs(2), || robot
-            .commands()
-            .last()
-            .is_some_and(|(_, c)| c.pan == 0.0))
-        .await
-    );
-    let got = robot.commands();
-    let panning: Vec<_> = got.iter().filter(|(_, c)| c.pan != 0.0).collect();
-    assert!(panning.len() >= 5, "{got:?}");
-    for (_, c) in panning {
-        assert_eq!(
-            (c.mode, c.forward, c.turn, c.pan),
-            (1, 0.0, 0.0, -0.6),
-            "{c:?}"
-        );
-    }
+    assert_burst(&robot, |c| c.pan != 0.0, 5, (1, 0.0, 0.0, -0.6)).await;
     b.screenshot("gamepad_flc").await;
     beat.abort();
     b.close().await;
