@@ -10,7 +10,7 @@ use runtime::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::{ActivePlan, BaseLimits, EstimatedState, WithLimits};
+use super::{ActivePlan, BaseLimits, EstimatedState, WithLimits, ramp};
 
 /// Heading error beyond which the base turns in place rather than arcs (ours: above 60° an arc
 /// of a pure-pursuit look-ahead would swing the body wide into the inflated margin).
@@ -64,7 +64,7 @@ impl Task for PathFollower {
         crate::check::within("lookahead_m", s.lookahead_m, 0.01, MAX_LOOKAHEAD_M)?;
         Ok(WithLimits {
             section: s,
-            limits: BaseLimits::of(ctx),
+            limits: ctx.robot.limits,
         })
     }
 
@@ -103,7 +103,7 @@ impl Task for PathFollower {
                 _ => VelocityCommand::STOP,
             }
         };
-        let cmd = self.limits.ramp(self.last_cmd, desired, dt);
+        let cmd = ramp(&self.limits, self.last_cmd, desired, dt);
         self.last_cmd = cmd;
         io.write(self.command, cmd)
     }

@@ -13,7 +13,6 @@ pub mod teleop;
 
 use hal::base::VelocityCommand;
 use ipc::Plan;
-use runtime::BuildContext;
 use serde::{Deserialize, Serialize};
 
 pub use estimator::StateEstimator;
@@ -40,52 +39,29 @@ pub struct EstimatedState {
     pub valid: bool,
 }
 
-/// The base's speed and acceleration limits, the robot file's `[limits]`: what the follower and
-/// the teleop task keep their commands within. Not a task key: a robot has one set of limits.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct BaseLimits {
-    /// Forward speed, m/s.
-    pub max_linear_mps: f64,
-    /// Yaw rate, rad/s.
-    pub max_angular_radps: f64,
-    /// Forward acceleration, m/s².
-    pub max_linear_accel_mps2: f64,
-    /// Yaw acceleration, rad/s².
-    pub max_angular_accel_radps2: f64,
-}
+/// The base's speed and acceleration limits: the robot file's `[limits]`, which the follower and
+/// the teleop task keep their commands within (not a task key: a robot has one set of limits).
+pub use settings::robot::Limits as BaseLimits;
 
-impl BaseLimits {
-    /// The limits of the robot being built.
-    pub fn of(ctx: &BuildContext<'_>) -> Self {
-        let l = &ctx.robot.limits;
-        Self {
-            max_linear_mps: l.max_linear_mps,
-            max_angular_radps: l.max_angular_radps,
-            max_linear_accel_mps2: l.max_linear_accel_mps2,
-            max_angular_accel_radps2: l.max_angular_accel_radps2,
-        }
-    }
-
-    /// `desired`, moved from `last` by no more than the acceleration limits allow in `dt` s.
-    pub fn ramp(
-        &self,
-        last: VelocityCommand,
-        desired: VelocityCommand,
-        dt: f64,
-    ) -> VelocityCommand {
-        let step = |from: f64, to: f64, max: f64| from + (to - from).clamp(-max, max);
-        VelocityCommand {
-            linear_mps: step(
-                last.linear_mps,
-                desired.linear_mps,
-                self.max_linear_accel_mps2 * dt,
-            ),
-            angular_radps: step(
-                last.angular_radps,
-                desired.angular_radps,
-                self.max_angular_accel_radps2 * dt,
-            ),
-        }
+/// `desired`, moved from `last` by no more than `limits`' accelerations allow in `dt` s.
+pub fn ramp(
+    limits: &BaseLimits,
+    last: VelocityCommand,
+    desired: VelocityCommand,
+    dt: f64,
+) -> VelocityCommand {
+    let step = |from: f64, to: f64, max: f64| from + (to - from).clamp(-max, max);
+    VelocityCommand {
+        linear_mps: step(
+            last.linear_mps,
+            desired.linear_mps,
+            limits.max_linear_accel_mps2 * dt,
+        ),
+        angular_radps: step(
+            last.angular_radps,
+            desired.angular_radps,
+            limits.max_angular_accel_radps2 * dt,
+        ),
     }
 }
 

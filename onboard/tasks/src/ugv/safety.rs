@@ -1,6 +1,6 @@
 //! `ugv_safety`: decides the safe state (base stopped) from stale odometry, a lost planner or
-//! operator, repeated overruns, no path, or a base fault, reports every change, and gates the follower's
-//! command: the base only ever receives this task's `command`.
+//! operator, repeated overruns, no path, or a base fault, reports every change, and gates the
+//! follower's command: the base only ever receives this task's `command`.
 
 use hal::ErrorKind;
 use hal::base::VelocityCommand;

@@ -23,7 +23,7 @@ use runtime::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::{BaseLimits, EstimatedState, PlanStatus, WithLimits};
+use super::{BaseLimits, EstimatedState, PlanStatus, WithLimits, ramp};
 
 /// The teleop task's section; the base's limits come from the robot file's `[limits]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -81,7 +81,7 @@ impl Task for Teleop {
         crate::check::within("follow_gain", c.follow_gain, 0.01, 50.0)?;
         Ok(WithLimits {
             section: c,
-            limits: BaseLimits::of(ctx),
+            limits: ctx.robot.limits,
         })
     }
 
@@ -128,7 +128,7 @@ impl Task for Teleop {
             Some(c) if est.valid => self.motion(&c, &est, dt),
             _ => VelocityCommand::STOP,
         };
-        let cmd = self.limits.ramp(self.last_cmd, desired, dt);
+        let cmd = ramp(&self.limits, self.last_cmd, desired, dt);
         self.last_cmd = cmd;
         io.write(self.command, cmd)?;
         io.write(
