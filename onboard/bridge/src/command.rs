@@ -1,4 +1,4 @@
-//! `onboard bridge BRIDGE.toml --ns NS [--json]`: load the file, run the bridge until SIGINT or
+//! `onboard bridge BRIDGE.toml --ns NS [--robot NAME] [--connect ENDPOINT]... [--json]`: load the file, run the bridge until SIGINT or
 //! SIGTERM, log the counts and print them as one JSON object.
 
 use std::path::Path;
@@ -22,6 +22,8 @@ pub struct BridgeArgs<'a> {
     pub json: bool,
     /// Set when the bridge should stop (the signal handlers' flag).
     pub stop: &'a AtomicBool,
+    /// What the command line sets over the file.
+    pub overrides: &'a crate::config::Overrides,
 }
 
 /// Runs the bridge; exit status 0 after a clean stop, 2 for a bad file, 1 when something could
@@ -49,7 +51,7 @@ pub fn main(args: &BridgeArgs) -> ExitCode {
 
 /// Loads the file, runs the bridge until `stop` and returns its counts (also logged).
 pub fn run(args: &BridgeArgs) -> Result<Report, BridgeError> {
-    let cfg = crate::config::load(args.file)?;
+    let cfg = crate::config::load_with(args.file, args.overrides)?;
     let mut bridge = Bridge::open(&cfg, args.namespace, args.iceoryx2_config)?;
     log::info!(
         "bridge {} ({}): out [{}], in [{}], gate {}, zenoh listen {:?} connect {:?}",

@@ -8,9 +8,13 @@ use ipc::catalogue::{self, Message, Service, ServiceVisitor};
 use serde::Deserialize;
 use settings::{ConfigError, parse_toml};
 
-/// Services the station may send in: only those whose messages the bridge can check before they
-/// reach the controller (a station must not publish plans or base commands on a loop port).
-pub const INBOUND: [&str; 1] = [catalogue::OPERATOR_COMMAND.name];
+/// Services that may come in: only those whose messages the bridge can check before they reach
+/// the controller (a station must not publish path plans or base commands on a loop port). A
+/// formation plan comes from the team's coordinator to every robot of a distributed formation.
+pub const INBOUND: [&str; 2] = [
+    catalogue::OPERATOR_COMMAND.name,
+    catalogue::FORMATION_PLAN.name,
+];
 
 /// The one payload type a link gate reads.
 pub const GATE_SERVICES: [&str; 1] = [catalogue::RADIO_SAMPLE.name];
@@ -228,9 +232,41 @@ impl BridgeConfig {
     }
 }
 
+/// What the command line may set over the file (one file for every robot of a team, each
+/// computer naming its own robot and the team's endpoint).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    /// Replaces `robot`.
+    pub robot: Option<String>,
+    /// Replaces `zenoh.connect` when not empty.
+    pub connect: Vec<String>,
+}
+
+impl Overrides {
+    fn apply(&self, cfg: &mut BridgeConfig) {
+        if let Some(r) = &self.robot {
+            cfg.robot.clone_from(r);
+        }
+        if !self.connect.is_empty() {
+            cfg.zenoh.connect.clone_from(&self.connect);
+        }
+    }
+}
+
 /// Parses and validates `text`, the contents of `path`.
 pub fn parse(path: &Path, text: &str) -> Result<BridgeConfig, ConfigError> {
-    let cfg: BridgeConfig = parse_toml(path, text)?;
+    parse_with(path, text, &Overrides::default())
+}
+
+/// Parses `text`, applies the command line's `overrides`, and validates the result (a bad
+/// override is named by the key it replaced).
+pub fn parse_with(
+    path: &Path,
+    text: &str,
+    overrides: &Overrides,
+) -> Result<BridgeConfig, ConfigError> {
+    let mut cfg: BridgeConfig = parse_toml(path, text)?;
+    overrides.apply(&mut cfg);
     cfg.validate()
         .map_err(|(key, reason)| ConfigError::Invalid {
             path: path.to_path_buf(),
@@ -242,9 +278,14 @@ pub fn parse(path: &Path, text: &str) -> Result<BridgeConfig, ConfigError> {
 
 /// Reads, parses and validates the bridge file at `path`.
 pub fn load(path: &Path) -> Result<BridgeConfig, ConfigError> {
+    load_with(path, &Overrides::default())
+}
+
+/// [`load`] with the command line's overrides.
+pub fn load_with(path: &Path, overrides: &Overrides) -> Result<BridgeConfig, ConfigError> {
     let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
         path: path.to_path_buf(),
         reason: e.to_string(),
     })?;
-    parse(path, &text)
+    parse_with(path, &text, overrides)
 }

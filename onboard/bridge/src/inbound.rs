@@ -9,7 +9,7 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 
 use iceoryx2::port::publisher::Publisher;
 use ipc::catalogue::{Message, Service, ServiceVisitor};
-use ipc::{IpcNode, OperatorCommand, Transport};
+use ipc::{FormationPlan, IpcNode, OperatorCommand, Transport};
 use zenoh::pubsub::Subscriber;
 use zenoh::{Session, Wait};
 
@@ -35,19 +35,46 @@ pub trait InPort {
 /// Whether an incoming message may reach the controller. Only the services of
 /// [`crate::config::INBOUND`] come in, and each has its check here.
 fn accepted<T: Message>(m: &T) -> bool {
-    match (m as &dyn Any).downcast_ref::<OperatorCommand>() {
-        Some(c) => c.is_valid(),
-        // The bridge file's validation lets no other type in; refuse rather than trust.
-        None => false,
+    let m = m as &dyn Any;
+    if let Some(c) = m.downcast_ref::<OperatorCommand>() {
+        return c.is_valid();
     }
+    if let Some(p) = m.downcast_ref::<FormationPlan>() {
+        return p.is_valid();
+    }
+    // The bridge file's validation lets no other type in; refuse rather than trust.
+    false
 }
 
 /// Why a message was refused, each logged once.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Refusal {
+pub enum Refusal {
+    /// Not the message's JSON.
     Parse,
+    /// It parsed, but its check refused it.
     Invalid,
 }
+
+/// A message from outside, as the bridge takes it: its JSON parsed, then its check (the bytes
+/// are outside input: any of them give a message or a refusal, never a panic; the fuzz target
+/// `bridge_inbound` and `tests/inbound_never_panics.rs` hold it to that).
+pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, (Refusal, String)> {
+    let msg: T = serde_json::from_slice(bytes)
+        .map_err(|e| (Refusal::Parse, format!("not its JSON: {e}")))?;
+    if !accepted(&msg) {
+        // A plan's Debug is 2048 states long: the log line keeps the head.
+        let mut shown = format!("{msg:?}");
+        if let Some((cut, _)) = shown.char_indices().nth(SHOWN) {
+            shown.truncate(cut);
+            shown.push_str("...");
+        }
+        return Err((Refusal::Invalid, format!("not valid: {shown}")));
+    }
+    Ok(msg)
+}
+
+/// Characters of a refused message that its log line shows.
+const SHOWN: usize = 240;
 
 struct JsonIn<T: Message> {
     name: &'static str,
@@ -89,17 +116,13 @@ impl<T: Message> InPort for JsonIn<T> {
                 self.counters.gated += 1;
                 continue;
             }
-            let msg: T = match serde_json::from_slice(&bytes) {
+            let msg: T = match decode(&bytes) {
                 Ok(m) => m,
-                Err(e) => {
-                    self.refuse(Refusal::Parse, || format!("not its JSON: {e}"));
+                Err((kind, why)) => {
+                    self.refuse(kind, || why);
                     continue;
                 }
             };
-            if !accepted(&msg) {
-                self.refuse(Refusal::Invalid, || format!("not valid: {msg:?}"));
-                continue;
-            }
             match self.publisher.send_copy(msg) {
                 Ok(_) => self.counters.forwarded += 1,
                 Err(e) => {

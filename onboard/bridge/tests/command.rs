@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use bridge::command::{BridgeArgs, run};
+use bridge::config::Overrides;
 use common::{PATIENCE, free_port, unique_ns};
 
 fn write(name: &str, text: &str) -> std::path::PathBuf {
@@ -38,6 +39,7 @@ fn a_bad_file_is_one_line_naming_file_key_and_reason_with_status_2() {
         iceoryx2_config: None,
         json: false,
         stop: &stop,
+        overrides: &Overrides::default(),
     };
     let e = run(&args).expect_err("refused");
     let line = e.to_string();
@@ -81,6 +83,7 @@ fn a_good_file_runs_until_the_stop_flag_and_returns_its_counts() {
                 iceoryx2_config: None,
                 json: true,
                 stop: &stop,
+                overrides: &Overrides::default(),
             })
         });
         // The stop flag is set however this closure ends: a panic here must not leave the

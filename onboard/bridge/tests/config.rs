@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use bridge::config::{load, parse};
+use bridge::config::{Overrides, load, parse, parse_with};
 
 const GOOD: &str = r#"
 robot = "ugv1"
@@ -154,4 +154,51 @@ fn bad_endpoints_robot_names_and_duplicates_are_refused() {
 fn a_missing_file_names_it() {
     let e = load(Path::new("no/such/bridge.toml")).expect_err("missing");
     assert!(e.to_string().starts_with("no/such/bridge.toml: "), "{e}");
+}
+
+#[test]
+fn the_command_line_names_the_robot_and_the_teams_endpoint_and_is_validated() {
+    let o = Overrides {
+        robot: Some("carrier3".into()),
+        connect: vec!["tcp/127.0.0.1:7500".into()],
+    };
+    let c = parse_with(Path::new("cfg/b.toml"), GOOD, &o).expect("valid");
+    assert_eq!(c.robot, "carrier3");
+    assert_eq!(c.zenoh.connect, ["tcp/127.0.0.1:7500"]);
+    assert_eq!(
+        c.zenoh.listen,
+        ["tcp/127.0.0.1:7447"],
+        "listen is the file's"
+    );
+    // An override is checked like the file's value, under the key it replaced.
+    let bad = Overrides {
+        robot: Some("carrier/3".into()),
+        ..Overrides::default()
+    };
+    let line = parse_with(Path::new("cfg/b.toml"), GOOD, &bad)
+        .expect_err("refused")
+        .to_string();
+    assert_names(&line, &["robot", "carrier/3"]);
+    let bad = Overrides {
+        connect: vec!["127.0.0.1:7500".into()],
+        ..Overrides::default()
+    };
+    let line = parse_with(Path::new("cfg/b.toml"), GOOD, &bad)
+        .expect_err("refused")
+        .to_string();
+    assert_names(&line, &["zenoh.connect[0]", "tcp/HOST:PORT"]);
+}
+
+#[test]
+fn formation_plans_may_come_in_and_path_plans_may_not() {
+    let text = GOOD.replacen(
+        "[[in]]\nservice = \"operator_command\"",
+        "[[in]]\nservice = \"formation_plan\"",
+        1,
+    );
+    assert!(text.contains("formation_plan"));
+    let c = parse(Path::new("cfg/b.toml"), &text).expect("valid");
+    assert_eq!(c.inbound[0].service, "formation_plan");
+    let line = refusal("service = \"operator_command\"", "service = \"plan\"");
+    assert_names(&line, &["in[0].service", "\"plan\"", "formation_plan"]);
 }

@@ -8,10 +8,13 @@ use std::time::Duration;
 
 use bridge::clock::unix_ns;
 use common::{Running, config, free_port, node, station, unique_ns, until};
-use ipc::catalogue::{CAMERA_FRAME, DOA, OPERATOR_COMMAND, RADIO_SAMPLE};
+use ipc::catalogue::{CAMERA_FRAME, DOA, FORMATION_PLAN, OPERATOR_COMMAND, RADIO_SAMPLE};
 use ipc::radio_messages::link_code;
 use ipc::teleop_messages::{CAMERA_HEIGHT, CAMERA_WIDTH, control_mode};
-use ipc::{CameraFrameMsg, DoaReport, OperatorCommand, Point2, RadioSample};
+use ipc::{
+    CameraFrameMsg, DoaReport, FormationPlan, FormationState, OperatorCommand, Point2, RadioSample,
+    formation_status,
+};
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
 use zenoh::handlers::FifoChannel;
@@ -174,6 +177,101 @@ fn operator_commands_reach_iceoryx2_and_invalid_ones_are_refused_and_counted() {
     assert_eq!(c.refused, 2, "{c:?}");
     assert!(c.forwarded >= 2 && c.bytes_in > 0, "{c:?}");
     assert_eq!((c.gated, c.queue_full, c.send_failed), (0, 0, 0), "{c:?}");
+}
+
+fn formation_plan(plan_seq: u64, n: usize) -> FormationPlan {
+    let mut p = FormationPlan {
+        request_seq: 1,
+        plan_seq,
+        dt_s: 0.2,
+        start_ns: 5_000_000_000,
+        status: formation_status::OK,
+        len: n as u32,
+        ..FormationPlan::default()
+    };
+    for (i, s) in p.states[..n].iter_mut().enumerate() {
+        *s = FormationState {
+            t_s: 0.2 * i as f64,
+            x: 3.0 + 0.05 * i as f64,
+            y: 8.0,
+            theta: 0.0,
+        };
+    }
+    p
+}
+
+#[test]
+fn a_coordinators_formation_plan_reaches_iceoryx2_whole_and_a_bad_one_is_refused() {
+    let (ns, port) = (unique_ns("plan"), free_port());
+    let cfg = config(&format!(
+        "robot = \"carrier1\"\n[zenoh]\nlisten = [\"tcp/127.0.0.1:{port}\"]\n\
+         [[in]]\nservice = \"formation_plan\"\n"
+    ));
+    let bridge = Running::start(cfg, &ns);
+    let n = node("plan");
+    let sub = FORMATION_PLAN
+        .subscriber(&n, &ns, "carrier1")
+        .expect("subscriber");
+    let st = station(port);
+    let publisher = st
+        .declare_publisher("tradr/carrier1/formation_plan")
+        .encoding(Encoding::APPLICATION_JSON)
+        .wait()
+        .expect("publisher");
+    let put = |p: &FormationPlan| {
+        publisher
+            .put(serde_json::to_string(p).expect("JSON"))
+            .wait()
+            .expect("put")
+    };
+    // A 600-state plan (120 s of motion): about 60 kB of JSON in one sample.
+    let good = formation_plan(1, 600);
+    let first = until("a FormationPlan on iceoryx2", TICK, || {
+        put(&good);
+        std::thread::sleep(Duration::from_millis(5));
+        sub.receive().expect("receive").map(|s| *s)
+    });
+    // Compared field by field: a failing whole-plan assert would print 2048 states.
+    let head = |p: &FormationPlan| {
+        (
+            p.request_seq,
+            p.plan_seq,
+            p.dt_s,
+            p.start_ns,
+            p.status,
+            p.len,
+        )
+    };
+    assert_eq!(
+        head(&first),
+        head(&good),
+        "the plan's header, its start time included"
+    );
+    let differ = (0..600).find(|&i| first.states[i] != good.states[i]);
+    assert_eq!(
+        differ, None,
+        "state {differ:?} differs (JSON numbers must read back exactly)"
+    );
+    // Time stamps that go back, then a valid marker: only the marker arrives.
+    let mut bad = formation_plan(2, 50);
+    bad.states[10].t_s = 0.0;
+    assert!(!bad.is_valid());
+    put(&bad);
+    let marker = formation_plan(3, 50);
+    put(&marker);
+    let mut received = Vec::new();
+    until("the marker plan", Duration::from_millis(2), || {
+        while let Some(s) = sub.receive().expect("receive") {
+            received.push(s.plan_seq);
+        }
+        received.contains(&3).then_some(())
+    });
+    assert!(!received.contains(&2), "{received:?}");
+    drop(st);
+    let r = bridge.stop();
+    let c = r.inbound["formation_plan"];
+    assert_eq!(c.refused, 1, "{c:?}");
+    assert!(c.forwarded >= 2, "{c:?}");
 }
 
 #[test]

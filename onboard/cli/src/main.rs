@@ -222,6 +222,12 @@ enum Command {
         /// iceoryx2 namespace of the controller whose services to bridge.
         #[arg(long)]
         ns: String,
+        /// The robot's name, over the file's `robot` (one file for every robot of a team).
+        #[arg(long)]
+        robot: Option<String>,
+        /// Zenoh endpoint to connect to (repeatable), over the file's `zenoh.connect`.
+        #[arg(long)]
+        connect: Vec<String>,
         /// Print one JSON object with the per-service counts as the last line of stdout.
         #[arg(long)]
         json: bool,
@@ -253,6 +259,25 @@ enum Command {
         /// benchmark's oracle, given the simulator's true mean field.
         #[arg(long, value_name = "MAP.csv")]
         oracle_map: Option<PathBuf>,
+    },
+    /// One robot of a formation_carry_distributed mission: its controller in a process of its
+    /// own, on the team's mission clock (started by `sim`, the team's coordinator).
+    #[command(hide = true, after_help = EXIT_CODES)]
+    FormationMember {
+        /// The mission file.
+        mission: PathBuf,
+        /// iceoryx2 namespace of this robot.
+        #[arg(long)]
+        ns: String,
+        /// Its slot in formation.offsets.
+        #[arg(long)]
+        member: usize,
+        /// Unix time of mission time 0, ns (the same for every robot).
+        #[arg(long)]
+        epoch_unix_ns: u64,
+        /// Where to write its ground truth when stopped.
+        #[arg(long)]
+        report: PathBuf,
     },
     /// The formation planner process of a formation_carry mission (started by `sim`).
     #[command(hide = true, after_help = EXIT_CODES)]
@@ -625,6 +650,25 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
         } => outcome(missions::children::planner_main(&mission, &ns, |a| {
             planners::mains::radio_planner(a, kind, dump.as_deref(), oracle_map.as_deref())
         })),
+        Command::FormationMember {
+            mission,
+            ns,
+            member,
+            epoch_unix_ns,
+            report,
+        } => {
+            missions::children::watch_parent();
+            missions::kinds::formation_distributed::member::main(
+                &missions::kinds::formation_distributed::member::MemberArgs {
+                    mission,
+                    namespace: ns,
+                    member,
+                    epoch_unix_ns,
+                    report,
+                },
+            )
+            .map(|()| ExitCode::SUCCESS)
+        }
         Command::FormationPlanner { mission, ns } => {
             outcome(missions::children::planner_main(&mission, &ns, |a| {
                 planners::mains::formation_planner(a)
@@ -649,7 +693,13 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
                 planners::mains::deform_planner(a)
             }))
         }
-        Command::Bridge { file, ns, json } => {
+        Command::Bridge {
+            file,
+            ns,
+            robot,
+            connect,
+            json,
+        } => {
             missions::signals::install();
             let iceoryx2_config = missions::paths::iceoryx2_config(&file);
             Ok(bridge::command::main(&bridge::command::BridgeArgs {
@@ -658,6 +708,7 @@ fn run(command: Command) -> Result<ExitCode, MissionError> {
                 iceoryx2_config: iceoryx2_config.as_deref(),
                 json,
                 stop: missions::signals::stop_flag(),
+                overrides: &bridge::config::Overrides { robot, connect },
             }))
         }
         Command::Station {

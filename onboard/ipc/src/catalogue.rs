@@ -19,7 +19,7 @@ use crate::radio_messages::{DoaReport, RadioSample};
 use crate::tactile_messages::{PointCloudMsg, RegionQueryMsg, TactilePlan, TouchReportMsg};
 use crate::teleop_messages::{CameraFrameMsg, OperatorCommand};
 use crate::xview_messages::{SemanticGraphMsg, XviewEstimate, graph_role};
-use crate::{FormationPlan, FormationPlanRequest};
+use crate::{FormationMemberState, FormationPlan, FormationPlanRequest};
 
 /// A payload of a service: plain fixed-size data that also serialises (records, replay).
 ///
@@ -106,6 +106,7 @@ impl Message for RadioSample {
 impl Message for DoaReport {}
 impl Message for FormationPlanRequest {}
 impl Message for FormationPlan {}
+impl Message for FormationMemberState {}
 impl Message for OperatorCommand {}
 impl Message for CameraFrameMsg {}
 
@@ -281,7 +282,10 @@ pub const FORMATION_PLAN_REQUEST: Service<FormationPlanRequest> =
     Service::new("formation_plan_request", "formation/plan_request/v1", 4);
 /// Timed formation plans, formation planner -> controller.
 pub const FORMATION_PLAN: Service<FormationPlan> =
-    Service::new("formation_plan", "formation/plan/v1", 2);
+    Service::new("formation_plan", "formation/plan/v2", 2);
+/// A distributed formation's robot state, controller -> its bridge -> the team's coordinator.
+pub const FORMATION_MEMBER_STATE: Service<FormationMemberState> =
+    Service::new("formation_member_state", "formation/member_state/v1", 8);
 /// Liveness probes, controller -> formation planner.
 pub const FORMATION_PING: Service<Ping> =
     Service::new("formation_ping", "formation/ping/v1", 8).replied_by("formation_pong");
@@ -387,6 +391,7 @@ pub fn visit<V: ServiceVisitor>(name: &str, v: V) -> Option<V::Output> {
         FORMATION_PLAN,
         FORMATION_PING,
         FORMATION_PONG,
+        FORMATION_MEMBER_STATE,
         XVIEW_GRAPH,
         XVIEW_ESTIMATE,
         XVIEW_PING,
@@ -395,7 +400,7 @@ pub fn visit<V: ServiceVisitor>(name: &str, v: V) -> Option<V::Output> {
 }
 
 /// Every service's name, for error messages.
-pub const NAMES: [&str; 23] = [
+pub const NAMES: [&str; 24] = [
     ROBOT_STATE.name,
     PLAN_REQUEST.name,
     PLAN.name,
@@ -415,6 +420,7 @@ pub const NAMES: [&str; 23] = [
     FORMATION_PLAN.name,
     FORMATION_PING.name,
     FORMATION_PONG.name,
+    FORMATION_MEMBER_STATE.name,
     XVIEW_GRAPH.name,
     XVIEW_ESTIMATE.name,
     XVIEW_PING.name,

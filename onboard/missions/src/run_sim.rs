@@ -8,8 +8,8 @@ use settings::mission::MissionKind;
 use crate::error::MissionError;
 use crate::kinds::ugv::{MissionFiles, kind_name};
 use crate::kinds::{
-    arm_touch, doa_eval, formation_carry, mav_pick, navigation, rcamp, registration, tactile,
-    teleop, xview,
+    arm_touch, doa_eval, formation_carry, formation_distributed, mav_pick, navigation, rcamp,
+    registration, tactile, teleop, xview,
 };
 
 /// What `onboard sim` was asked for besides the mission.
@@ -82,6 +82,7 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
         && matches!(
             kind,
             MissionKind::ArmTouch
+                | MissionKind::FormationCarryDistributed
                 | MissionKind::MavPick
                 | MissionKind::Teleop
                 | MissionKind::Xview
@@ -113,6 +114,9 @@ pub fn run(mission_path: &Path, o: &SimOptions) -> Result<bool, MissionError> {
         MissionKind::DoaEvaluation => doa_eval::run(&files, o, picture.as_ref()),
         MissionKind::Rcamp => rcamp::run(&files, o, picture.as_ref()),
         MissionKind::FormationCarry => formation_carry::run(&files, o, picture.as_ref()),
+        MissionKind::FormationCarryDistributed => {
+            formation_distributed::coordinator::run(&files, o)
+        }
         MissionKind::ArmTouch => arm_touch::run(&files, o),
         MissionKind::Explore => tactile::explore::run(&files, o),
         MissionKind::Deform => tactile::deform::run(&files, o),

@@ -362,6 +362,19 @@ impl<C: Clock, T: TaskSet> ControlLoop<C, T> {
         self.between_cycles();
     }
 
+    /// Before the first cycle: the first deadline is `first` on the loop's clock (the next
+    /// [`sleep`](Self::sleep) waits for it), so that loops sharing a clock cycle on one grid (a
+    /// distributed team whose plan starts on a period boundary). Without it the first cycle's
+    /// wake-up is its deadline. After the first cycle it does nothing and says so.
+    pub fn start_at(&mut self, first: Nanos) -> bool {
+        if self.started {
+            return false;
+        }
+        self.deadline = first;
+        self.started = true;
+        true
+    }
+
     /// The next cycle's deadline.
     pub fn deadline(&self) -> Nanos {
         self.deadline

@@ -464,3 +464,20 @@ fn records_replay_bit_for_bit_and_corruption_is_found() {
         let _ = replay_bytes(m);
     }
 }
+
+#[test]
+fn a_loop_started_at_a_deadline_cycles_on_that_grid() {
+    let mut lp =
+        ControlLoop::new(StepClock(3_217), build(GRAPH).expect("builds"), false).expect("starts");
+    lp.activate().expect("activates");
+    let period = 10_000_000;
+    assert!(lp.start_at(2 * period));
+    lp.sleep();
+    for k in 2..6 {
+        assert_eq!(lp.clock().0, k * period, "cycle {k} wakes on the grid");
+        lp.cycle();
+        lp.sleep();
+    }
+    assert!(!lp.start_at(0), "too late once the loop runs");
+    assert_eq!(lp.deadline(), 6 * period);
+}

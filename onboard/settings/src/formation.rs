@@ -147,6 +147,85 @@ pub struct FormationMission {
     /// The formation planner.
     #[serde(default)]
     pub planner: FormationPlanner,
+    /// Each robot's controller in its own process (kind `formation_carry_distributed`).
+    #[serde(default)]
+    pub distributed: Option<DistributedTeam>,
+}
+
+/// A distributed formation (`[formation.distributed]`): every robot's controller in its own
+/// process with its own iceoryx2 namespace and bridge, as on one computer per robot; the
+/// coordinator (the process started with the mission) plans, sends the plan with a common start
+/// time over Zenoh, and watches the robots' states.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DistributedTeam {
+    /// Each robot's name (its iceoryx2 robot name and Zenoh key), one per `formation.offsets`.
+    pub members: Vec<String>,
+    /// The bridge file every robot runs, relative to the mission file (each robot's name and
+    /// the coordinator's endpoint are given on its command line).
+    pub bridge: String,
+    /// The motion starts this long after the coordinator sends the plan, s: time for the plan
+    /// to reach every robot and its trajectory thread to make the first setpoints.
+    #[serde(default = "default_start_lead")]
+    pub start_lead_s: f64,
+    /// A robot silent (no state over Zenoh) for longer than this is reported lost, s.
+    #[serde(default = "default_state_timeout")]
+    pub state_timeout_s: f64,
+}
+
+fn default_start_lead() -> f64 {
+    2.0
+}
+
+fn default_state_timeout() -> f64 {
+    1.0
+}
+
+impl DistributedTeam {
+    fn validate(&self, robots: usize, v: &mut Validator) {
+        if self.members.len() != robots {
+            v.check(
+                "formation.distributed.members",
+                Err(format!(
+                    "one name per formation.offsets ({robots}), got {}",
+                    self.members.len()
+                )),
+            );
+        }
+        for (i, m) in self.members.iter().enumerate() {
+            let ok = !m.is_empty()
+                && m.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !ok {
+                v.check(
+                    format!("formation.distributed.members[{i}]"),
+                    Err(format!(
+                        "{m:?}: must be letters, digits, `_` or `-` (it is part of service names and Zenoh keys)"
+                    )),
+                );
+            }
+            if self.members[..i].contains(m) {
+                v.check(
+                    format!("formation.distributed.members[{i}]"),
+                    Err(format!("{m:?} is listed twice")),
+                );
+            }
+        }
+        if self.bridge.trim().is_empty() {
+            v.check(
+                "formation.distributed.bridge",
+                Err("must not be empty".into()),
+            );
+        }
+        v.check(
+            "formation.distributed.start_lead_s",
+            within(self.start_lead_s, 0.1, 60.0),
+        );
+        v.check(
+            "formation.distributed.state_timeout_s",
+            within(self.state_timeout_s, 0.05, 60.0),
+        );
+    }
 }
 
 fn default_slot_fraction() -> f64 {
@@ -255,6 +334,9 @@ impl FormationMission {
             "formation.goal_tolerance_m",
             positive(self.goal_tolerance_m),
         );
+        if let Some(d) = &self.distributed {
+            d.validate(self.offsets.len(), v);
+        }
         let p = &self.planner;
         if p.max_nodes == 0 {
             v.check("formation.planner.max_nodes", Err("must be > 0".into()));
@@ -323,6 +405,7 @@ mod tests {
             goal_tolerance_m: 0.05,
             formation_error_limit_m: 0.15,
             planner: FormationPlanner::default(),
+            distributed: None,
         }
     }
 
@@ -358,6 +441,33 @@ mod tests {
             check(&f).expect_err("nodes").0,
             "formation.planner.max_nodes"
         );
+    }
+
+    #[test]
+    fn a_distributed_team_names_one_valid_robot_per_slot() {
+        let team = |names: &[&str]| {
+            let mut f = good();
+            f.distributed = Some(DistributedTeam {
+                members: names.iter().map(|n| n.to_string()).collect(),
+                bridge: "../bridge/formation_member.toml".into(),
+                start_lead_s: 2.0,
+                state_timeout_s: 1.0,
+            });
+            check(&f)
+        };
+        assert_eq!(team(&["c0", "c1", "c2", "c3", "c4"]), Ok(()));
+        let e = team(&["c0", "c1", "c2", "c3"]).expect_err("one short");
+        assert_eq!(e.0, "formation.distributed.members");
+        assert!(
+            e.1.contains("one name per formation.offsets (5), got 4"),
+            "{}",
+            e.1
+        );
+        let e = team(&["c0", "c1", "c2", "c3", "c/4"]).expect_err("bad name");
+        assert_eq!(e.0, "formation.distributed.members[4]");
+        let e = team(&["c0", "c1", "c2", "c1", "c4"]).expect_err("twice");
+        assert_eq!(e.0, "formation.distributed.members[3]");
+        assert!(e.1.contains("twice"), "{}", e.1);
     }
 
     #[test]

@@ -89,6 +89,9 @@ pub enum MissionKind {
     DoaEvaluation,
     /// Formation carrying: point robots track their slots on a CBP-RRT plan; needs `[formation]`.
     FormationCarry,
+    /// Formation carrying with each robot's controller in its own process, the plan and the
+    /// states over Zenoh, paced in real time; needs `[formation]` with `[formation.distributed]`.
+    FormationCarryDistributed,
     /// The arm approaches a surface and holds a normal force; needs `[arm_touch]`.
     ArmTouch,
     /// A MAV picks an object and delivers it to the first goal, trial after trial; needs
@@ -504,6 +507,18 @@ impl MissionConfig {
                 "formation",
                 Err("a mission of kind formation_carry needs a [formation] section".into()),
             );
+        }
+        let distributed = self.formation.as_ref().map(|f| f.distributed.is_some());
+        match (self.kind, distributed) {
+            (MissionKind::FormationCarryDistributed, None | Some(false)) => v.check(
+                "formation.distributed",
+                Err("a mission of kind formation_carry_distributed needs a [formation.distributed] section".into()),
+            ),
+            (k, Some(true)) if k != MissionKind::FormationCarryDistributed => v.check(
+                "formation.distributed",
+                Err("only a mission of kind formation_carry_distributed runs its robots in processes of their own".into()),
+            ),
+            _ => {}
         }
         v.finish()
     }

@@ -39,6 +39,7 @@ runtime::task_set! {
         FormationGuard(formation::guard::FormationGuard),
         SlotTracker(formation::tracker::SlotTracker),
         FormationGoal(formation::goal::FormationGoal),
+        FormationMemberState(formation::member::FormationMemberReport),
         ArmGuard(arm::guard::ArmGuard),
         ArmTouch(arm::touch::ArmTouch),
         MavPick(mav::pick::MavPick),

@@ -597,6 +597,10 @@ fn straight_plan(n: usize) -> FormationPlan {
 
 struct TeamDevices {
     offsets: Vec<[f64; 2]>,
+    /// One robot of a distributed team: its slot (its robot is the graph's robot 0).
+    member: Option<usize>,
+    /// The plan's common start, ns (`ipc::START_ON_ARRIVAL`: when it reaches the loop).
+    start_ns: u64,
 }
 
 impl DeviceFactory for TeamDevices {
@@ -609,7 +613,7 @@ impl DeviceFactory for TeamDevices {
             "point_robot" => {
                 let index = spec.config["index"].as_integer().expect("index") as usize;
                 let robot = ScriptedRobot {
-                    p: self.offsets[index],
+                    p: self.offsets[self.member.unwrap_or(index)],
                     v: [0.0; 2],
                     n: 0,
                     index,
@@ -626,8 +630,11 @@ impl DeviceFactory for TeamDevices {
                         max_jerk_mps3: 1.5,
                     },
                     request_seq: 1,
+                    member: self.member,
                 };
-                let mut script = Some(straight_plan(400));
+                let mut plan = straight_plan(400);
+                plan.start_ns = self.start_ns;
+                let mut script = Some(plan);
                 let plans = move || {
                     Ok(Box::new(move || script.take()) as tasks::formation::feed::PlanSource)
                 };
@@ -662,7 +669,11 @@ fn the_formation_graph_never_allocates_while_ruckig_runs_beside_it() {
     let graph = build_graph::<AnyTask>(
         &robot.graph,
         &ctx,
-        &mut TeamDevices { offsets },
+        &mut TeamDevices {
+            offsets,
+            member: None,
+            start_ns: ipc::START_ON_ARRIVAL,
+        },
         &ipc_setup("team", &robot.name),
     )
     .expect("graph");
@@ -686,6 +697,65 @@ fn the_formation_graph_never_allocates_while_ruckig_runs_beside_it() {
     );
     let feed = lp.endpoint::<SetpointFeed>("trajectory").expect("feed");
     assert!(feed.produced() > 7000, "{} frames", feed.produced());
+    lp.shut_down();
+}
+
+#[test]
+fn a_distributed_members_graph_never_allocates_waiting_for_the_start_or_publishing_its_state() {
+    let (mut mission, mut robot) =
+        settings::load_mission(&root().join("config/missions/formation_carry_distributed.toml"))
+            .expect("mission");
+    let offsets = mission
+        .formation
+        .as_ref()
+        .expect("formation")
+        .offsets
+        .clone();
+    // What `formation-member --member 3` builds: a one-robot formation of slot 3.
+    if let Some(f) = mission.formation.as_mut() {
+        f.offsets = vec![offsets[3]];
+    }
+    robot.name = "carrier3".into();
+    let ctx = BuildContext {
+        robot: &robot,
+        mission: Some(&mission),
+        goals: &mission.goals,
+        period_ns: robot.period_ns(),
+    };
+    let graph = build_graph::<AnyTask>(
+        &robot.graph,
+        &ctx,
+        &mut TeamDevices {
+            offsets,
+            member: Some(3),
+            // The motion starts 2 s in: 200 cycles of waiting with the plan's frames queued.
+            start_ns: 2_000_000_000,
+        },
+        &ipc_setup("member", &robot.name),
+    )
+    .expect("graph");
+    let mut lp = ControlLoop::new(StepClock(0), graph, false).expect("loop");
+    lp.activate().expect("activates");
+    let state = lp
+        .slot::<Option<ipc::FormationMemberState>>("member.state")
+        .expect("slot");
+    let mut moving = 0;
+    for _ in 0..6_000 {
+        if let Some(feed) = lp.endpoint::<SetpointFeed>("trajectory") {
+            feed.wait_ready(Duration::from_secs(5));
+        }
+        lp.cycle();
+        let s = lp.read(state).expect("read").expect("a state every cycle");
+        moving += s.moving;
+        lp.log_events();
+        lp.sleep();
+    }
+    assert_eq!(lp.stats().alloc_per_cycle_max, 0, "a cycle allocated");
+    let feed = lp.endpoint::<SetpointFeed>("trajectory").expect("feed");
+    assert_eq!(feed.motion_start_ns(), Some(2_000_000_000));
+    // Still for the 200 cycles before the start and the start's own (frame 0), then moving:
+    // the 80 s plan outlasts the 60 s run.
+    assert_eq!(moving, 6_000 - 201, "moving in {moving} of 6000 cycles");
     lp.shut_down();
 }
 

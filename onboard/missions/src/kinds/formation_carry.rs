@@ -158,19 +158,19 @@ impl FormationReport {
 
 /// Formation-error accumulator.
 #[derive(Default)]
-struct ErrorStats {
-    max: f64,
-    sum_sq: f64,
-    n: u64,
+pub(crate) struct ErrorStats {
+    pub(crate) max: f64,
+    pub(crate) sum_sq: f64,
+    pub(crate) n: u64,
 }
 
 impl ErrorStats {
-    fn add(&mut self, e: f64) {
+    pub(crate) fn add(&mut self, e: f64) {
         self.max = self.max.max(e);
         self.sum_sq += e * e;
         self.n += 1;
     }
-    fn rms(&self) -> f64 {
+    pub(crate) fn rms(&self) -> f64 {
         if self.n == 0 {
             0.0
         } else {
@@ -179,8 +179,45 @@ impl ErrorStats {
     }
 }
 
+/// The plan request of a formation mission: from the mission's start to its first goal, with
+/// the formation's offsets and the slot limits the single-process and the distributed mission
+/// share.
+pub(crate) fn plan_request(
+    files: &MissionFiles,
+    f: &settings::formation::FormationMission,
+    seq: u64,
+) -> Result<FormationPlanRequest, MissionError> {
+    let mission = &files.mission;
+    let goal = mission
+        .goals
+        .first()
+        .ok_or_else(|| MissionError::Usage("the mission has no goal".into()))?;
+    let mut req = FormationPlanRequest {
+        seq,
+        stamp_ns: 0,
+        start: Pose2 {
+            x: mission.start.x,
+            y: mission.start.y,
+            yaw: mission.start.yaw,
+        },
+        goal: Pose2 {
+            x: goal.x,
+            y: goal.y,
+            yaw: f.goal_yaw_rad,
+        },
+        max_slot_speed_mps: f.slot_speed_fraction * f.limits.max_velocity_mps,
+        max_slot_accel_mps2: SLOT_ACCEL_FRACTION * f.limits.max_acceleration_mps2,
+        robots: f.offsets.len() as u32,
+        ..FormationPlanRequest::default()
+    };
+    for (s, d) in req.offsets.iter_mut().zip(&f.offsets) {
+        *s = *d;
+    }
+    Ok(req)
+}
+
 /// The trajectory feed's name in the graph.
-fn feed_name(files: &MissionFiles) -> Result<String, MissionError> {
+pub(crate) fn feed_name(files: &MissionFiles) -> Result<String, MissionError> {
     files
         .robot
         .graph
@@ -190,8 +227,9 @@ fn feed_name(files: &MissionFiles) -> Result<String, MissionError> {
         .map(|d| d.name.clone())
         .ok_or_else(|| {
             MissionError::Usage(format!(
-                "{}: a formation_carry mission needs a device of kind {SETPOINT_FEED}",
-                files.robot_path.display()
+                "{}: a mission of kind {} needs a device of kind {SETPOINT_FEED}",
+                files.robot_path.display(),
+                super::ugv::kind_name(files.mission.kind)
             ))
         })
 }
@@ -391,6 +429,7 @@ fn run_mission(
                 max_jerk_mps3: f.limits.max_jerk_mps3,
             },
             request_seq,
+            member: None,
         },
         ipc: setup.clone(),
     };
@@ -411,31 +450,7 @@ fn run_mission(
     if let Some(r) = record.as_mut() {
         r.attach(&mut lp, "formation_carry", &robot.name)?;
     }
-    let goal = mission
-        .goals
-        .first()
-        .ok_or_else(|| MissionError::Usage("the mission has no goal".into()))?;
-    let mut req = FormationPlanRequest {
-        seq: request_seq,
-        stamp_ns: 0,
-        start: Pose2 {
-            x: mission.start.x,
-            y: mission.start.y,
-            yaw: mission.start.yaw,
-        },
-        goal: Pose2 {
-            x: goal.x,
-            y: goal.y,
-            yaw: f.goal_yaw_rad,
-        },
-        max_slot_speed_mps: f.slot_speed_fraction * f.limits.max_velocity_mps,
-        max_slot_accel_mps2: SLOT_ACCEL_FRACTION * f.limits.max_acceleration_mps2,
-        robots: m as u32,
-        ..FormationPlanRequest::default()
-    };
-    for (s, d) in req.offsets.iter_mut().zip(&f.offsets) {
-        *s = *d;
-    }
+    let req = plan_request(files, &f, request_seq)?;
     let node = ipc::open_node(
         &format!("formation-request-{}", std::process::id()),
         setup.config.as_deref(),

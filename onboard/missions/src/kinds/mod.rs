@@ -5,6 +5,7 @@ pub mod arm_touch;
 pub mod doa_eval;
 pub mod doa_matrix;
 pub mod formation_carry;
+pub mod formation_distributed;
 pub mod mav_pick;
 pub mod navigation;
 pub mod rcamp;

@@ -305,6 +305,7 @@ pub fn kind_name(k: settings::mission::MissionKind) -> &'static str {
         Rcamp => "rcamp",
         DoaEvaluation => "doa_evaluation",
         FormationCarry => "formation_carry",
+        FormationCarryDistributed => "formation_carry_distributed",
         ArmTouch => "arm_touch",
         MavPick => "mav_pick",
         Xview => "xview",

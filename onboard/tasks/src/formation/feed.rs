@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use hal::Nanos;
 use ipc::helper::{Helper, Step, StopRequest};
-use ipc::{FormationPlan, formation_status};
+use ipc::{FormationPlan, START_ON_ARRIVAL, formation_status};
 use rtrb::{Consumer, Producer, RingBuffer};
 use runtime::ipc_ports::IpcSetup;
 use runtime::{Context, Endpoint, GraphError, Io, Output, PortBinder};
@@ -38,6 +38,10 @@ pub struct FeedConfig {
     pub limits: SetpointLimits,
     /// Only a plan answering this request is taken.
     pub request_seq: u64,
+    /// One robot of a distributed team: the thread makes every slot's setpoints (so that each
+    /// robot's segments are synchronised exactly as the team's, without exchanging them) and
+    /// the frames carry slot `member` alone, as slot 0 of a one-robot graph. `None`: every slot.
+    pub member: Option<usize>,
 }
 
 /// Where the feed is.
@@ -76,6 +80,9 @@ impl FeedState {
 struct Shared {
     state: AtomicU8,
     produced: AtomicU64,
+    /// The plan's common start time, controller time, ns ([`START_ON_ARRIVAL`]: the first
+    /// frame's cycle). Set before the first frame is queued, so the loop sees it with the frame.
+    start_at_ns: AtomicU64,
     path: Mutex<Option<TimedPath>>,
     error: Mutex<Option<String>>,
 }
@@ -174,6 +181,7 @@ impl Producing {
         if let Ok(mut p) = shared.path.lock() {
             *p = Some(path.clone());
         }
+        shared.start_at_ns.store(plan.start_ns, Ordering::Release);
         let kn = knots(&path, &self.config.offsets, &self.config.limits);
         log::info!(
             "formation trajectory: plan {} with {} states over {:.1} s accepted",
@@ -183,28 +191,39 @@ impl Producing {
         );
         shared.set_state(FeedState::Streaming);
         let queue = &mut self.queue;
-        let result = generate(&kn, self.config.period_s, &self.config.limits, |frame| {
-            if frame.last {
-                // Before the last frame becomes visible: a loop that has taken it sees the
-                // feed finished, never still streaming.
-                shared.set_state(FeedState::Finished);
-            }
-            loop {
-                match queue.push(frame) {
-                    Ok(()) => {
-                        shared.produced.fetch_add(1, Ordering::Release);
-                        return true;
-                    }
-                    Err(_) => {
-                        if stop.requested() {
-                            return false;
+        let member = self.config.member;
+        let result = generate(
+            &kn,
+            self.config.period_s,
+            &self.config.limits,
+            |mut frame| {
+                if let Some(i) = member
+                    && let Some(&own) = frame.setpoints.get(i)
+                {
+                    frame.setpoints[0] = own;
+                }
+                if frame.last {
+                    // Before the last frame becomes visible: a loop that has taken it sees the
+                    // feed finished, never still streaming.
+                    shared.set_state(FeedState::Finished);
+                }
+                loop {
+                    match queue.push(frame) {
+                        Ok(()) => {
+                            shared.produced.fetch_add(1, Ordering::Release);
+                            return true;
                         }
-                        // Woken by the loop's pop; the timeout only bounds a lost wake-up.
-                        std::thread::park_timeout(Duration::from_millis(2));
+                        Err(_) => {
+                            if stop.requested() {
+                                return false;
+                            }
+                            // Woken by the loop's pop; the timeout only bounds a lost wake-up.
+                            std::thread::park_timeout(Duration::from_millis(2));
+                        }
                     }
                 }
-            }
-        });
+            },
+        );
         match result {
             Ok(n) => log::info!("formation trajectory: {n} setpoint frames produced"),
             Err(e) => shared.fail(e),
@@ -241,6 +260,7 @@ impl SetpointFeed {
         let shared = Arc::new(Shared {
             state: AtomicU8::new(0),
             produced: AtomicU64::new(0),
+            start_at_ns: AtomicU64::new(START_ON_ARRIVAL),
             path: Mutex::new(None),
             error: Mutex::new(None),
         });
@@ -291,7 +311,8 @@ impl SetpointFeed {
         self.queue.slots()
     }
 
-    /// When the first setpoint frame was taken, controller time, ns.
+    /// When the motion started, controller time, ns: the cycle that took the first setpoint
+    /// frame, or the plan's common start time when it has one.
     pub fn motion_start_ns(&self) -> Option<Nanos> {
         self.motion_start_ns
     }
@@ -343,6 +364,20 @@ impl Endpoint for SetpointFeed {
     fn read(&mut self, cx: &mut Context<'_>, io: &Io<'_>) {
         let now = cx.now_ns;
         let mut frame = None;
+        if self.motion_start_ns.is_none() && !self.feed_ended && !self.queue.is_empty() {
+            // A plan with a common start: nothing moves before it, and from it frame k is due k
+            // periods later however late this loop took the first (a late robot catches up
+            // with the team instead of lagging behind it).
+            let start_at = self.shared.start_at_ns.load(Ordering::Acquire);
+            if start_at != START_ON_ARRIVAL {
+                if now < start_at {
+                    let _ = io.write(self.frame_out, None);
+                    let _ = io.write(self.due_out, false);
+                    return;
+                }
+                self.motion_start_ns = Some(start_at);
+            }
+        }
         let due_now = self.motion_start_ns.is_some() && !self.feed_ended;
         if !self.feed_ended {
             let due = self

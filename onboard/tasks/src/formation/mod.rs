@@ -9,10 +9,13 @@
 //!   `formation_guard` (stale measurements, a starved feed or a bad frame brake every robot),
 //!   one `slot_tracker` per robot (feed-forward plus PD), `formation_goal` (every robot at rest
 //!   on its final slot).
+//! - [`member`]: `formation_member_state`, what one robot of a distributed team (each robot's
+//!   controller in its own process or computer) tells the team's coordinator.
 
 pub mod feed;
 pub mod goal;
 pub mod guard;
+pub mod member;
 pub mod setpoints;
 pub mod tracker;
 pub mod trajectory;

@@ -1,5 +1,7 @@
-//! `formation_setpoints`: takes this period's frame; before the motion each robot holds where
-//! it was first measured. A frame with non-finite numbers is ignored and flagged.
+//! `formation_setpoints`: takes this period's frame; before the motion each robot holds where it
+//! stands, the mean of its fresh measurements so far (a robot at rest that chased its first,
+//! noisy, measurement would start the motion that far from its slot). A frame with non-finite
+//! numbers is ignored and flagged.
 
 use hal::point::PointState;
 use hal::{Reading, Status};
@@ -22,8 +24,9 @@ pub struct FormationSetpoints {
     states: InputList<Reading<PointState>>,
     held_out: Output<HeldSetpoints>,
     held: HeldSetpoints,
-    /// Robot i has had a fresh, finite measurement before this cycle.
-    seen: [bool; MAX_ROBOTS],
+    /// Sum and count of robot i's fresh, finite positions while holding the start.
+    held_sum: [[f64; 2]; MAX_ROBOTS],
+    held_n: [u32; MAX_ROBOTS],
     holding_start: bool,
 }
 
@@ -45,7 +48,8 @@ impl Task for FormationSetpoints {
             states,
             held_out: p.output("held"),
             held: HeldSetpoints::default(),
-            seen: [false; MAX_ROBOTS],
+            held_sum: [[0.0; 2]; MAX_ROBOTS],
+            held_n: [0; MAX_ROBOTS],
             holding_start: true,
         })
     }
@@ -54,16 +58,18 @@ impl Task for FormationSetpoints {
         let m = self.states.len();
         for i in 0..m {
             let r = *io.read_at(&self.states, i)?;
-            if self.holding_start && !self.seen[i] && r.is_fresh() {
+            let good = r.status == Status::Fresh
+                && r.value.p.iter().chain(&r.value.v).all(|x| x.is_finite());
+            if self.holding_start && good && self.held_n[i] < u32::MAX {
+                let (sum, n) = (&mut self.held_sum[i], &mut self.held_n[i]);
+                sum[0] += r.value.p[0];
+                sum[1] += r.value.p[1];
+                *n += 1;
+                let k = f64::from(*n);
                 self.held.setpoints[i] = Setpoint {
-                    p: r.value.p,
+                    p: [sum[0] / k, sum[1] / k],
                     ..Setpoint::default()
                 };
-            }
-            if r.status == Status::Fresh
-                && r.value.p.iter().chain(&r.value.v).all(|x| x.is_finite())
-            {
-                self.seen[i] = true;
             }
         }
         self.held.bad_frame = false;

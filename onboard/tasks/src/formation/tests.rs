@@ -153,6 +153,7 @@ fn the_feed_thread_streams_the_frames_and_rejects_bad_plans() {
         offsets: offsets(),
         limits: limits(),
         request_seq: 7,
+        member: None,
     };
     // The first plan answers another request and is ignored.
     let script = vec![plan(7), plan(3)];
@@ -189,6 +190,56 @@ fn the_feed_thread_streams_the_frames_and_rejects_bad_plans() {
     assert!(feed.wait_ready(std::time::Duration::from_secs(10)));
     assert_eq!(feed.state(), FeedState::Failed);
     assert!(feed.error().is_some_and(|e| e.contains("status 1")));
+}
+
+#[test]
+fn a_team_member_moves_its_own_slot_at_the_common_start_time_and_not_before() {
+    let cfg = FeedConfig {
+        period_s: PERIOD,
+        offsets: offsets(),
+        limits: limits(),
+        request_seq: 7,
+        // One robot of a team: its slot's setpoints arrive as slot 0.
+        member: Some(2),
+    };
+    let mut p = plan(7);
+    p.start_ns = 300_000_000;
+    let mut lp = feed_loop(cfg, vec![p]);
+    let frame = lp
+        .slot::<Option<SetpointFrame>>("trajectory.frame")
+        .expect("slot");
+    let due = lp.slot::<bool>("trajectory.due").expect("slot");
+    lp.activate().expect("activates");
+    let feed = lp.endpoint::<SetpointFeed>("trajectory").expect("feed");
+    assert!(feed.wait_ready(std::time::Duration::from_secs(10)));
+    for k in 0..60u64 {
+        lp.cycle();
+        let now = k * 10_000_000;
+        let f = *lp.read(frame).expect("frame");
+        let d = *lp.read(due).expect("due");
+        if now < 300_000_000 {
+            assert!(f.is_none() && !d, "moved at {now} ns before the start");
+        } else {
+            let f = f.unwrap_or_else(|| panic!("no frame at {now} ns"));
+            assert_eq!(f.index, (now - 300_000_000) / 10_000_000, "at {now} ns");
+            assert!(d);
+            if f.index == 0 {
+                // Slot 2 of the start pose (0, 0, 0): offset (-1, 1).
+                let p = f.setpoints[0].p;
+                assert!(
+                    (p[0] + 1.0).abs() < 1e-9 && (p[1] - 1.0).abs() < 1e-9,
+                    "{p:?}"
+                );
+            }
+        }
+        lp.sleep();
+        let feed = lp.endpoint::<SetpointFeed>("trajectory").expect("feed");
+        // Frames are made ahead of the loop; wait for the next one so the check is on the
+        // schedule, not on the thread's speed.
+        assert!(feed.wait_ready(std::time::Duration::from_secs(10)));
+    }
+    let feed = lp.endpoint::<SetpointFeed>("trajectory").expect("feed");
+    assert_eq!(feed.motion_start_ns(), Some(300_000_000));
 }
 
 /// A loop whose only endpoint is a feed playing `script` (popped from the end).
@@ -372,6 +423,48 @@ fn trackers_hold_start_then_follow_and_the_guard_brakes_on_stale_measurements() 
     );
     assert_eq!(r, SafeReasons::from(SafeReason::BadSetpoint));
     assert!(a.iter().flatten().all(|x| x.is_finite()));
+}
+
+#[test]
+fn before_the_motion_each_robot_holds_the_mean_of_its_measurements() {
+    let mut t = Team::new();
+    // Robot 0 at rest at (1, 2), measured with noise; robot 1 once, then failed readings.
+    for (k, x) in [1.02, 0.98, 1.03, 0.97].into_iter().enumerate() {
+        let now = k as u64 * 10_000_000;
+        let r1 = if k == 0 {
+            reading([3.0, 2.0], [0.0, 0.0], now)
+        } else {
+            Reading::failed(PointState::default(), hal::ErrorKind::Timeout, now)
+        };
+        t.step([reading([x, 2.0], [0.0, 0.0], now), r1], None, false);
+    }
+    let held: HeldSetpoints = t.b.get("setpoints.held");
+    assert!(
+        (held.setpoints[0].p[0] - 1.0).abs() < 1e-12,
+        "{:?}",
+        held.setpoints[0]
+    );
+    assert_eq!(held.setpoints[0].p[1], 2.0);
+    assert_eq!(
+        held.setpoints[1].p,
+        [3.0, 2.0],
+        "a failed reading does not move the hold"
+    );
+    // Once the motion has started, the frames rule.
+    let mut f = SetpointFrame::default();
+    f.setpoints[0].p = [1.5, 2.0];
+    f.setpoints[1].p = [3.5, 2.0];
+    let now = t.b.now();
+    t.step(
+        [
+            reading([0.0, 0.0], [0.0, 0.0], now),
+            reading([0.0, 0.0], [0.0, 0.0], now),
+        ],
+        Some(f),
+        true,
+    );
+    let held: HeldSetpoints = t.b.get("setpoints.held");
+    assert_eq!(held.setpoints[0].p, [1.5, 2.0]);
 }
 
 #[test]
