@@ -1,5 +1,6 @@
-//! `onboard bridge BRIDGE.toml --ns NS [--robot NAME] [--connect ENDPOINT]... [--json]`: load the file, run the bridge until SIGINT or
-//! SIGTERM, log the counts and print them as one JSON object.
+//! `onboard bridge BRIDGE.toml --ns NS [--robot NAME] [--connect ENDPOINT]... [--json]`: load
+//! the file (the command line's robot and endpoints over its own), run the bridge until SIGINT
+//! or SIGTERM, log the counts and print them as one JSON object.
 
 use std::path::Path;
 use std::process::ExitCode;

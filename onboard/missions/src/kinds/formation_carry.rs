@@ -216,6 +216,50 @@ pub(crate) fn plan_request(
     Ok(req)
 }
 
+/// The simulated robots of a formation mission, at rest in their slots (`offsets`) of the
+/// mission's start pose.
+pub(crate) fn points_world(
+    files: &MissionFiles,
+    f: &settings::formation::FormationMission,
+    offsets: &[[f64; 2]],
+    obstacles: Vec<Obstacle>,
+    seed: u64,
+) -> PointsLockstep {
+    let s = &files.mission.start;
+    let start_pose = [s.x, s.y, s.yaw];
+    PointsLockstep::new(PointsWorld::new(PointsSpec {
+        starts: offsets.iter().map(|&d| slot(start_pose, d)).collect(),
+        radius_m: f.robot_radius_m,
+        max_speed_mps: files.robot.limits.max_linear_mps,
+        max_accel_mps2: files.robot.limits.max_linear_accel_mps2,
+        obstacles,
+        position_noise_m: f.position_noise_m,
+        velocity_noise_mps: f.velocity_noise_mps,
+        seed,
+    }))
+}
+
+/// The trajectory thread's configuration: every slot of the formation, at the mission's
+/// setpoint limits (`member`: see [`FeedConfig::member`]).
+pub(crate) fn feed_config(
+    f: &settings::formation::FormationMission,
+    period_ns: hal::Nanos,
+    request_seq: u64,
+    member: Option<usize>,
+) -> FeedConfig {
+    FeedConfig {
+        period_s: nanos_to_secs(period_ns),
+        offsets: f.offsets.clone(),
+        limits: SetpointLimits {
+            max_velocity_mps: f.limits.max_velocity_mps,
+            max_acceleration_mps2: f.limits.max_acceleration_mps2,
+            max_jerk_mps3: f.limits.max_jerk_mps3,
+        },
+        request_seq,
+        member,
+    }
+}
+
 /// The trajectory feed's name in the graph.
 pub(crate) fn feed_name(files: &MissionFiles) -> Result<String, MissionError> {
     files
@@ -406,31 +450,11 @@ fn run_mission(
 
     // The world: every robot at rest in its slot of the start pose.
     let period_ns = robot.period_ns();
-    let start_pose = [mission.start.x, mission.start.y, mission.start.yaw];
-    let world = PointsLockstep::new(PointsWorld::new(PointsSpec {
-        starts: f.offsets.iter().map(|&d| slot(start_pose, d)).collect(),
-        radius_m: f.robot_radius_m,
-        max_speed_mps: robot.limits.max_linear_mps,
-        max_accel_mps2: robot.limits.max_linear_accel_mps2,
-        obstacles,
-        position_noise_m: f.position_noise_m,
-        velocity_noise_mps: f.velocity_noise_mps,
-        seed: mission.seed,
-    }));
+    let world = points_world(files, &f, &f.offsets, obstacles, mission.seed);
     let request_seq = 1;
     let mut devices = TeamDevices {
         world: world.clone(),
-        feed: FeedConfig {
-            period_s: nanos_to_secs(period_ns),
-            offsets: f.offsets.clone(),
-            limits: SetpointLimits {
-                max_velocity_mps: f.limits.max_velocity_mps,
-                max_acceleration_mps2: f.limits.max_acceleration_mps2,
-                max_jerk_mps3: f.limits.max_jerk_mps3,
-            },
-            request_seq,
-            member: None,
-        },
+        feed: feed_config(&f, period_ns, request_seq, None),
         ipc: setup.clone(),
     };
     let ctx = BuildContext {

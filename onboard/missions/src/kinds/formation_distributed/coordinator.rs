@@ -591,6 +591,7 @@ struct Latest {
 
 /// The figures taken from the states as they arrive.
 struct Watch<'a> {
+    names: &'a [String],
     offsets: Vec<[f64; 2]>,
     radius_m: f64,
     circles: &'a [Circle],
@@ -612,9 +613,10 @@ struct Watch<'a> {
 }
 
 impl<'a> Watch<'a> {
-    fn new(f: &FormationMission, t: &DistributedTeam, circles: &'a [Circle]) -> Self {
+    fn new(f: &FormationMission, t: &'a DistributedTeam, circles: &'a [Circle]) -> Self {
         let m = t.members.len();
         Self {
+            names: &t.members,
             offsets: f.offsets.clone(),
             radius_m: f.robot_radius_m,
             circles,
@@ -753,12 +755,7 @@ impl<'a> Watch<'a> {
             .iter()
             .enumerate()
             .map(|(i, r)| MemberSummary {
-                name: files
-                    .mission
-                    .formation
-                    .as_ref()
-                    .and_then(|f| f.distributed.as_ref())
-                    .map_or_else(String::new, |t| t.members[i].clone()),
+                name: self.names[i].clone(),
                 states: self.states[i],
                 state_kbps: self.bytes[i] as f64 / 1e3 / span,
                 plan_bytes: run.plan_bytes[i],

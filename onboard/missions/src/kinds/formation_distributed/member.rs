@@ -21,10 +21,10 @@ use runtime::{BuildContext, ControlLoop};
 use serde::{Deserialize, Serialize};
 use settings::world::Obstacle;
 use sim_hal::paced::PacedClock;
-use sim_hal::points::{PointsLockstep, PointsSpec, PointsTruth, PointsWorld};
-use tasks::formation::{FeedConfig, FeedState, HeldSetpoints, SetpointFeed, SetpointLimits, slot};
+use sim_hal::points::PointsTruth;
+use tasks::formation::{FeedState, HeldSetpoints, SetpointFeed};
 
-use super::super::formation_carry::{ErrorStats, feed_name};
+use super::super::formation_carry::{ErrorStats, feed_config, feed_name, points_world};
 use super::super::ugv::{MissionFiles, need_slot};
 use super::{REQUEST_SEQ, mission_obstacles, team};
 use crate::error::MissionError;
@@ -118,37 +118,14 @@ pub fn main(args: &MemberArgs) -> Result<(), MissionError> {
     files.robot.name.clone_from(&name);
     let setup = files.ipc(args.namespace.clone());
     let period_ns = files.robot.period_ns();
-    let start_pose = [
-        files.mission.start.x,
-        files.mission.start.y,
-        files.mission.start.yaw,
-    ];
     let obstacles: Vec<Obstacle> = mission_obstacles(&files, &f)?;
-    let world = PointsLockstep::new(PointsWorld::new(PointsSpec {
-        starts: vec![slot(start_pose, d)],
-        radius_m: f.robot_radius_m,
-        max_speed_mps: files.robot.limits.max_linear_mps,
-        max_accel_mps2: files.robot.limits.max_linear_accel_mps2,
-        obstacles,
-        position_noise_m: f.position_noise_m,
-        velocity_noise_mps: f.velocity_noise_mps,
-        // Each robot's own noise: the robots are not one random process.
-        seed: files.mission.seed.wrapping_add(i as u64),
-    }));
+    // Each robot's own noise: the robots are not one random process.
+    let seed = files.mission.seed.wrapping_add(i as u64);
+    let world = points_world(&files, &f, &[d], obstacles, seed);
     let feed_name = feed_name(&files)?;
     let mut devices = TeamDevices {
         world: world.clone(),
-        feed: FeedConfig {
-            period_s: nanos_to_secs(period_ns),
-            offsets: f.offsets.clone(),
-            limits: SetpointLimits {
-                max_velocity_mps: f.limits.max_velocity_mps,
-                max_acceleration_mps2: f.limits.max_acceleration_mps2,
-                max_jerk_mps3: f.limits.max_jerk_mps3,
-            },
-            request_seq: REQUEST_SEQ,
-            member: Some(i),
-        },
+        feed: feed_config(&f, period_ns, REQUEST_SEQ, Some(i)),
         ipc: setup.clone(),
     };
     let ctx = BuildContext {
