@@ -107,15 +107,27 @@ pub fn shot_at(
     near: &[(usize, f32)],
     radius: f32,
 ) -> Option<Vec<f32>> {
-    let normals = cloud.normals()?;
+    cloud.normals()?;
     let near: Vec<(usize, f32)> = near.iter().copied().filter(|&(_, d2)| d2 > 0.0).collect();
     if near.len() < MIN_NEIGHBOURS {
         return None;
     }
     let frame = local_frame(cloud, p, &near, radius)?;
+    shot_with_frame(cloud, p, &near, radius, &frame)
+}
+
+/// The SHOT of `p` in a given local frame (rows x, y, z).
+pub fn shot_with_frame(
+    cloud: &PointCloud,
+    p: Vector3<f32>,
+    near: &[(usize, f32)],
+    radius: f32,
+    frame: &Matrix3<f32>,
+) -> Option<Vec<f32>> {
+    let normals = cloud.normals()?;
     let z = frame.row(2).transpose();
     let mut hist = vec![0.0f32; DIM];
-    for &(j, d2) in &near {
+    for &(j, d2) in near.iter().filter(|&&(_, d2)| d2 > 0.0) {
         let d = d2.sqrt();
         let local = frame * (cloud.vector(j) - p);
         let cosine = Vector3::from(normals.get(j)).dot(&z).clamp(-1.0, 1.0);
