@@ -1,7 +1,8 @@
 //! Registration missions through the `onboard` command: a short outdoor mission sweeps SHOT's
 //! growing sub-map in the basic set-up, its figures are consistent size by size, its stages
-//! are timed and its pictures written; a realization table I does not have is refused with exit
-//! 2 naming it; options the kind cannot honour are refused.
+//! are timed and its pictures written; ours, the footprint method, registers the same trials;
+//! a realization neither table I nor ours has is refused with exit 2 naming it; options the kind
+//! cannot honour are refused.
 
 use mission_tests::{num, offline_report, run, scratch, stderr};
 
@@ -87,6 +88,44 @@ fn a_short_outdoor_mission_sweeps_shot_in_the_basic_setup_and_reports_its_figure
         assert!(bytes.starts_with(b"\x89PNG"), "{path}");
         assert!(bytes.len() > 5_000, "{path}: {} bytes", bytes.len());
     }
+}
+
+/// Ours, on two trials the footprint method was tried on while it was built (seeds 150900
+/// and 150901): it must keep registering them, and be held to the target for SHOT.
+#[test]
+fn the_footprint_method_registers_the_short_outdoor_mission_within_the_bounds() {
+    let v = offline_report(
+        "tests/missions/register_footprint_short.toml",
+        "register_footprint_short",
+    );
+    assert_eq!(v["complete"], true, "{v}");
+    let c = &v["cells"][0];
+    assert_eq!(c["method"], "footprint", "{v}");
+    assert!(
+        c["reference_min_scans"].is_null(),
+        "table II has no figure: {c}"
+    );
+    let min = c["min_scans"].as_u64().expect("reliable at some size");
+    assert!(min <= 10, "{c}");
+    let reliable = c["sizes"]
+        .as_array()
+        .expect("sizes")
+        .iter()
+        .find(|s| s["reliable"] == true)
+        .expect("a reliable size");
+    assert_eq!(num(reliable, "successes"), 2.0, "{reliable}");
+    assert!(num(&reliable["e_t_m"], "max") <= 3.0, "{reliable}");
+    assert!(num(&reliable["e_r_deg"], "max") <= 5.0, "{reliable}");
+    let targets = v["targets"].as_array().expect("targets");
+    assert_eq!(targets.len(), 1, "{v}");
+    assert!(
+        targets[0]["target"]
+            .as_str()
+            .is_some_and(|t| t.starts_with("footprint registers reliably")),
+        "{v}"
+    );
+    assert_eq!(targets[0]["met"], true, "{v}");
+    assert_eq!(v["success"], true, "{v}");
 }
 
 #[test]

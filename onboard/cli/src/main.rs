@@ -196,7 +196,9 @@ enum Command {
         #[arg(long, value_name = "UAV.ply")]
         target: PathBuf,
         /// A realization of annex F table I: fpfh, fpfh-gr, fpfh-fgr, fpfh-fgr-gr, shot,
-        /// shot-gr, shot-fgr, shot-fgr-gr, fpfh-seg, shot-seg, esf-seg.
+        /// shot-gr, shot-fgr, shot-fgr-gr, fpfh-seg, shot-seg, esf-seg; or ours, footprint
+        /// (vertical surfaces' footprints voted over yaw and translation, for gravity-aligned
+        /// maps).
         #[arg(long, value_parser = parse_registration_method, default_value = "shot")]
         method: registration::Method,
         /// Estimate with FGR instead of RANSAC.

@@ -18,6 +18,7 @@ pub mod command;
 pub mod descriptors;
 pub mod error;
 pub mod estimation;
+pub mod footprint;
 pub mod ground;
 pub mod icp;
 pub mod keypoints;

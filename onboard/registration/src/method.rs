@@ -1,5 +1,6 @@
 //! The eleven realizations of annex F (table I and §IV-E: the seven of table I, and the four
-//! key-point ones again with the ground removed first, "gr").
+//! key-point ones again with the ground removed first, "gr"), and ours beyond them
+//! ([`Method::Footprint`], `footprint.rs`).
 
 use std::fmt;
 use std::str::FromStr;
@@ -13,6 +14,8 @@ pub enum Feature {
     KeyPoints,
     /// Euclidean segments.
     Segments,
+    /// The footprint of vertical surfaces on the ground plane, compared whole.
+    Footprints,
 }
 
 /// How features are described (annex F §IV-B).
@@ -24,6 +27,8 @@ pub enum DescriptorKind {
     Shot,
     /// Ensemble of shape functions, 640-D (segments only).
     Esf,
+    /// None: a footprint is compared as a grid, not described.
+    Footprint,
 }
 
 /// How the transform is estimated from matches (annex F §IV-D).
@@ -33,6 +38,8 @@ pub enum Estimator {
     Ransac,
     /// Fast global registration.
     Fgr,
+    /// Votes of cell pairs over yaw and translation (footprints only).
+    Voting,
 }
 
 /// One realization of the registration pipeline; names as in table I, lower case, words joined
@@ -62,6 +69,8 @@ pub enum Method {
     ShotSeg,
     /// Segments, ESF, RANSAC (SegMatch [15]).
     EsfSeg,
+    /// Ours, beyond table I: footprints of vertical surfaces, voting, ICP.
+    Footprint,
 }
 
 impl Method {
@@ -80,6 +89,14 @@ impl Method {
         Method::EsfSeg,
     ];
 
+    /// Ours, beyond table I (no figure of the reference to compare with).
+    pub const OURS: [Method; 1] = [Method::Footprint];
+
+    /// Every method the command and the missions accept: table I's, then ours.
+    pub fn every() -> impl Iterator<Item = Method> {
+        Method::ALL.into_iter().chain(Method::OURS)
+    }
+
     /// The name on the command line.
     pub fn name(self) -> &'static str {
         match self {
@@ -94,6 +111,7 @@ impl Method {
             Method::FpfhSeg => "fpfh-seg",
             Method::ShotSeg => "shot-seg",
             Method::EsfSeg => "esf-seg",
+            Method::Footprint => "footprint",
         }
     }
 
@@ -101,6 +119,7 @@ impl Method {
     pub fn feature(self) -> Feature {
         match self {
             Method::FpfhSeg | Method::ShotSeg | Method::EsfSeg => Feature::Segments,
+            Method::Footprint => Feature::Footprints,
             _ => Feature::KeyPoints,
         }
     }
@@ -119,6 +138,7 @@ impl Method {
             | Method::ShotFgrGr
             | Method::ShotSeg => DescriptorKind::Shot,
             Method::EsfSeg => DescriptorKind::Esf,
+            Method::Footprint => DescriptorKind::Footprint,
         }
     }
 
@@ -128,6 +148,7 @@ impl Method {
             Method::FpfhFgr | Method::FpfhFgrGr | Method::ShotFgr | Method::ShotFgrGr => {
                 Estimator::Fgr
             }
+            Method::Footprint => Estimator::Voting,
             _ => Estimator::Ransac,
         }
     }
@@ -144,6 +165,15 @@ impl Method {
     /// This method with FGR and/or ground removal added (the command's `--fgr` and
     /// `--ground-removal`); an error for a combination table I does not have (FGR on segments).
     pub fn with(self, fgr: bool, ground_removal: bool) -> Result<Method, Error> {
+        if self.feature() == Feature::Footprints {
+            return match (fgr, ground_removal) {
+                (false, false) => Ok(self),
+                _ => Err(Error::InvalidOption(format!(
+                    "{self} takes neither FGR (it votes) nor ground removal (it needs the ground \
+                     for the height)"
+                ))),
+            };
+        }
         let fgr = fgr || self.estimator() == Estimator::Fgr;
         let gr = ground_removal || self.removes_ground();
         let m = match (self.feature(), self.descriptor(), fgr, gr) {
@@ -152,7 +182,7 @@ impl Method {
                     "{self} with FGR is not a realization of table I (segments use RANSAC)"
                 )));
             }
-            (Feature::Segments, _, false, _) => self,
+            (Feature::Segments, _, false, _) | (Feature::Footprints, ..) => self,
             (_, DescriptorKind::Fpfh, false, false) => Method::Fpfh,
             (_, DescriptorKind::Fpfh, false, true) => Method::FpfhGr,
             (_, DescriptorKind::Fpfh, true, false) => Method::FpfhFgr,
@@ -176,13 +206,9 @@ impl FromStr for Method {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Method::ALL
-            .iter()
-            .copied()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-                format!("unknown method {s:?}: use one of {}", names.join(", "))
-            })
+        Method::every().find(|m| m.name() == s).ok_or_else(|| {
+            let names: Vec<&str> = Method::every().map(|m| m.name()).collect();
+            format!("unknown method {s:?}: use one of {}", names.join(", "))
+        })
     }
 }

@@ -12,6 +12,7 @@ use crate::descriptors::{Descriptors, esf, fpfh, shot};
 use crate::error::Error;
 use crate::estimation::fgr::{FgrOptions, fgr};
 use crate::estimation::ransac::{RansacOptions, ransac};
+use crate::footprint::{Footprint, FootprintOptions, hypotheses};
 use crate::ground::{GroundOptions, remove_ground};
 use crate::icp::{IcpOptions, evaluate, icp};
 use crate::keypoints::{IssOptions, iss};
@@ -56,6 +57,9 @@ pub struct RegistrationOptions {
     pub ransac: RansacOptions,
     /// FGR.
     pub fgr: FgrOptions,
+    /// Footprint registration (ours).
+    #[serde(default)]
+    pub footprint: FootprintOptions,
     /// ICP refinement, and the correspondence distance of the fitness and RMSE.
     pub icp: IcpOptions,
     /// Whether to refine with ICP at all.
@@ -80,6 +84,7 @@ impl Default for RegistrationOptions {
             segment_fpfh_pairs: 5000,
             ransac: RansacOptions::default(),
             fgr: FgrOptions::default(),
+            footprint: FootprintOptions::default(),
             icp: IcpOptions::default(),
             refine: true,
         }
@@ -140,6 +145,7 @@ struct Prepared {
 enum Features {
     KeyPoints(Vec<usize>),
     Segments(Vec<Vec<usize>>),
+    Footprint(Footprint),
 }
 
 fn ms(since: Instant) -> f64 {
@@ -180,10 +186,15 @@ fn prepare(
             &features_tree,
             &opt.segmentation,
         )),
+        Feature::Footprints => Features::Footprint(
+            Footprint::of(&features_cloud, &opt.footprint)
+                .expect("the normals were estimated above"),
+        ),
     };
     let count = match &features {
         Features::KeyPoints(k) => k.len(),
         Features::Segments(s) => s.len(),
+        Features::Footprint(f) => f.cells(),
     };
     if count < 3 {
         return Err(Error::TooFewPoints {
@@ -191,6 +202,7 @@ fn prepare(
             stage: match opt.method.feature() {
                 Feature::KeyPoints => "key-point detection (key-points)",
                 Feature::Segments => "segmentation (segments)",
+                Feature::Footprints => "footprint (cells of vertical surfaces)",
             },
             needed: 3,
             found: count,
@@ -220,6 +232,7 @@ fn positions(p: &Prepared) -> Vec<Vector3<f64>> {
                 }) / seg.len() as f64
             })
             .collect(),
+        Features::Footprint(_) => Vec::new(),
     }
 }
 
@@ -230,8 +243,9 @@ fn describe(p: &Prepared, opt: &RegistrationOptions) -> Descriptors {
             DescriptorKind::Fpfh => {
                 fpfh::describe(cloud, &p.features_tree, opt.feature_radius_m, k)
             }
-            // ESF is a segment descriptor; `Method` pairs it with segments only.
-            DescriptorKind::Shot | DescriptorKind::Esf => {
+            // ESF is a segment descriptor and a footprint has none; `Method` pairs them with
+            // segments and footprints only.
+            DescriptorKind::Shot | DescriptorKind::Esf | DescriptorKind::Footprint => {
                 shot::describe(cloud, &p.features_tree, opt.feature_radius_m, k)
             }
         },
@@ -248,17 +262,21 @@ fn describe(p: &Prepared, opt: &RegistrationOptions) -> Descriptors {
                         DescriptorKind::Fpfh => {
                             fpfh::describe_segment(cloud, seg, opt.segment_fpfh_pairs, seed)
                         }
-                        DescriptorKind::Shot => segment_shot(cloud, seg),
+                        DescriptorKind::Shot | DescriptorKind::Footprint => {
+                            segment_shot(cloud, seg)
+                        }
                     }
                 })
                 .collect();
             let dim = match opt.method.descriptor() {
                 DescriptorKind::Esf => esf::DIM,
                 DescriptorKind::Fpfh => fpfh::DIM,
-                DescriptorKind::Shot => shot::DIM,
+                DescriptorKind::Shot | DescriptorKind::Footprint => shot::DIM,
             };
             Descriptors::from_rows(dim, rows)
         }
+        // Compared whole, by voting (`footprint.rs`).
+        Features::Footprint(_) => Descriptors::from_rows(0, Vec::new()),
     }
 }
 
@@ -290,6 +308,8 @@ fn validate(opt: &RegistrationOptions) -> Result<(), Error> {
         ("icp.max_correspondence_m", opt.icp.max_correspondence_m),
         ("ransac.inlier_m", opt.ransac.inlier_m as f32),
         ("fgr.inlier_m", opt.fgr.inlier_m as f32),
+        ("footprint.cell_m", opt.footprint.cell_m),
+        ("footprint.height_bin_m", opt.footprint.height_bin_m),
     ];
     for (name, v) in lengths {
         if !(v.is_finite() && v > 0.0) {
@@ -325,9 +345,13 @@ impl PreparedMap {
         self.prepared.full.is_empty()
     }
 
-    /// Features (key-points or segments) found on the map.
+    /// Features found on the map: key-points, segments or footprint cells.
     pub fn features(&self) -> usize {
-        self.positions.len()
+        match &self.prepared.features {
+            Features::KeyPoints(k) => k.len(),
+            Features::Segments(s) => s.len(),
+            Features::Footprint(f) => f.cells(),
+        }
     }
 }
 
@@ -427,6 +451,9 @@ fn finish(
     mut times: StageTimes,
 ) -> Result<RegistrationResult, Error> {
     let dst = &map.prepared;
+    if let (Features::Footprint(s), Features::Footprint(d)) = (&src.features, &dst.features) {
+        return finish_footprint(src, s, dst, d, opt, start, times);
+    }
     let t = Instant::now();
     let mut matching = opt.matching.clone();
     if opt.method.feature() == Feature::Segments {
@@ -450,6 +477,7 @@ fn finish(
     let estimate = match opt.method.estimator() {
         Estimator::Ransac => ransac(&s, &d, &opt.ransac, opt.seed),
         Estimator::Fgr => fgr(&s, &d, &opt.fgr, opt.seed),
+        Estimator::Voting => unreachable!("footprints finish in finish_footprint"),
     };
     times.estimation = ms(t);
     let Some(estimate) = estimate else {
@@ -457,6 +485,7 @@ fn finish(
             stage: match opt.method.estimator() {
                 Estimator::Ransac => "RANSAC's prerejection",
                 Estimator::Fgr => "FGR's tuple test",
+                Estimator::Voting => "footprint voting",
             },
             found: 0,
         });
@@ -487,6 +516,58 @@ fn finish(
     Ok(RegistrationResult {
         transform: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
         inliers: estimate.inliers.len(),
+        fitness: fit.fitness,
+        rmse_m: fit.rmse_m,
+        time_ms: times,
+    })
+}
+
+/// Footprint registration's last stages: voting (`matching`), the hypotheses' heights
+/// (`estimation`, inside the voting's call), and ICP from each hypothesis (`refinement`), the
+/// one that fits best kept; `inliers` is its votes.
+fn finish_footprint(
+    src: &Prepared,
+    src_footprint: &Footprint,
+    dst: &Prepared,
+    dst_footprint: &Footprint,
+    opt: &RegistrationOptions,
+    start: Instant,
+    mut times: StageTimes,
+) -> Result<RegistrationResult, Error> {
+    let t = Instant::now();
+    let found = hypotheses(src_footprint, dst_footprint, &opt.footprint);
+    times.matching = ms(t);
+    if found.is_empty() {
+        return Err(Error::TooFewCorrespondences {
+            stage: "footprint voting",
+            found: 0,
+        });
+    }
+    let t = Instant::now();
+    let refined = found.iter().map(|h| {
+        let init = h.isometry();
+        let transform = if opt.refine {
+            icp(&src.full, &dst.full, &dst.full_tree, init, &opt.icp)
+        } else {
+            init
+        };
+        let fit = evaluate(
+            &src.full,
+            &dst.full_tree,
+            &transform,
+            opt.icp.max_correspondence_m,
+        );
+        (transform, fit, h.votes)
+    });
+    let (transform, fit, votes) = refined
+        .max_by(|a, b| a.1.fitness.total_cmp(&b.1.fitness))
+        .expect("at least one hypothesis");
+    times.refinement = ms(t);
+    times.total = ms(start);
+    let m = transform.to_homogeneous();
+    Ok(RegistrationResult {
+        transform: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
+        inliers: votes as usize,
         fitness: fit.fitness,
         rmse_m: fit.rmse_m,
         time_ms: times,

@@ -1,4 +1,4 @@
-//! Every realization of annex F table I recovers a known rigid transform of a synthetic scene
+//! Every realization of annex F table I, and ours, recovers a known rigid transform of a synthetic scene
 //! (partial overlap, independent samplings, noise) within 0.2 m and 2°, annex F's resolution of
 //! the real maps' agreement (§IV-F).
 
@@ -92,11 +92,23 @@ fn same_seed_same_result() {
 /// A map prepared once gives every registration against it the result of registering against
 /// the raw map (same options and seed), for key-points and segments; a map prepared for another
 /// realization is refused.
+/// Ours: gravity-aligned footprints, so the test's few degrees of roll and pitch are left to
+/// ICP.
+#[test]
+fn footprint() {
+    check(Method::Footprint);
+}
+
 #[test]
 fn a_prepared_map_registers_as_the_raw_map_does() {
     use registration::{prepare_map, register_to_map};
     let (source, target, _) = common::problem(5);
-    for method in [Method::Fpfh, Method::ShotGr, Method::EsfSeg] {
+    for method in [
+        Method::Fpfh,
+        Method::ShotGr,
+        Method::EsfSeg,
+        Method::Footprint,
+    ] {
         let opt = common::options(method);
         let map = prepare_map(&target, &opt).expect("prepared");
         assert!(map.features() >= 3 && !map.is_empty(), "{method}");

@@ -373,8 +373,17 @@ fn kd_tree_and_brute_force_find_the_same_neighbours() {
 
 #[test]
 fn method_names_and_flags() {
-    for m in Method::ALL {
+    for m in Method::every() {
         assert_eq!(m.name().parse::<Method>(), Ok(m));
+    }
+    assert_eq!(Method::every().count(), 12);
+    assert_eq!(
+        Method::Footprint.with(false, false).expect("exists"),
+        Method::Footprint
+    );
+    for (fgr, gr) in [(true, false), (false, true)] {
+        let err = Method::Footprint.with(fgr, gr).expect_err("refused");
+        assert!(err.to_string().contains("footprint takes neither"), "{err}");
     }
     assert!("sift".parse::<Method>().is_err());
     assert_eq!(

@@ -341,8 +341,15 @@ impl RegistrationReport {
 /// The targets the mission's cells can answer.
 fn targets(cells: &[Cell], m: &RegistrationMission) -> Vec<Target> {
     let mut out = Vec::new();
-    let shot: Vec<&Cell> = cells.iter().filter(|c| c.method == Method::Shot).collect();
-    if !shot.is_empty() {
+    // The for SHOT; ours are held to the same.
+    let reliable = [(Method::Shot, "SHOT with RANSAC")]
+        .into_iter()
+        .chain(Method::OURS.map(|m| (m, m.name())));
+    for (method, label) in reliable {
+        let shot: Vec<&Cell> = cells.iter().filter(|c| c.method == method).collect();
+        if shot.is_empty() {
+            continue;
+        }
         let measured = shot
             .iter()
             .map(|c| {
@@ -357,7 +364,7 @@ fn targets(cells: &[Cell], m: &RegistrationMission) -> Vec<Target> {
             .join(", ");
         out.push(Target {
             target: format!(
-                "SHOT with RANSAC registers reliably in every set-up run ({})",
+                "{label} registers reliably in every set-up run ({})",
                 m.site
             ),
             measured,
