@@ -14,8 +14,13 @@ use crate::{Check, Validator, positive, within};
 #[serde(rename_all = "snake_case")]
 pub enum XviewSetup {
     /// Database from a UAV flying the route looking down, queries from a ground robot's forward
-    /// camera on a stretch of it (annex G's Airsim set-up).
+    /// camera on a stretch of it: annex G's Airsim views, the other way round (the ground robot
+    /// localizes itself in the UAV's map).
     AerialGround,
+    /// Database from a ground robot's forward camera along the route, queries from a UAV flying
+    /// a stretch of it looking down: annex G's Airsim set-up as §IV-B runs it (the UAV localizes
+    /// itself in the ground robot's map).
+    AerialInGround,
     /// Database from a ground robot's forward camera along the route, queries from its rear
     /// camera on a stretch of the same streets (annex G's SYNTHIA set-up).
     ForwardRear,
@@ -59,7 +64,7 @@ pub struct XviewMission {
     pub query_frames: u32,
     /// Metres of route between query frames.
     pub query_spacing_m: u32,
-    /// The UAV's altitude (aerial_ground), m.
+    /// The UAV's altitude (aerial_ground, aerial_in_ground), m.
     #[serde(default = "default_altitude")]
     pub altitude_m: f64,
     /// The simulator's odometry noise, each value drawn per trial (uniformly) from its range.

@@ -79,7 +79,7 @@ pub struct StageSpreads {
 pub struct XviewReport {
     /// Mission name.
     pub mission: String,
-    /// `aerial_ground` or `forward_rear`.
+    /// `aerial_ground`, `aerial_in_ground` or `forward_rear`.
     pub setup: XviewSetup,
     /// Both targets met.
     pub success: bool,
@@ -99,8 +99,15 @@ pub struct XviewReport {
     pub within_radius_any_score: usize,
     /// Trials X-View declined (no estimate).
     pub declined: usize,
-    /// Error of every estimate, m.
+    /// Error of every estimate in the database's map, m (success is scored on it).
     pub error_m: Spread,
+    /// Error of every estimate in the world, m (the map's own drift included).
+    pub world_error_m: Spread,
+    /// Trials localized within the radius in the world (the map's drift counted as error), at
+    /// the operating point.
+    pub world_successes: usize,
+    /// The database map's drift from the world at the query's true last place, m.
+    pub map_drift_m: Spread,
     /// Error of the estimates accepted at the operating point, m.
     pub error_accepted_m: Spread,
     /// The PR curve against t_c.
@@ -199,6 +206,12 @@ impl XviewReport {
             within_radius_any_score: runs.iter().filter(|r| correct(r, t_l)).count(),
             declined: runs.iter().filter(|r| !r.localized).count(),
             error_m: Spread::of(runs.iter().filter_map(|r| r.error_m)),
+            world_error_m: Spread::of(runs.iter().filter_map(|r| r.world_error_m)),
+            world_successes: runs
+                .iter()
+                .filter(|r| accepted_at(r, t_c) && r.world_error_m.is_some_and(|e| e <= t_l))
+                .count(),
+            map_drift_m: Spread::of(runs.iter().map(|r| r.map_drift_m)),
             error_accepted_m: Spread::of(
                 runs.iter()
                     .filter(|r| accepted_at(r, t_c))
@@ -241,11 +254,20 @@ impl XviewReport {
             self.declined
         );
         println!(
-            "error: median {} m, p90 {} m (accepted: median {} m, p90 {} m)",
+            "error in the database's map: median {} m, p90 {} m (accepted: median {} m, p90 {} m)",
             f(self.error_m.median),
             f(self.error_m.p90),
             f(self.error_accepted_m.median),
             f(self.error_accepted_m.p90)
+        );
+        println!(
+            "error in the world: median {} m, p90 {} m, {} within the radius at t_c; the map's \
+             drift there: median {} m, p90 {} m",
+            f(self.world_error_m.median),
+            f(self.world_error_m.p90),
+            self.world_successes,
+            f(self.map_drift_m.median),
+            f(self.map_drift_m.p90)
         );
         for p in &self.pr_curve {
             println!(

@@ -1,12 +1,12 @@
 //! One trial: build the database and the query graphs, localize the query, score the estimate
 //! against the simulator's truth (which X-View never sees).
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3};
 use serde::Serialize;
 use settings::xview::XviewMission;
 use xview::{Localization, SemanticGraph, XView, XViewConfig};
 
-use super::setup::{Scenario, TrialDraw, scenario};
+use super::setup::{Scenario, Sequence, TrialDraw, scenario};
 use crate::error::MissionError;
 
 /// X-View's configuration for the mission (the same the planner process builds).
@@ -104,8 +104,17 @@ pub struct TrialFigures {
     /// Why not, when it did not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub declined: Option<String>,
-    /// Distance of the estimated position from the true one, m.
+    /// Distance of the estimated position from where the database's map has the true place,
+    /// m: X-View estimates the pose in the database's frame, which drifts with the database
+    /// robot's odometry (annex G's databases use the datasets' true poses, so there the two
+    /// errors are one).
     pub error_m: Option<f64>,
+    /// Distance of the estimated position from the true one in the world, m: the error above
+    /// plus the database map's own drift at that place.
+    pub world_error_m: Option<f64>,
+    /// How far the database's map has drifted from the world at the query's true last place,
+    /// m.
+    pub map_drift_m: f64,
     /// The estimate's consistency score, m (lower is more consistent).
     pub consistency_m: Option<f64>,
     /// RANSAC inliers.
@@ -130,6 +139,21 @@ pub struct TrialTrace {
     pub database_truth: Vec<Isometry3<f64>>,
     /// The district's extent, (min, max) corners, m.
     pub extent: [[f64; 2]; 2],
+}
+
+/// Where the database's map has the world point `p`: carried through the database frame whose
+/// true pose is nearest `p` horizontally (the map is rigid near each of its poses, with the
+/// drift its odometry had there).
+pub fn in_database_map(database: &Sequence, p: &Point3<f64>) -> Point3<f64> {
+    let horizontal = |pose: &Isometry3<f64>| (pose.translation.vector - p.coords).xy().norm();
+    database
+        .truth
+        .iter()
+        .zip(&database.frames)
+        .min_by(|a, b| horizontal(a.0).total_cmp(&horizontal(b.0)))
+        .map_or(*p, |(truth, (_, odometry))| {
+            odometry * (truth.inverse() * p)
+        })
 }
 
 /// Runs trial `seed`: graphs built here (where the frames are), localized by `localizer`.
@@ -157,6 +181,8 @@ pub fn run_trial(
         .last()
         .copied()
         .unwrap_or_else(Isometry3::identity);
+    let true_place = Point3::from(truth_last.translation.vector);
+    let map_place = in_database_map(&database, &true_place);
     let result = match localizer {
         Localizer::InProcess => {
             let db = xv.database(db_graph.clone());
@@ -175,6 +201,8 @@ pub fn run_trial(
         localized: false,
         declined: None,
         error_m: None,
+        world_error_m: None,
+        map_drift_m: (map_place - true_place).norm(),
         consistency_m: None,
         inliers: 0,
         matches: 0,
@@ -184,8 +212,9 @@ pub fn run_trial(
     match result {
         Ok(loc) => {
             figures.localized = true;
-            figures.error_m =
-                Some((loc.pose.translation.vector - truth_last.translation.vector).norm());
+            let estimate = Point3::from(loc.pose.translation.vector);
+            figures.error_m = Some((estimate - map_place).norm());
+            figures.world_error_m = Some((estimate - true_place).norm());
             figures.consistency_m = Some(loc.consistency_m);
             figures.inliers = loc.inliers;
             figures.matches = loc.matches;

@@ -193,7 +193,7 @@ pub fn scenario(m: &XviewMission, draw: &TrialDraw) -> Scenario {
             CameraModel::with_fov(WIDTH, HEIGHT, HFOV_DEG, AERIAL_RANGE_M),
             Mount::down(),
         ),
-        XviewSetup::ForwardRear => (
+        XviewSetup::ForwardRear | XviewSetup::AerialInGround => (
             route.iter().step_by(db_spacing).copied().collect(),
             CameraModel::with_fov(WIDTH, HEIGHT, HFOV_DEG, GROUND_RANGE_M),
             Mount::forward(GROUND_CAMERA_HEIGHT_M, 0.0),
@@ -213,10 +213,14 @@ pub fn scenario(m: &XviewMission, draw: &TrialDraw) -> Scenario {
         seed.wrapping_mul(7919).wrapping_add(5000),
     );
 
-    let q_camera = CameraModel::with_fov(WIDTH, HEIGHT, HFOV_DEG, GROUND_RANGE_M);
-    let q_mount = match m.setup {
-        XviewSetup::AerialGround => Mount::forward(GROUND_CAMERA_HEIGHT_M, 0.0),
-        XviewSetup::ForwardRear => rear_mount(),
+    let ground_camera = CameraModel::with_fov(WIDTH, HEIGHT, HFOV_DEG, GROUND_RANGE_M);
+    let (q_camera, q_mount) = match m.setup {
+        XviewSetup::AerialGround => (ground_camera, Mount::forward(GROUND_CAMERA_HEIGHT_M, 0.0)),
+        XviewSetup::ForwardRear => (ground_camera, rear_mount()),
+        XviewSetup::AerialInGround => (
+            CameraModel::with_fov(WIDTH, HEIGHT, HFOV_DEG, AERIAL_RANGE_M),
+            Mount::down(),
+        ),
     };
     let spacing = m.query_spacing_m.max(1) as usize;
     let span = m.query_frames as usize * spacing;
@@ -226,11 +230,12 @@ pub fn scenario(m: &XviewMission, draw: &TrialDraw) -> Scenario {
     } else {
         0
     };
-    let q_truth: Vec<Isometry3<f64>> = route[start..(start + span).min(route.len())]
-        .iter()
-        .step_by(spacing)
-        .copied()
-        .collect();
+    let stretch = &route[start..(start + span).min(route.len())];
+    let q_path = match m.setup {
+        XviewSetup::AerialInGround => aerial_over(stretch, m.altitude_m),
+        XviewSetup::AerialGround | XviewSetup::ForwardRear => stretch.to_vec(),
+    };
+    let q_truth: Vec<Isometry3<f64>> = q_path.into_iter().step_by(spacing).collect();
     let q_odom = odometry(
         &q_truth,
         seed.wrapping_add(3000),
