@@ -18,32 +18,31 @@ fn a_short_aerial_ground_mission_localizes_most_trials_and_reports_its_figures()
         (num(&v, "success_rate") - num(&v, "successes") / 4.0).abs() < 1e-12,
         "{v}"
     );
-    // A success is an accepted estimate within the radius: check it trial by trial.
+    // A success is an accepted estimate within the radius: check it trial by trial, in the
+    // database's map (`error_m`) and in the world (`world_error_m`).
     let t_c = num(&v, "consistency_threshold_m");
-    let counted = runs
-        .iter()
-        .filter(|r| {
-            r["error_m"].as_f64().is_some_and(|e| e <= 30.0)
-                && r["consistency_m"].as_f64().is_some_and(|c| c <= t_c)
-        })
-        .count();
-    assert_eq!(counted as f64, num(&v, "successes"), "{v}");
+    let successes_by = |error: &str| {
+        runs.iter()
+            .filter(|r| {
+                r[error].as_f64().is_some_and(|e| e <= 30.0)
+                    && r["consistency_m"].as_f64().is_some_and(|c| c <= t_c)
+            })
+            .count() as f64
+    };
+    assert_eq!(successes_by("error_m"), num(&v, "successes"), "{v}");
+    assert_eq!(
+        successes_by("world_error_m"),
+        num(&v, "world_successes"),
+        "{v}"
+    );
     // The error in the map and the error in the world differ by at most the map's drift there
-    // (the triangle inequality), and the world's successes are counted on the world's error.
+    // (the triangle inequality).
     for r in runs {
         if let (Some(map), Some(world)) = (r["error_m"].as_f64(), r["world_error_m"].as_f64()) {
             let drift = num(r, "map_drift_m");
             assert!((world - map).abs() <= drift + 1e-6, "{r}");
         }
     }
-    let world_counted = runs
-        .iter()
-        .filter(|r| {
-            r["world_error_m"].as_f64().is_some_and(|e| e <= 30.0)
-                && r["consistency_m"].as_f64().is_some_and(|c| c <= t_c)
-        })
-        .count();
-    assert_eq!(world_counted as f64, num(&v, "world_successes"), "{v}");
     // Every trial is a new district: the database graphs differ.
     let sizes: std::collections::HashSet<u64> = runs
         .iter()

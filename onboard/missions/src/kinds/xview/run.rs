@@ -243,3 +243,47 @@ pub fn run_trial(
         },
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+    use xview::{Intrinsics, SemanticFrame};
+
+    fn blank() -> SemanticFrame {
+        SemanticFrame {
+            width: 1,
+            height: 1,
+            class: vec![0],
+            depth: vec![0.0],
+            intrinsics: Intrinsics {
+                fx: 1.0,
+                fy: 1.0,
+                cx: 0.5,
+                cy: 0.5,
+            },
+            mount: Isometry3::identity(),
+        }
+    }
+
+    #[test]
+    fn a_world_point_lands_where_the_nearest_database_pose_has_drifted_it() {
+        // Two database poses 100 m apart: the first exact, the second's odometry off by 5 m in
+        // y and 0.1 rad of yaw.
+        let truth = vec![
+            Isometry3::translation(0.0, 0.0, 0.0),
+            Isometry3::translation(100.0, 0.0, 0.0),
+        ];
+        let drift = Isometry3::new(Vector3::new(0.0, 5.0, 0.0), Vector3::z() * 0.1);
+        let odometry = [truth[0], drift * truth[1]];
+        let database = Sequence {
+            frames: odometry.iter().map(|p| (blank(), *p)).collect(),
+            truth,
+        };
+        let near_first = Point3::new(10.0, 3.0, 0.0);
+        assert!((in_database_map(&database, &near_first) - near_first).norm() < 1e-12);
+        let near_second = Point3::new(95.0, -2.0, 1.0);
+        let expected = drift * near_second;
+        assert!((in_database_map(&database, &near_second) - expected).norm() < 1e-9);
+    }
+}
