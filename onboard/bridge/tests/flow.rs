@@ -424,7 +424,14 @@ fn the_rate_limit_holds_in_the_loop() {
     let r = bridge.stop();
     let c = r.out["doa"];
     assert_eq!(c.forwarded + c.rate_dropped, seq, "{c:?}");
-    assert!(c.rate_dropped > 300, "{c:?}");
+    // Every burst report beyond the limit's share was dropped for the rate. The burst is counted,
+    // not assumed: a loaded machine sends fewer than 400 in the 2 s.
+    let burst = seq + 1 - first;
+    assert!(
+        burst > 4 * most as u64,
+        "the burst of {burst} did not test the limit"
+    );
+    assert!(c.rate_dropped >= burst - most as u64, "{burst} sent: {c:?}");
 }
 
 /// A test image: red along x, green along y, blue constant.
