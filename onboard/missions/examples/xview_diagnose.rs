@@ -130,23 +130,9 @@ fn main() {
                 ),
                 Err(_) => (0, 0, f64::NAN),
             };
-        // Where the database's own (drifting) frame has the query's true last place: through
-        // the database frame whose true pose is nearest it.
+        // Where the database's own (drifting) frame has the query's true last place.
         let p_true = Point3::from(truth_last.translation.vector);
-        let nearest_db = (0..sc.database.truth.len())
-            .min_by(|&a, &b| {
-                let da = horizontal(
-                    &Point3::from(sc.database.truth[a].translation.vector),
-                    &p_true,
-                );
-                let db_ = horizontal(
-                    &Point3::from(sc.database.truth[b].translation.vector),
-                    &p_true,
-                );
-                da.total_cmp(&db_)
-            })
-            .unwrap_or(0);
-        let p_map = db.poses[nearest_db] * (sc.database.truth[nearest_db].inverse() * p_true);
+        let p_map = missions::kinds::xview::run::in_database_map(&sc.database, &p_true);
         let (err, cons, map_err) = match xv.localize(&q, &database) {
             Ok(l) => (
                 (l.pose.translation.vector - truth_last.translation.vector).norm(),
