@@ -12,7 +12,7 @@
 //! `cargo run --release -p missions --example register_ranks -- outdoor|indoor SEED
 //! basic|intermediate|complex SCANS [view]`
 
-use nalgebra::{Isometry3, Matrix2, Matrix3, Point3, SymmetricEigen, Vector2, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 use registration::cloud::{Normals, PointCloud};
 use registration::descriptors::shot;
 use registration::keypoints::{IssOptions, iss};
@@ -63,36 +63,10 @@ impl Prepared {
     }
 }
 
-/// A local frame with z up and x the main horizontal direction of the support, signed to the
-/// majority of the neighbours (Tombari's sign rule).
-fn gravity_frame(cloud: &PointCloud, p: Vector3<f32>, near: &[(usize, f32)]) -> Matrix3<f32> {
-    let mut m = Matrix2::<f64>::zeros();
-    for &(j, d2) in near {
-        let w = f64::from(SUPPORT_M - d2.sqrt());
-        if w > 0.0 {
-            let d = (cloud.vector(j) - p).cast::<f64>();
-            let h = Vector2::new(d.x, d.y);
-            m += w * h * h.transpose();
-        }
-    }
-    let e = SymmetricEigen::new(m);
-    let k = usize::from(e.eigenvalues[1] > e.eigenvalues[0]);
-    let mut x = Vector3::new(e.eigenvectors[(0, k)], e.eigenvectors[(1, k)], 0.0);
-    let ahead = near
-        .iter()
-        .filter(|&&(j, _)| (cloud.vector(j) - p).cast::<f64>().dot(&x) >= 0.0)
-        .count();
-    if 2 * ahead < near.len() {
-        x = -x;
-    }
-    let z = Vector3::z();
-    Matrix3::from_rows(&[x.transpose(), z.cross(&x).transpose(), z.transpose()]).cast()
-}
-
 fn frame(c: &Prepared, p: Vector3<f32>, gravity: bool) -> Option<Matrix3<f32>> {
     let near = c.tree.within(&[p.x, p.y, p.z], SUPPORT_M);
     if gravity {
-        Some(gravity_frame(&c.cloud, p, &near))
+        shot::gravity_frame(&c.cloud, p, &near, SUPPORT_M)
     } else {
         shot::local_frame(&c.cloud, p, &near, SUPPORT_M)
     }

@@ -3,7 +3,7 @@
 //! radial), in each an 11-bin histogram of the cosine between the neighbours' normals and the
 //! frame's z axis, filled with quadrilinear interpolation. 32 × 11 = 352, unit length.
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix2, Matrix3, SymmetricEigen, Vector2, Vector3};
 use rayon::prelude::*;
 
 use super::Descriptors;
@@ -74,6 +74,43 @@ pub fn local_frame(
     let y = z.cross(&x);
     let frame = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
     Some(frame.cast())
+}
+
+/// A gravity-aligned local frame at `p`, for clouds whose z is up (both robots carry an IMU):
+/// z up, x the main horizontal direction of the distance-weighted (R - d) support, signed to the
+/// majority of the neighbours as Tombari's. Only the yaw is left to the data, so the frame
+/// cannot tilt with a partial view of the support; `None` for a support with no horizontal
+/// extent.
+pub fn gravity_frame(
+    cloud: &PointCloud,
+    p: Vector3<f32>,
+    near: &[(usize, f32)],
+    radius: f32,
+) -> Option<Matrix3<f32>> {
+    let mut m = Matrix2::<f64>::zeros();
+    for &(j, d2) in near {
+        let w = f64::from(radius - d2.sqrt());
+        if w > 0.0 {
+            let d = (cloud.vector(j) - p).cast::<f64>();
+            let h = Vector2::new(d.x, d.y);
+            m += w * h * h.transpose();
+        }
+    }
+    let e = SymmetricEigen::new(m);
+    let k = usize::from(e.eigenvalues[1] > e.eigenvalues[0]);
+    if e.eigenvalues[k] <= 0.0 {
+        return None;
+    }
+    let mut x = Vector3::new(e.eigenvectors[(0, k)], e.eigenvectors[(1, k)], 0.0);
+    let ahead = near
+        .iter()
+        .filter(|&&(j, _)| (cloud.vector(j) - p).cast::<f64>().dot(&x) >= 0.0)
+        .count();
+    if 2 * ahead < near.len() {
+        x = -x;
+    }
+    let z = Vector3::z();
+    Some(Matrix3::from_rows(&[x.transpose(), z.cross(&x).transpose(), z.transpose()]).cast())
 }
 
 /// Splits a continuous bin coordinate between its two nearest bins: (lower, upper, weight of
@@ -181,4 +218,86 @@ pub fn describe(
         })
         .collect();
     Descriptors::from_rows(DIM, rows)
+}
+
+/// SHOT of the points `features` of `cloud` (with normals, z up) over `radius_m`, each in its
+/// [`gravity_frame`].
+pub fn describe_upright(
+    cloud: &PointCloud,
+    tree: &Tree3,
+    radius_m: f32,
+    features: &[usize],
+) -> Descriptors {
+    let rows = features
+        .par_iter()
+        .map(|&i| {
+            let p = cloud.vector(i);
+            let near: Vec<(usize, f32)> = tree
+                .within(&cloud.point(i), radius_m)
+                .into_iter()
+                .filter(|&(_, d2)| d2 > 0.0)
+                .collect();
+            if near.len() < MIN_NEIGHBOURS {
+                return None;
+            }
+            let frame = gravity_frame(cloud, p, &near, radius_m)?;
+            shot_with_frame(cloud, p, &near, radius_m, &frame)
+        })
+        .collect();
+    Descriptors::from_rows(DIM, rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cloud::Normals;
+    use nalgebra::Rotation3;
+
+    /// An L of two walls and a floor, rotated about z by `yaw`, with normals.
+    fn corner(yaw: f32) -> PointCloud {
+        let r = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let mut points = Vec::new();
+        let mut normals = Vec::new();
+        for i in 0..20 {
+            for j in 0..10 {
+                let (a, b) = (i as f32 * 0.1, j as f32 * 0.1);
+                points.push((r * Vector3::new(a, 0.0, b)).into());
+                normals.push(r * Vector3::y());
+                points.push((r * Vector3::new(0.0, a * 0.5, b)).into());
+                normals.push(r * Vector3::x());
+                points.push((r * Vector3::new(a, a * 0.25 + 0.05, 0.0)).into());
+                normals.push(Vector3::z());
+            }
+        }
+        let mut cloud = PointCloud::from_points(&points);
+        cloud.set_normals(Normals {
+            x: normals.iter().map(|n| n.x).collect(),
+            y: normals.iter().map(|n| n.y).collect(),
+            z: normals.iter().map(|n| n.z).collect(),
+        });
+        cloud
+    }
+
+    #[test]
+    fn the_gravity_frame_keeps_z_up_and_turns_with_the_cloud() {
+        let (a, b) = (corner(0.0), corner(1.1));
+        let near = |c: &PointCloud| Tree3::new(&c.points()).within(&[0.0, 0.0, 0.5], 2.0);
+        let fa = gravity_frame(&a, Vector3::new(0.0, 0.0, 0.5), &near(&a), 2.0).expect("a frame");
+        let fb = gravity_frame(&b, Vector3::new(0.0, 0.0, 0.5), &near(&b), 2.0).expect("a frame");
+        assert_eq!(fa.row(2), Vector3::z().transpose());
+        let turned = Rotation3::from_axis_angle(&Vector3::z_axis(), 1.1) * fa.row(0).transpose();
+        assert!((turned - fb.row(0).transpose()).norm() < 1e-4, "{fa} {fb}");
+        // The descriptors in those frames are the same: SHOT becomes yaw-invariant.
+        let da = shot_with_frame(&a, Vector3::new(0.0, 0.0, 0.5), &near(&a), 2.0, &fa)
+            .expect("a descriptor");
+        let db = shot_with_frame(&b, Vector3::new(0.0, 0.0, 0.5), &near(&b), 2.0, &fb)
+            .expect("a descriptor");
+        let d2: f32 = da.iter().zip(&db).map(|(x, y)| (x - y) * (x - y)).sum();
+        assert!(d2 < 1e-6, "{d2}");
+        // A support with no horizontal extent has no frame.
+        let column: Vec<[f32; 3]> = (0..10).map(|k| [0.0, 0.0, k as f32 * 0.1]).collect();
+        let c = PointCloud::from_points(&column);
+        let near_c = Tree3::new(&c.points()).within(&[0.0, 0.0, 0.0], 2.0);
+        assert!(gravity_frame(&c, Vector3::zeros(), &near_c, 2.0).is_none());
+    }
 }

@@ -3,6 +3,7 @@
 
 pub mod fgr;
 pub mod ransac;
+pub mod upright;
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
