@@ -14,7 +14,7 @@ use crate::estimation::fgr::{FgrOptions, fgr};
 use crate::estimation::ransac::{RansacOptions, ransac};
 use crate::footprint::{Footprint, FootprintOptions, hypotheses};
 use crate::ground::{GroundOptions, remove_ground};
-use crate::icp::{IcpOptions, evaluate, icp};
+use crate::icp::{Fit, IcpOptions, evaluate, icp};
 use crate::keypoints::{IssOptions, iss};
 use crate::matching::{MatchOptions, match_descriptors};
 use crate::method::{DescriptorKind, Estimator, Feature, Method};
@@ -455,12 +455,7 @@ fn finish(
         return finish_footprint(src, s, dst, d, opt, start, times);
     }
     let t = Instant::now();
-    let mut matching = opt.matching.clone();
-    if opt.method.feature() == Feature::Segments {
-        matching.k = opt.segment_candidates.max(1);
-    } else if opt.method.estimator() == Estimator::Fgr {
-        matching.mutual = true;
-    }
+    let matching = matching_options(opt);
     let matches = match_descriptors(src_desc, &map.descriptors, &matching);
     let src_pos = positions(src);
     let s: Vec<Vector3<f64>> = matches.iter().map(|m| src_pos[m.source]).collect();
@@ -512,14 +507,36 @@ fn finish(
     times.refinement = ms(t);
     times.total = ms(start);
 
+    Ok(result(&transform, estimate.inliers.len(), fit, times))
+}
+
+/// The matching of `opt`'s realization: segments take several candidates each, FGR's
+/// realizations add the mutual filter (Zhou 2016).
+fn matching_options(opt: &RegistrationOptions) -> MatchOptions {
+    let mut matching = opt.matching.clone();
+    if opt.method.feature() == Feature::Segments {
+        matching.k = opt.segment_candidates.max(1);
+    } else if opt.method.estimator() == Estimator::Fgr {
+        matching.mutual = true;
+    }
+    matching
+}
+
+/// A registration's result from its final transform and fit.
+fn result(
+    transform: &Isometry3<f64>,
+    inliers: usize,
+    fit: Fit,
+    times: StageTimes,
+) -> RegistrationResult {
     let m = transform.to_homogeneous();
-    Ok(RegistrationResult {
+    RegistrationResult {
         transform: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
-        inliers: estimate.inliers.len(),
+        inliers,
         fitness: fit.fitness,
         rmse_m: fit.rmse_m,
         time_ms: times,
-    })
+    }
 }
 
 /// Footprint registration's last stages: voting (`matching`), the hypotheses' heights
@@ -564,14 +581,7 @@ fn finish_footprint(
         .expect("at least one hypothesis");
     times.refinement = ms(t);
     times.total = ms(start);
-    let m = transform.to_homogeneous();
-    Ok(RegistrationResult {
-        transform: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
-        inliers: votes as usize,
-        fitness: fit.fitness,
-        rmse_m: fit.rmse_m,
-        time_ms: times,
-    })
+    Ok(result(&transform, votes as usize, fit, times))
 }
 
 /// What the descriptor matches of one registration are worth, judged by a truth the
@@ -604,12 +614,7 @@ pub fn check_matches(
     validate(opt)?;
     let src = prepare(source, "source", opt)?;
     let desc = describe(&src, opt);
-    let mut matching = opt.matching.clone();
-    if opt.method.feature() == Feature::Segments {
-        matching.k = opt.segment_candidates.max(1);
-    } else if opt.method.estimator() == Estimator::Fgr {
-        matching.mutual = true;
-    }
+    let matching = matching_options(opt);
     let matches = match_descriptors(&desc, &map.descriptors, &matching);
     let src_pos = positions(&src);
     let true_matches = matches
