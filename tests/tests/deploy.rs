@@ -1,8 +1,10 @@
-//! The deployment files (`deploy/`): the systemd unit grants what the real robot file's
-//! `[realtime]` asks for and stops the loop with the signal that brings its safe state; the
-//! readiness script checks the computer, reads a faked `/sys` right, and ends with one JSON
-//! object whose `ready` matches its exit status.
+//! The deployment files (`deploy/`): the controller's systemd unit grants what the real robot
+//! file's `[realtime]` asks for and stops the loop with the signal that brings its safe state;
+//! the bridge's unit runs a shipped bridge file in the controller's namespace and goes with the
+//! controller's unit; the readiness script checks the computer, reads a faked `/sys` right, and
+//! ends with one JSON object whose `ready` matches its exit status.
 
+use std::path::Path;
 use std::process::Command;
 
 use mission_tests::{root, scratch};
@@ -40,27 +42,63 @@ fn the_unit_grants_what_the_real_robot_file_asks_and_stops_with_sigterm() {
     assert_eq!(unit_value(&unit, "RestartPreventExitStatus"), Some("2"));
     let exec = unit_value(&unit, "ExecStart").expect("ExecStart");
     assert!(exec.contains("onboard run "), "{exec}");
-    // systemd's own check where it is installed (it complains of the missing binary only).
-    if let Ok(out) = Command::new("systemd-analyze")
-        .args([
-            "verify",
-            root()
-                .join("deploy/onboard.service")
-                .to_str()
-                .expect("utf-8"),
-        ])
+    systemd_verify(&root().join("deploy/onboard.service"));
+}
+
+/// systemd's own check of a unit where it is installed (it may complain of the missing binary
+/// only).
+fn systemd_verify(unit: &Path) {
+    let Ok(out) = Command::new("systemd-analyze")
+        .arg("verify")
+        .arg(unit)
         .output()
-    {
-        let text = String::from_utf8_lossy(&out.stderr);
-        for line in text.lines() {
-            assert!(
-                line.contains("is not executable") || line.contains("No such file"),
-                "systemd-analyze: {line}"
-            );
-        }
-    } else {
+    else {
         eprintln!("systemd-analyze not installed: the unit's syntax check skipped");
+        return;
+    };
+    let text = String::from_utf8_lossy(&out.stderr);
+    for line in text.lines() {
+        assert!(
+            line.contains("is not executable") || line.contains("No such file"),
+            "systemd-analyze: {line}"
+        );
     }
+}
+
+#[test]
+fn the_bridge_unit_follows_the_controller_and_stops_with_sigterm() {
+    let unit = std::fs::read_to_string(root().join("deploy/onboard-bridge.service")).expect("unit");
+    let controller = std::fs::read_to_string(root().join("deploy/onboard.service")).expect("unit");
+    for key in ["After", "BindsTo"] {
+        let v = unit_value(&unit, key).unwrap_or_default();
+        assert!(v.contains("onboard.service"), "{key}={v}");
+    }
+    assert_eq!(unit_value(&unit, "KillSignal"), Some("SIGTERM"));
+    assert_eq!(unit_value(&unit, "Restart"), Some("on-failure"));
+    // Exit status 2 is a bad bridge file: restarting cannot help.
+    assert_eq!(unit_value(&unit, "RestartPreventExitStatus"), Some("2"));
+    // Not part of the loop: no real-time grants.
+    assert!(unit_value(&unit, "LimitRTPRIO").is_none());
+    let exec = unit_value(&unit, "ExecStart").expect("ExecStart");
+    assert!(exec.contains("onboard bridge "), "{exec}");
+    // The controller's namespace, or the bridge would see none of its services.
+    let ns = |e: &str| {
+        e.split_whitespace()
+            .skip_while(|w| *w != "--ns")
+            .nth(1)
+            .map(str::to_string)
+    };
+    let controller_exec = unit_value(&controller, "ExecStart").expect("ExecStart");
+    assert!(ns(exec).is_some(), "{exec}");
+    assert_eq!(ns(exec), ns(controller_exec));
+    // The file it names is one the repository ships.
+    let file = unit
+        .lines()
+        .find_map(|l| l.strip_prefix("Environment=ONBOARD_BRIDGE="))
+        .expect("ONBOARD_BRIDGE");
+    let name = Path::new(file).file_name().expect("a file name");
+    assert!(root().join("config/bridge").join(name).is_file(), "{file}");
+    systemd_verify(&root().join("deploy/onboard-bridge.service"));
 }
 
 fn readiness(sys: Option<&std::path::Path>) -> (Option<i32>, String, serde_json::Value) {
