@@ -216,7 +216,8 @@ pub struct RegistrationReport {
     pub cells: Vec<Cell>,
     /// The targets the mission measured.
     pub targets: Vec<Target>,
-    /// Every target measured was met.
+    /// Some target was measured and every one measured was met (a mission whose realizations
+    /// and set-ups no target applies to measures only, and does not succeed vacuously).
     pub success: bool,
     /// Every cell ran to its end (no stop request).
     pub complete: bool,
@@ -256,7 +257,7 @@ impl RegistrationReport {
             seed,
             bounds: (m.max_translation_m, m.max_rotation_deg, m.reliable_fraction),
             cores: rayon::current_num_threads(),
-            success: targets.iter().all(|t| t.met),
+            success: all_met(&targets),
             complete: cells.iter().all(|c| c.complete),
             cells,
             targets,
@@ -324,6 +325,12 @@ impl RegistrationReport {
                     .map_or("-".to_string(), |p| format!("{:.0}", p.mean)),
             );
         }
+        if self.targets.is_empty() {
+            println!(
+                "no target of the issue applies to these realizations and set-ups: measured only, \
+                 not a success"
+            );
+        }
         for t in &self.targets {
             println!(
                 "target {}: {} ({})",
@@ -336,6 +343,11 @@ impl RegistrationReport {
             println!("wrote {p}");
         }
     }
+}
+
+/// Whether the targets make a success: at least one, and all met.
+fn all_met(targets: &[Target]) -> bool {
+    !targets.is_empty() && targets.iter().all(|t| t.met)
 }
 
 /// The issue's targets the mission's cells can answer.
@@ -423,6 +435,18 @@ mod tests {
         for (i, m) in Method::ALL.iter().enumerate() {
             assert_eq!(TABLE_II[i].0, *m);
         }
+    }
+
+    #[test]
+    fn success_needs_a_target_and_every_target_met() {
+        let target = |met| Target {
+            target: "t".into(),
+            measured: "m".into(),
+            met,
+        };
+        assert!(!all_met(&[]));
+        assert!(all_met(&[target(true), target(true)]));
+        assert!(!all_met(&[target(true), target(false)]));
     }
 
     #[test]
