@@ -1,6 +1,7 @@
 //! Transformation estimation from correspondences (annex F §IV-D): the least-squares rigid
 //! transform of matched points (Kabsch), RANSAC with prerejection, and FGR.
 
+mod consensus;
 pub mod fgr;
 pub mod ransac;
 pub mod upright;

@@ -6,12 +6,12 @@
 //! in 100 000. The prerejection is PCL's edge test on the horizontal span, and the two heights
 //! must differ alike.
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use rand::{Rng, SeedableRng};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 
-use super::{Estimate, inliers_of};
+use super::Estimate;
+use super::consensus::{Sampling, consensus};
 
 /// Upright RANSAC parameters (ours).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -42,12 +42,6 @@ impl Default for UprightOptions {
         }
     }
 }
-
-/// Samples per chunk of work; chunk c draws from stream c of the seed (the result does not
-/// depend on the number of threads).
-const CHUNK: usize = 1024;
-/// Chunks per round; between rounds the confidence test may stop the search.
-const ROUND: usize = 8;
 
 /// The least-squares rotation about z and translation mapping `src` onto `dst` (closed form:
 /// the yaw from the centred horizontal cross and dot sums), or `None` for fewer than 2 pairs or
@@ -87,13 +81,6 @@ fn spans_agree(s: [&Vector3<f64>; 2], d: [&Vector3<f64>; 2], opt: &UprightOption
         && (ds.z - dd.z).abs() <= opt.height_tolerance_m
 }
 
-fn count_inliers(t: &Isometry3<f64>, src: &[Vector3<f64>], dst: &[Vector3<f64>], t2: f64) -> usize {
-    src.iter()
-        .zip(dst)
-        .filter(|(s, d)| (t * Point3::from(**s) - Point3::from(**d)).norm_squared() <= t2)
-        .count()
-}
-
 /// Estimates the upright transform from the correspondences `src[i] ↔ dst[i]`, or `None` if no
 /// sample passed the prerejection.
 pub fn ransac_upright(
@@ -106,74 +93,26 @@ pub fn ransac_upright(
     if n < 2 || n != dst.len() {
         return None;
     }
-    let t2 = opt.inlier_m * opt.inlier_m;
-    let mut best: Option<(usize, Isometry3<f64>)> = None;
-    let mut drawn = 0usize;
-    let mut chunk_index = 0u64;
-    while drawn < opt.max_iterations {
-        let chunks: Vec<u64> = (chunk_index..chunk_index + ROUND as u64).collect();
-        chunk_index += ROUND as u64;
-        let round_best = chunks
-            .par_iter()
-            .map(|&c| {
-                let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                rng.set_stream(c);
-                let mut local: Option<(usize, Isometry3<f64>)> = None;
-                for _ in 0..CHUNK {
-                    let (a, b) = (rng.random_range(0..n), rng.random_range(0..n));
-                    if a == b || !spans_agree([&src[a], &src[b]], [&dst[a], &dst[b]], opt) {
-                        continue;
-                    }
-                    let Some(t) = upright_fit(&[src[a], src[b]], &[dst[a], dst[b]]) else {
-                        continue;
-                    };
-                    let count = count_inliers(&t, src, dst, t2);
-                    if local.as_ref().is_none_or(|(c, _)| count > *c) {
-                        local = Some((count, t));
-                    }
-                }
-                local
-            })
-            .collect::<Vec<_>>();
-        // Chunks in order, so ties go to the earliest.
-        for (count, t) in round_best.into_iter().flatten() {
-            if best.as_ref().is_none_or(|(c, _)| count > *c) {
-                best = Some((count, t));
-            }
+    let sampling = Sampling {
+        max_iterations: opt.max_iterations,
+        confidence: opt.confidence,
+        sample_size: 2,
+        inlier_m: opt.inlier_m,
+    };
+    let hypothesis = |rng: &mut ChaCha8Rng| {
+        let (a, b) = (rng.random_range(0..n), rng.random_range(0..n));
+        if a == b || !spans_agree([&src[a], &src[b]], [&dst[a], &dst[b]], opt) {
+            return None;
         }
-        drawn += ROUND * CHUNK;
-        if let Some((count, _)) = &best {
-            let w = *count as f64 / n as f64;
-            let p_good = w * w;
-            if p_good >= 1.0 {
-                break;
-            }
-            let needed = (1.0 - opt.confidence).ln() / (1.0 - p_good).ln();
-            if p_good > 0.0 && (drawn as f64) >= needed {
-                break;
-            }
-        }
-    }
-    let (_, mut transform) = best?;
-    // Refit on the inliers; twice, as the refit can take in a few more.
-    let mut inliers = inliers_of(&transform, src, dst, opt.inlier_m);
-    for _ in 0..2 {
-        let s: Vec<_> = inliers.iter().map(|&i| src[i]).collect();
-        let d: Vec<_> = inliers.iter().map(|&i| dst[i]).collect();
-        let Some(t) = upright_fit(&s, &d) else { break };
-        let again = inliers_of(&t, src, dst, opt.inlier_m);
-        if again.len() < inliers.len() {
-            break;
-        }
-        transform = t;
-        inliers = again;
-    }
-    Some(Estimate { transform, inliers })
+        upright_fit(&[src[a], src[b]], &[dst[a], dst[b]])
+    };
+    consensus(src, dst, &sampling, seed, hypothesis, upright_fit)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Point3;
 
     fn truth() -> Isometry3<f64> {
         Isometry3::from_parts(
