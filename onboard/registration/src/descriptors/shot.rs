@@ -136,20 +136,43 @@ fn split(coord: f32, bins: usize, wrap: bool) -> (usize, usize, f32) {
     }
 }
 
+/// How a SHOT's local frame is found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameKind {
+    /// Tombari's, from the support's scatter ([`local_frame`]).
+    Tombari,
+    /// z up, only the yaw from the support ([`gravity_frame`]).
+    Gravity,
+}
+
 /// The SHOT of the point `p` over the neighbours `near` (indices into `cloud`, with normals) in
-/// a sphere of `radius`.
+/// a sphere of `radius`, in Tombari's frame.
 pub fn shot_at(
     cloud: &PointCloud,
     p: Vector3<f32>,
     near: &[(usize, f32)],
     radius: f32,
 ) -> Option<Vec<f32>> {
+    shot_in(cloud, p, near, radius, FrameKind::Tombari)
+}
+
+/// The SHOT of `p` in the frame of `kind`; `None` for too small a support or no frame.
+pub fn shot_in(
+    cloud: &PointCloud,
+    p: Vector3<f32>,
+    near: &[(usize, f32)],
+    radius: f32,
+    kind: FrameKind,
+) -> Option<Vec<f32>> {
     cloud.normals()?;
     let near: Vec<(usize, f32)> = near.iter().copied().filter(|&(_, d2)| d2 > 0.0).collect();
     if near.len() < MIN_NEIGHBOURS {
         return None;
     }
-    let frame = local_frame(cloud, p, &near, radius)?;
+    let frame = match kind {
+        FrameKind::Tombari => local_frame(cloud, p, &near, radius)?,
+        FrameKind::Gravity => gravity_frame(cloud, p, &near, radius)?,
+    };
     shot_with_frame(cloud, p, &near, radius, &frame)
 }
 
@@ -203,21 +226,14 @@ pub fn shot_with_frame(
     })
 }
 
-/// SHOT of the points `features` of `cloud` (with normals) over `radius_m`.
+/// SHOT of the points `features` of `cloud` (with normals) over `radius_m`, in Tombari's frame.
 pub fn describe(
     cloud: &PointCloud,
     tree: &Tree3,
     radius_m: f32,
     features: &[usize],
 ) -> Descriptors {
-    let rows = features
-        .par_iter()
-        .map(|&i| {
-            let p = cloud.point(i);
-            shot_at(cloud, cloud.vector(i), &tree.within(&p, radius_m), radius_m)
-        })
-        .collect();
-    Descriptors::from_rows(DIM, rows)
+    describe_in(cloud, tree, radius_m, features, FrameKind::Tombari)
 }
 
 /// SHOT of the points `features` of `cloud` (with normals, z up) over `radius_m`, each in its
@@ -228,20 +244,21 @@ pub fn describe_upright(
     radius_m: f32,
     features: &[usize],
 ) -> Descriptors {
+    describe_in(cloud, tree, radius_m, features, FrameKind::Gravity)
+}
+
+fn describe_in(
+    cloud: &PointCloud,
+    tree: &Tree3,
+    radius_m: f32,
+    features: &[usize],
+    kind: FrameKind,
+) -> Descriptors {
     let rows = features
         .par_iter()
         .map(|&i| {
-            let p = cloud.vector(i);
-            let near: Vec<(usize, f32)> = tree
-                .within(&cloud.point(i), radius_m)
-                .into_iter()
-                .filter(|&(_, d2)| d2 > 0.0)
-                .collect();
-            if near.len() < MIN_NEIGHBOURS {
-                return None;
-            }
-            let frame = gravity_frame(cloud, p, &near, radius_m)?;
-            shot_with_frame(cloud, p, &near, radius_m, &frame)
+            let near = tree.within(&cloud.point(i), radius_m);
+            shot_in(cloud, cloud.vector(i), &near, radius_m, kind)
         })
         .collect();
     Descriptors::from_rows(DIM, rows)
