@@ -14,7 +14,7 @@ use registration::{
 };
 use settings::registration::UgvScanner;
 use sim_hal::site::SiteKind;
-use sim_hal::site::ugv::{Setup, errors, target_for};
+use sim_hal::site::ugv::{Setup, errors};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -44,8 +44,7 @@ fn main() {
         }
     };
     let trial = missions::kinds::registration::sweep::Trial::draw(kind, scanner, seed);
-    let source = trial.run.submap(n);
-    let target = target_for(&trial.run, &trial.uav, setup, n, 5.0);
+    let (source, target) = trial.clouds(setup, n as u32, 5.0);
     let truth = |p: [f64; 3]| trial.run.to_uav(&trial.uav.frame, p);
     println!(
         "seed {seed}: sub-map {} points ({n} scans), target {} points, UAV scale {:.4}",

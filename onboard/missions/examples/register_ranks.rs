@@ -20,7 +20,7 @@ use registration::normals;
 use registration::search::Tree3;
 use settings::registration::UgvScanner;
 use sim_hal::site::SiteKind;
-use sim_hal::site::ugv::{Setup, target_for};
+use sim_hal::site::ugv::Setup;
 
 /// SHOT's support radius, m (annex F §V-C), and the pipeline's own voxel and normal radii.
 const SUPPORT_M: f32 = 2.0;
@@ -247,8 +247,7 @@ fn main() {
     };
     let trial =
         missions::kinds::registration::sweep::Trial::draw(kind, UgvScanner::Multibeam, seed);
-    let source = trial.run.submap(n);
-    let target = target_for(&trial.run, &trial.uav, setup, n, 5.0);
+    let (source, target) = trial.clouds(setup, n as u32, 5.0);
     let truth = trial.rigid_truth(&source);
     let mut src = Prepared::new(&source);
     let mut map = Prepared::new(&target);

@@ -20,7 +20,7 @@ use registration::normals;
 use registration::search::Tree3;
 use settings::registration::UgvScanner;
 use sim_hal::site::SiteKind;
-use sim_hal::site::ugv::{Setup, errors, target_for};
+use sim_hal::site::ugv::{Setup, errors};
 
 /// The pipeline's defaults (`RegistrationOptions::default`).
 const SUPPORT_M: f32 = 2.0;
@@ -84,8 +84,7 @@ fn main() {
     };
     let trial =
         missions::kinds::registration::sweep::Trial::draw(kind, UgvScanner::Multibeam, seed);
-    let source = trial.run.submap(n);
-    let target = target_for(&trial.run, &trial.uav, setup, n, 5.0);
+    let (source, target) = trial.clouds(setup, n as u32, 5.0);
     let truth = trial.rigid_truth(&source);
     let grid = |name: &str| std::env::var(name).ok().and_then(|v| v.parse::<f32>().ok());
     let src = Prepared::new(&source, grid("UP_SRC_GRID"));
