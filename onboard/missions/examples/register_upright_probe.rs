@@ -62,6 +62,19 @@ impl Prepared {
     }
 }
 
+/// The cell side in the environment variable `name`, if set; a value that is not a positive
+/// number is refused (exit 2), not ignored.
+fn grid(name: &str) -> Option<f32> {
+    let v = std::env::var(name).ok()?;
+    match v.parse::<f32>() {
+        Ok(g) if g.is_finite() && g > 0.0 => Some(g),
+        _ => {
+            eprintln!("{name}={v}: a cell side in metres, positive");
+            std::process::exit(2);
+        }
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let usage = "usage: register_upright_probe outdoor|indoor SEED SETUP SCANS K";
@@ -82,13 +95,13 @@ fn main() {
         eprintln!("{usage}");
         std::process::exit(2);
     };
+    let (src_grid, map_grid) = (grid("UP_SRC_GRID"), grid("UP_MAP_GRID"));
     let trial =
         missions::kinds::registration::sweep::Trial::draw(kind, UgvScanner::Multibeam, seed);
     let (source, target) = trial.clouds(setup, n as u32, 5.0);
     let truth = trial.rigid_truth(&source);
-    let grid = |name: &str| std::env::var(name).ok().and_then(|v| v.parse::<f32>().ok());
-    let src = Prepared::new(&source, grid("UP_SRC_GRID"));
-    let map = Prepared::new(&target, grid("UP_MAP_GRID"));
+    let src = Prepared::new(&source, src_grid);
+    let map = Prepared::new(&target, map_grid);
     let nn = nearest_k(&src.descriptors, &map.descriptors, k, Search::Auto);
     let (mut s, mut d) = (Vec::new(), Vec::new());
     let mut true_at_rank = vec![0usize; k];
